@@ -1,0 +1,340 @@
+"""Closure analysis: the canonical decomposition of Sec. IV-VI, SAFC and SPFC, internal forces.
+
+Given the hand Jacobian J (Ld x M) and the grasp matrix G_O (D x Ld) of :mod:`hybrid_grasp.contacts`,
+:func:`decompose` returns every subspace the paper builds on:
+
+* eq. (4):  E_P, orthonormal rows spanning ker A_O, A_O = [J, -G_O^T] (the admissible motions);
+* eq. (15)-(18): its canonical split. E_P11 spans ker J (redundant finger motions);
+  E~_P2^T spans the SAFC = {v_O : G_O^T v_O in Im J} (the object motions the constraint allows,
+  including the indeterminate ones ker G_O^T); E~_P1 = E~_P2 G_OJ (eq. before (41)) are the
+  least-norm joint motions that accompany them;
+* eq. (8):  G_OJ = G_O (J^T)^+, and Xi, an orthonormal basis of Im G_O (I - (J^T)^+ J^T) = G_O ker J^T
+  (the SPFC: wrenches held by the structure without any torque change);
+* eq. (27)-(28): E~_P2 Xi = 0 and rank [Xi, E~_P2^T] = D. In fact SAFC = (Im Xi)^⊥, so a~ + p = D;
+* eq. (31): Phi, a basis of ker(E~_P2 G_OJ);
+* eq. (33): Lambda, a basis of Im J^T ∩ ker G_OJ (the paper's internal forces, b of them), and
+  Lambda_ext, a basis of Im J^T ∩ ker(E~_P2 G_OJ) (b' >= b; b' - b = dim(Im G_OJ ∩ Im Xi)): the torque
+  directions that change the contact forces without moving the object, including those that push
+  against the passive structure. See the README's notes on the paper.
+
+Bases are not unique; compare them through projectors (:func:`hybrid_grasp.subspaces.projector`).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .exceptions import DecompositionError, RankWarning, ShapeError
+from .subspaces import RankDecision, canonical_signs, intersect_with_null, svd_subspaces
+
+#: Default relative tolerance of every rank decision (relative to the norm of J, G_O or G_OJ).
+DEFAULT_RTOL = 1e-9
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class GraspClasses:
+    """Grasp classes in the sense of Prattichizzo and Trinkle, and the hybrid character.
+
+    Attributes:
+        redundant: ker J != 0 (finger motions that do not move the object).
+        indeterminate: ker G_O^T != 0 (object motions the contacts do not resist).
+        hyperstatic: ker J^T ∩ ker G_O != 0 (contact forces not determined by torques and wrench).
+        hybrid: a~ > 0 and p > 0 (both active and passive closure directions exist).
+        purely_active: p = 0 (no wrench is held passively).
+        purely_passive: a~ = 0 (the object cannot move at all: a power grasp).
+    """
+
+    redundant: bool
+    indeterminate: bool
+    hyperstatic: bool
+    hybrid: bool
+    purely_active: bool
+    purely_passive: bool
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class ClosureDecomposition:
+    """The subspaces of a grasp at one configuration (see the module docstring for the maths).
+
+    Row bases (orthonormal rows): ``E_P`` (a, M+D), ``E_P11`` (a-a~, M), ``E_P2_tilde`` (a~, D).
+    ``E_P1_tilde`` (a~, M) = E~_P2 G_OJ (not orthonormal).
+    Column bases (orthonormal columns): ``Xi`` (D, p), ``ker_J_T`` (Ld, Ld - rank J),
+    ``ker_G_O`` (Ld, Ld - rank G_O), ``ker_G_O_T`` (D, D - rank G_O), ``hyperstatic_forces``
+    (Ld, ·) = ker J^T ∩ ker G_O, ``Lambda`` (M, b), ``Lambda_ext`` (M, b'), ``Phi`` (M, ·).
+    ``G_OJ`` (D, M) and ``J_T_pinv`` = (J^T)^+ (Ld, M).
+    """
+
+    J: np.ndarray
+    G_O: np.ndarray
+    J_T_pinv: np.ndarray
+    G_OJ: np.ndarray
+    E_P: np.ndarray
+    E_P11: np.ndarray
+    E_P1_tilde: np.ndarray
+    E_P2_tilde: np.ndarray
+    Xi: np.ndarray
+    ker_J_T: np.ndarray
+    ker_G_O: np.ndarray
+    ker_G_O_T: np.ndarray
+    hyperstatic_forces: np.ndarray
+    Lambda: np.ndarray
+    Lambda_ext: np.ndarray
+    Phi: np.ndarray
+    rank_decisions: tuple[RankDecision, ...]
+    rank_Xi_E_P2: int
+    rtol: float
+    failed_assumptions: tuple[str, ...] = field(default=())
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def dims(self) -> dict[str, int]:
+        """All dimensions: M, Ld, D, rank J, rank G_O, a, a~, p, b, b', kernels, rank E~_P2 G_OJ."""
+        ranks = {r.name: r.rank for r in self.rank_decisions}
+        return {
+            "M": self.J.shape[1],
+            "Ld": self.J.shape[0],
+            "D": self.G_O.shape[0],
+            "rank_J": ranks["J"],
+            "rank_G_O": ranks["G_O"],
+            "a": self.E_P.shape[0],
+            "a_tilde": self.E_P2_tilde.shape[0],
+            "p": self.Xi.shape[1],
+            "b": self.Lambda.shape[1],
+            "b_ext": self.Lambda_ext.shape[1],
+            "dim_ker_J": self.E_P11.shape[0],
+            "dim_ker_J_T": self.ker_J_T.shape[1],
+            "dim_ker_G_O_T": self.ker_G_O_T.shape[1],
+            "dim_ker_G_O": self.ker_G_O.shape[1],
+            "dim_hyperstatic": self.hyperstatic_forces.shape[1],
+            "rank_E_P2_G_OJ": ranks["E~_P2 G_OJ"],
+        }
+
+    @property
+    def E_P_canonical(self) -> np.ndarray:
+        """The canonical form (18) as rows (a, M+D): [[E_P11, 0], [E~_P1, E~_P2]]; spans ker A_O."""
+        D = self.G_O.shape[0]
+        top = np.hstack([self.E_P11, np.zeros((self.E_P11.shape[0], D))])
+        return np.vstack([top, np.hstack([self.E_P1_tilde, self.E_P2_tilde])])
+
+    @property
+    def E_P2_G_OJ(self) -> np.ndarray:
+        """E~_P2 G_OJ (a~, M): maps contact-equivalent torques to SAFC wrench components (eq. (30))."""
+        return self.E_P2_tilde @ self.G_OJ
+
+    @property
+    def orthogonality_residual(self) -> float:
+        """||E~_P2 Xi||_2 of eq. (27): zero up to round-off."""
+        if self.E_P2_tilde.size == 0 or self.Xi.size == 0:
+            return 0.0
+        return float(np.linalg.norm(self.E_P2_tilde @ self.Xi, 2))
+
+    @property
+    def classes(self) -> GraspClasses:
+        d = self.dims
+        return GraspClasses(
+            redundant=d["dim_ker_J"] > 0,
+            indeterminate=d["dim_ker_G_O_T"] > 0,
+            hyperstatic=d["dim_hyperstatic"] > 0,
+            hybrid=d["a_tilde"] > 0 and d["p"] > 0,
+            purely_active=d["p"] == 0,
+            purely_passive=d["a_tilde"] == 0,
+        )
+
+    def lambda_basis(self, choice: str) -> np.ndarray:
+        """``"ext"`` -> Lambda_ext (the default of the controller), ``"paper"`` -> Lambda of eq. (33)."""
+        if choice == "ext":
+            return self.Lambda_ext
+        if choice == "paper":
+            return self.Lambda
+        raise DecompositionError(f"Lambda choice must be 'ext' or 'paper', got {choice!r}")
+
+    # ------------------------------------------------------------------ reports
+    def to_dict(self) -> dict:
+        """Plain-data view for JSON: dims, residuals, classes, rank decisions and the bases."""
+        return {
+            "dims": self.dims,
+            "orthogonality_residual": self.orthogonality_residual,
+            "rank_Xi_E_P2_tilde": self.rank_Xi_E_P2,
+            "classes": self.classes.to_dict(),
+            "failed_assumptions": list(self.failed_assumptions),
+            "rank_decisions": [r.to_dict() for r in self.rank_decisions],
+            "E_P2_tilde": self.E_P2_tilde.tolist(),
+            "E_P1_tilde": self.E_P1_tilde.tolist(),
+            "E_P11": self.E_P11.tolist(),
+            "Xi": self.Xi.tolist(),
+            "Lambda": self.Lambda.tolist(),
+            "Lambda_ext": self.Lambda_ext.tolist(),
+            "Phi": self.Phi.tolist(),
+            "G_OJ": self.G_OJ.tolist(),
+        }
+
+    def summary(self) -> str:
+        """A readable report of the decomposition."""
+        d = self.dims
+        c = self.classes
+        D = d["D"]
+        kind = "hybrid active/passive" if c.hybrid else (
+            "purely passive (power grasp)" if c.purely_passive else "purely active")
+        lines = [
+            f"Closure decomposition ({'planar' if D == 3 else 'spatial'}, D = {D}): {kind} closure",
+            f"  joints M = {d['M']}, contact rows Ld = {d['Ld']}, rank J = {d['rank_J']}, "
+            f"rank G_O = {d['rank_G_O']}",
+            f"  admissible motions a = {d['a']} = redundant finger motions {d['dim_ker_J']} "
+            f"+ object motions a~ = {d['a_tilde']}",
+            f"  SAFC (E~_P2^T, {d['a_tilde']} directions): object velocities the fingers can produce",
+        ]
+        lines += [f"      {_fmt(row)}" for row in self.E_P2_tilde]
+        lines.append(f"  SPFC (Xi, {d['p']} directions): wrenches the structure holds with no torque change")
+        lines += [f"      {_fmt(col)}" for col in self.Xi.T]
+        lines += [
+            f"  internal forces: b = {d['b']} (eq. (33), Im J^T ∩ ker G_OJ), "
+            f"b' = {d['b_ext']} (Im J^T ∩ ker E~_P2 G_OJ); all internal forces dim ker G_O = "
+            f"{d['dim_ker_G_O']}",
+            f"  orthogonality ||E~_P2 Xi|| = {self.orthogonality_residual:.3e}; "
+            f"rank [Xi, E~_P2^T] = {self.rank_Xi_E_P2} (D = {D})",
+            "  classes: " + ", ".join(f"{k}={v}" for k, v in c.to_dict().items()),
+        ]
+        unclear = [r for r in self.rank_decisions if not r.clear_cut]
+        lines.append(
+            "  rank decisions: all clear-cut" if not unclear
+            else "  rank decisions NOT clear-cut: " + ", ".join(r.name for r in unclear)
+        )
+        for text in self.failed_assumptions:
+            lines.append(f"  assumption fails: {text}")
+        return "\n".join(lines)
+
+
+def _fmt(vector: np.ndarray) -> str:
+    return "[" + ", ".join(f"{x: .4f}" for x in vector) + "]"
+
+
+def _check_inputs(J, G_O) -> tuple[np.ndarray, np.ndarray]:
+    J = np.array(J, dtype=float, ndmin=2)
+    G_O = np.array(G_O, dtype=float, ndmin=2)
+    if J.ndim != 2 or G_O.ndim != 2:
+        raise ShapeError(f"J and G_O must be matrices, got shapes {J.shape} and {G_O.shape}")
+    D, Ld = G_O.shape
+    if D not in (3, 6):
+        raise ShapeError(f"G_O must have D = 3 (planar) or 6 (spatial) rows, got {D}")
+    d = 2 if D == 3 else 3
+    if Ld == 0 or J.shape[0] == 0:
+        raise ShapeError("the contact set is empty: J and G_O need at least one contact")
+    if J.shape[0] != Ld:
+        raise ShapeError(f"J has {J.shape[0]} rows but G_O has {Ld} columns; they must be equal (Ld)")
+    if Ld % d:
+        raise ShapeError(f"Ld = {Ld} is not a multiple of d = {d} (D = {D})")
+    if J.shape[1] == 0:
+        raise ShapeError("J has no columns: the hand has no joints")
+    for name, A in (("J", J), ("G_O", G_O)):
+        if not np.all(np.isfinite(A)):
+            bad = np.argwhere(~np.isfinite(A))[0]
+            raise ShapeError(f"{name} has a non-finite entry at {tuple(int(i) for i in bad)}")
+    return J, G_O
+
+
+def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True) -> ClosureDecomposition:
+    """Canonical decomposition of a grasp from its matrices alone (planar or spatial).
+
+    Args:
+        J: (Ld, M) hand Jacobian, world-aligned contact-point velocities.
+        G_O: (D, Ld) grasp matrix about Sigma_O; D = 3 (planar) or 6 (spatial).
+        rtol: relative tolerance of every rank decision (see :mod:`hybrid_grasp.subspaces`).
+        warn: emit a :class:`~hybrid_grasp.exceptions.RankWarning` when a decision is not clear-cut.
+
+    Returns:
+        A frozen :class:`ClosureDecomposition`.
+    """
+    J, G_O = _check_inputs(J, G_O)
+    D, Ld = G_O.shape
+    M = J.shape[1]
+    norm_G = float(np.linalg.norm(G_O, 2))
+    J_sub = svd_subspaces(J, "J", rtol)
+    G_sub = svd_subspaces(G_O, "G_O", rtol)
+    V_J, N_JT = J_sub.corange, J_sub.left_null  # Im J^T (M, r), ker J^T (Ld, Ld - r)
+    J_T_pinv = (J_sub.range / J_sub.singular_values) @ V_J.T  # (J^T)^+ = U S^-1 V^T  (Ld, M)
+    G_OJ = G_O @ J_T_pinv
+
+    # Xi = range(G_O N_JT); its left null space is the SAFC (v_O with G_O^T v_O ⊥ ker J^T, i.e. in
+    # Im J); its null space gives the hyperstatic forces ker J^T ∩ ker G_O.
+    passive = svd_subspaces(G_O @ N_JT, "G_O (ker J^T)", rtol, norm_G)
+    Xi = passive.range
+    E_P2_tilde = passive.left_null.T  # (a~, D)
+    hyperstatic = canonical_signs(N_JT @ passive.null)
+    E_P1_tilde = E_P2_tilde @ G_OJ  # (a~, M): E~_P1^T = G_OJ^T E~_P2^T
+    E_P11 = J_sub.null.T  # (M - r, M)
+
+    # E_P: orthonormal rows spanning ker A_O, from the canonical blocks.
+    canonical = np.vstack([
+        np.hstack([E_P11, np.zeros((E_P11.shape[0], D))]),
+        np.hstack([E_P1_tilde, E_P2_tilde]),
+    ])
+    E_P = canonical_signs(np.linalg.qr(canonical.T)[0]).T if canonical.size else canonical
+
+    norm_GOJ = float(np.linalg.norm(G_OJ, 2)) if G_OJ.size else 0.0
+    K = E_P1_tilde  # = E~_P2 G_OJ
+    K_sub = svd_subspaces(K, "E~_P2 G_OJ", rtol, norm_GOJ)
+    Lambda, lam_decision = intersect_with_null(V_J, G_OJ, "G_OJ (Im J^T)", rtol, norm_GOJ)
+    Lambda_ext, ext_decision = intersect_with_null(V_J, K, "E~_P2 G_OJ (Im J^T)", rtol, norm_GOJ)
+
+    both = np.hstack([Xi, E_P2_tilde.T])
+    rank_both = int(np.linalg.matrix_rank(both, tol=1e-8)) if both.size else 0
+
+    decisions = (J_sub.decision, G_sub.decision, passive.decision, K_sub.decision,
+                 lam_decision, ext_decision)
+    failed = []
+    a_tilde = E_P2_tilde.shape[0]
+    if K_sub.rank < a_tilde:
+        failed.append(
+            f"E~_P2 G_OJ has rank {K_sub.rank} < a~ = {a_tilde} (eq. (39) assumes full row rank): "
+            "the SAFC contains object motions that no joint torque can drive"
+            + (" (the grasp is indeterminate, ker G_O^T != 0)" if G_sub.left_null.shape[1] else "")
+        )
+    if G_sub.left_null.shape[1]:
+        failed.append(
+            f"ker G_O^T has dimension {G_sub.left_null.shape[1]} != 0: Phi has "
+            f"{K_sub.null.shape[1]} columns instead of M - a~ = {M - a_tilde}"
+        )
+    if warn:
+        for r in decisions:
+            if not r.clear_cut:
+                warnings.warn(
+                    f"rank decision for {r.name} is not clear-cut: rank {r.rank}, smallest kept "
+                    f"{r.smallest_kept:.3e}, largest dropped {r.largest_dropped:.3e}, threshold "
+                    f"{r.threshold:.3e}",
+                    RankWarning,
+                    stacklevel=2,
+                )
+    return ClosureDecomposition(
+        J=_readonly(J),
+        G_O=_readonly(G_O),
+        J_T_pinv=_readonly(J_T_pinv),
+        G_OJ=_readonly(G_OJ),
+        E_P=_readonly(E_P),
+        E_P11=_readonly(E_P11),
+        E_P1_tilde=_readonly(E_P1_tilde),
+        E_P2_tilde=_readonly(E_P2_tilde),
+        Xi=_readonly(Xi),
+        ker_J_T=_readonly(N_JT),
+        ker_G_O=_readonly(G_sub.null),
+        ker_G_O_T=_readonly(G_sub.left_null),
+        hyperstatic_forces=_readonly(hyperstatic),
+        Lambda=_readonly(Lambda),
+        Lambda_ext=_readonly(Lambda_ext),
+        Phi=_readonly(K_sub.null),
+        rank_decisions=decisions,
+        rank_Xi_E_P2=rank_both,
+        rtol=rtol,
+        failed_assumptions=tuple(failed),
+    )

@@ -1,0 +1,282 @@
+"""The contact layer: point contacts on any link, the hand Jacobian J and the grasp matrix G_O.
+
+Implements eqs. (2)-(4) of the paper for contacts on arbitrary links (fingertips, middle phalanges,
+the palm), several per link allowed.
+
+Conventions:
+    * Contacts keep their declared order; each contributes d consecutive rows of J and columns of
+      G_O (d = 2 planar: x, y; d = 3 spatial: x, y, z), in world-aligned axes.
+    * f (Ld,) stacks the forces applied **by the fingers on the object** [N], world axes.
+    * J (Ld, M): velocities of the contact points fixed to the finger links, J q' [m/s], from
+      Pinocchio frame Jacobians in ``LOCAL_WORLD_ALIGNED`` (linear rows). Palm contacts have zero rows.
+    * G_O (D, Ld): w_O = G_O f is the wrench on the object about Sigma_O's origin (world axes), and
+      G_O^T v_O stacks the velocities of the object's material points at the contacts.
+    * A_O = [J, -G_O^T] (Ld, M + D): A_O (q', v_O) = 0 is the no-sliding constraint, eq. (3).
+    * tau_c = J^T f (M,) [N m] are the joint torques equivalent to f, eq. (6).
+    * Each contact's normal points from the finger into the object (inward); it is fixed to the
+      finger link. The tangents complete a right-handed orthonormal frame (spatial: n, t1, t2).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import ContactError, ShapeError
+from .hand import HandModel
+from .rigid_object import RigidObject
+
+DeclarationFrame = Literal["world", "link"]
+
+_UNIT_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A point contact, as the user declares it.
+
+    Attributes:
+        link: name of the hand link carrying the contact (any link, the palm included).
+        point: contact point [m], in world coordinates at the initial configuration
+            (``frame="world"``) or in the link's frame (``frame="link"``). 2-vectors in planar mode.
+        normal: unit inward normal (from the finger into the object), same frame as ``point``.
+        mu: Coulomb friction coefficient, > 0.
+        frame: ``"world"`` or ``"link"``.
+        name: a label for reports (default ``"C<index>"``).
+    """
+
+    link: str
+    point: Sequence[float]
+    normal: Sequence[float]
+    mu: float
+    frame: DeclarationFrame = "world"
+    name: str | None = None
+
+
+@dataclass(frozen=True)
+class ContactKinematics:
+    """The contact layer evaluated at one configuration (all arrays in world axes).
+
+    Attributes:
+        J: (Ld, M) hand Jacobian [m/rad or 1].
+        G_O: (D, Ld) grasp matrix about Sigma_O [1 and m].
+        points: (L, 3) contact points on the finger links [m].
+        object_points: (L, 3) the object's material points that were at the contacts initially [m].
+        normals: (L, 3) inward unit normals.
+        tangents: (L, d - 1, 3) unit tangents.
+    """
+
+    J: np.ndarray
+    G_O: np.ndarray
+    points: np.ndarray
+    object_points: np.ndarray
+    normals: np.ndarray
+    tangents: np.ndarray
+
+    @property
+    def A_O(self) -> np.ndarray:
+        """A_O = [J, -G_O^T] (Ld, M + D) of eq. (3)."""
+        return np.hstack([self.J, -self.G_O.T])
+
+    def separation(self) -> np.ndarray:
+        """(L,) distance between each finger point and its object point [m] (0 when the grasp holds)."""
+        return np.linalg.norm(self.points - self.object_points, axis=1)
+
+
+def tangent_basis(normal: np.ndarray, d: int) -> np.ndarray:
+    """Unit tangents (d - 1, 3) completing ``normal`` to a right-handed frame.
+
+    Planar: t = z x n. Spatial: t1 is the world axis least aligned with n, made orthogonal to n;
+    t2 = n x t1.
+    """
+    if d == 2:
+        return np.array([[-normal[1], normal[0], 0.0]])
+    axis = np.eye(3)[int(np.argmin(np.abs(normal)))]
+    t1 = axis - normal * (normal @ axis)
+    t1 /= np.linalg.norm(t1)
+    return np.array([t1, np.cross(normal, t1)])
+
+
+def grasp_matrix_block(r: np.ndarray, d: int) -> np.ndarray:
+    """G_Oij (D, d) of eq. (2) for a contact at r = p_C - p_O (world axes)."""
+    if d == 2:
+        return np.array([[1.0, 0.0], [0.0, 1.0], [-r[1], r[0]]])
+    return np.vstack([np.eye(3), pin.skew(r)])
+
+
+class Grasp:
+    """A hand, an object and point contacts declared at an initial configuration.
+
+    The grasp owns a copy of the hand's Pinocchio model with one operational frame per contact
+    (``contact_<i>``) at the contact point on its link. Contact points and normals are stored in
+    the link's frame, and the object's contact points in Sigma_O, so the contact layer can be
+    evaluated at any later configuration.
+
+    Args:
+        hand: the hand model (its mode fixes D and d).
+        obj: the object, at its initial pose.
+        contacts: the contact declarations, in the order of f.
+        q0: (nq,) the hand's initial configuration (at which world declarations are read).
+    """
+
+    def __init__(self, hand: HandModel, obj: RigidObject, contacts: Sequence[Contact], q0):
+        if len(contacts) == 0:
+            raise ContactError("a grasp needs at least one contact")
+        self.hand = hand
+        self.object = obj
+        self.q0 = hand.configuration(q0)
+        self.mode = hand.mode
+        self.model = hand.model.copy()
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, self.q0)
+        links, local_points, local_normals, object_points, mus, names, frame_ids = ([] for _ in range(7))
+        for i, contact in enumerate(contacts):
+            if not isinstance(contact, Contact):
+                raise ContactError(f"expected a Contact, got {type(contact).__name__}", index=i)
+            frame_id = hand.link_frame_id(contact.link)
+            link_pose = data.oMf[frame_id]
+            point, normal = self._check_declaration(contact, i)
+            if contact.frame == "world":
+                p_link = link_pose.actInv(point)
+                n_link = link_pose.rotation.T @ normal
+            else:
+                p_link, n_link = point, normal
+            p_world = link_pose.act(p_link)
+            parent = self.model.frames[frame_id]
+            placement = parent.placement * pin.SE3(np.eye(3), p_link)
+            frame_ids.append(
+                self.model.addFrame(
+                    pin.Frame(f"contact_{i}", parent.parentJoint, frame_id, placement,
+                              pin.FrameType.OP_FRAME)
+                )
+            )
+            links.append(contact.link)
+            local_points.append(p_link)
+            local_normals.append(n_link)
+            object_points.append(obj.pose.actInv(p_world))
+            mus.append(float(contact.mu))
+            names.append(contact.name or f"C{i}")
+        self.data = self.model.createData()
+        self.links = tuple(links)
+        self.names = tuple(names)
+        self.mu = np.array(mus)
+        self.frame_ids = tuple(frame_ids)
+        self.points_in_link = np.array(local_points)
+        self.normals_in_link = np.array(local_normals)
+        self.points_in_object = np.array(object_points)
+        self.contacts = tuple(contacts)
+        for array in (self.mu, self.points_in_link, self.normals_in_link, self.points_in_object):
+            array.setflags(write=False)
+
+    def _check_declaration(self, contact: Contact, i: int) -> tuple[np.ndarray, np.ndarray]:
+        if contact.frame not in ("world", "link"):
+            raise ContactError(f"frame must be 'world' or 'link', got {contact.frame!r}", index=i)
+        dims = (2, 3) if self.mode == "planar" else (3,)
+        arrays = []
+        for label, value in (("point", contact.point), ("normal", contact.normal)):
+            a = np.asarray(value, float).reshape(-1)
+            if a.size not in dims or not np.all(np.isfinite(a)):
+                want = "a finite 2- or 3-vector" if self.mode == "planar" else "a finite 3-vector"
+                raise ContactError(f"{label} must be {want}, got {list(np.ravel(value))}", index=i)
+            arrays.append(np.append(a, 0.0) if a.size == 2 else a)
+        point, normal = arrays
+        norm = float(np.linalg.norm(normal))
+        if norm == 0.0:
+            raise ContactError("normal must be non-zero", index=i)
+        if abs(norm - 1.0) > _UNIT_TOL:
+            raise ContactError(
+                f"normal must be a unit vector, got {normal.tolist()} (norm {norm:.9g})", index=i
+            )
+        if self.mode == "planar" and (point[2] != 0.0 or normal[2] != 0.0):
+            raise ContactError("planar contacts need z = 0 for point and normal", index=i)
+        mu = contact.mu
+        if not isinstance(mu, int | float) or not np.isfinite(mu) or mu <= 0.0:
+            raise ContactError(f"mu must be a finite number > 0, got {mu!r}", index=i)
+        return point, normal / norm
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def L(self) -> int:
+        """Number of contacts."""
+        return len(self.links)
+
+    @property
+    def d(self) -> int:
+        return self.hand.d
+
+    @property
+    def D(self) -> int:
+        return self.hand.D
+
+    @property
+    def M(self) -> int:
+        return self.hand.nv
+
+    @property
+    def Ld(self) -> int:
+        return self.L * self.d
+
+    # ------------------------------------------------------------------ evaluation
+    def kinematics(self, q, object_pose: pin.SE3 | None = None) -> ContactKinematics:
+        """Evaluate J, G_O and the contact frames at hand configuration q and object pose.
+
+        Args:
+            q: (nq,) hand configuration.
+            object_pose: world placement of Sigma_O; defaults to the initial pose.
+        """
+        q = self.hand.configuration(q)
+        pose = self.object.pose if object_pose is None else object_pose
+        model, data, d = self.model, self.data, self.d
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        L, M = self.L, self.M
+        J = np.empty((L * d, M))
+        G_O = np.empty((self.D, L * d))
+        points = np.empty((L, 3))
+        normals = np.empty((L, 3))
+        tangents = np.empty((L, d - 1, 3))
+        p_O = pose.translation
+        for i, frame_id in enumerate(self.frame_ids):
+            oMc = data.oMf[frame_id]
+            J[i * d : (i + 1) * d] = pin.getFrameJacobian(
+                model, data, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            )[:d]
+            points[i] = oMc.translation
+            normals[i] = oMc.rotation @ self.normals_in_link[i]
+            tangents[i] = tangent_basis(normals[i], d)
+            G_O[:, i * d : (i + 1) * d] = grasp_matrix_block(points[i] - p_O, d)
+        object_points = self.points_in_object @ pose.rotation.T + p_O
+        return ContactKinematics(J, G_O, points, object_points, normals, tangents)
+
+    def Jdot_qdot(self, q, v) -> np.ndarray:
+        """J' q' (Ld,): the contact points' classical accelerations at zero joint acceleration [m/s^2]."""
+        q = self.hand.configuration(q)
+        v = np.asarray(v, float)
+        pin.forwardKinematics(self.model, self.data, q, v, np.zeros(self.M))
+        d = self.d
+        out = np.empty(self.Ld)
+        for i, frame_id in enumerate(self.frame_ids):
+            out[i * d : (i + 1) * d] = pin.getFrameClassicalAcceleration(
+                self.model, self.data, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            ).linear[:d]
+        return out
+
+    def contact_table(self) -> list[dict]:
+        """The contacts as plain data: link, point and normal in world axes at q0, mu."""
+        kin = self.kinematics(self.q0)
+        d = self.d
+        return [
+            {
+                "name": self.names[i],
+                "link": self.links[i],
+                "point": kin.points[i, :d].tolist(),
+                "normal": kin.normals[i, :d].tolist(),
+                "mu": float(self.mu[i]),
+            }
+            for i in range(self.L)
+        ]
+

@@ -1,0 +1,127 @@
+"""The exceptions of hybrid_grasp: one root, specific subclasses that carry the offending data.
+
+Every error the library raises on bad input or on a failed computation is a
+:class:`HybridGraspError`, so ``except HybridGraspError`` catches all of them and nothing else.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+class HybridGraspError(Exception):
+    """Root of every error raised by hybrid_grasp."""
+
+
+class ModelError(HybridGraspError):
+    """A hand or object model is physically invalid (mass, inertia, joint axis, URDF content)."""
+
+    def __init__(self, message: str, *, element: str | None = None):
+        super().__init__(message)
+        self.element = element
+
+
+class LinkNotFound(HybridGraspError):
+    """A link name that the hand does not have; lists the links that exist."""
+
+    def __init__(self, name: str, links: Sequence[str]):
+        self.name = name
+        self.links = list(links)
+        super().__init__(f"link {name!r} is not in the hand; its links are: {', '.join(self.links)}")
+
+
+class RobotNotFound(HybridGraspError):
+    """An example-robot-data name that is not installed; lists the names that are."""
+
+    def __init__(self, name: str, available: Sequence[str]):
+        self.name = name
+        self.available = list(available)
+        super().__init__(
+            f"no robot description {name!r} in example-robot-data; known: {', '.join(self.available)}"
+        )
+
+
+class ContactError(HybridGraspError):
+    """A contact declaration is invalid (normal, friction coefficient, point, frame)."""
+
+    def __init__(self, message: str, *, index: int | None = None):
+        prefix = f"contact {index}: " if index is not None else ""
+        super().__init__(prefix + message)
+        self.index = index
+
+
+class ShapeError(HybridGraspError):
+    """An array has the wrong shape or holds non-finite values."""
+
+
+class DecompositionError(HybridGraspError):
+    """The closure decomposition cannot be formed (e.g. an assumption of the paper fails)."""
+
+
+class HyperstaticGraspError(HybridGraspError):
+    """Contact forces are not unique: ker J^T and ker G_O intersect (a hyperstatic grasp)."""
+
+    def __init__(self, dimension: int):
+        self.dimension = dimension
+        super().__init__(
+            f"the grasp is hyperstatic (dim(ker J^T ∩ ker G_O) = {dimension}): the contact forces "
+            "are not determined by the torques and the object wrench; pass least_norm=True to "
+            "choose the least-norm forces explicitly"
+        )
+
+
+class InfeasibleInternalForces(HybridGraspError):
+    """No internal force keeps every contact inside its (safety-scaled) friction cone.
+
+    Attributes:
+        contacts: indices of the contacts that cannot be kept inside their cones.
+        time: the instant of the desired trajectory [s], or ``None`` for a single solve.
+        margins: friction margins [N] of the best (maximum-margin) internal force, per contact.
+    """
+
+    def __init__(self, contacts: Sequence[int], time: float | None, margins: Sequence[float]):
+        self.contacts = list(contacts)
+        self.time = time
+        self.margins = list(margins)
+        when = f" at t = {time:.4f} s" if time is not None else ""
+        worst = ", ".join(f"contact {i}: {margins[i]:+.4g} N" for i in self.contacts)
+        super().__init__(
+            f"no internal force satisfies the friction constraints{when}; best achievable "
+            f"margins of the failing contacts: {worst}"
+        )
+
+
+class SolverError(HybridGraspError):
+    """The QP backend failed for a reason other than infeasibility."""
+
+
+class ScenarioError(HybridGraspError):
+    """A scenario file is invalid; the message names the key path and the bad value."""
+
+    def __init__(self, path: str, message: str):
+        self.path = path
+        super().__init__(f"{path}: {message}" if path else message)
+
+
+class SimulationError(HybridGraspError):
+    """The simulation cannot continue (non-finite or runaway state, singular constraint)."""
+
+    def __init__(self, message: str, *, step: int | None = None, time: float | None = None):
+        where = ""
+        if step is not None:
+            where = f"step {step}" + (f" (t = {time:.6f} s)" if time is not None else "") + ": "
+        super().__init__(where + message)
+        self.step = step
+        self.time = time
+
+
+class RankWarning(UserWarning):
+    """A rank decision was not clear-cut: a singular value lies close to the threshold."""
+
+
+class UnreachableMotionWarning(UserWarning):
+    """A desired object motion has a component outside the SAFC, which the hand cannot produce."""
+
+
+class FrictionFallbackWarning(UserWarning):
+    """The internal-force optimiser fell back to the maximum-margin solution (cones violated)."""

@@ -1,0 +1,235 @@
+"""The hand: a fixed-base URDF loaded into Pinocchio, in planar or spatial mode (eq. (12)).
+
+This is the one module that builds Pinocchio models from URDF files. After loading it checks the
+physics that Pinocchio accepts silently (mass, inertia, joint axes) and raises a
+:class:`~hybrid_grasp.exceptions.ModelError` naming the link or joint at fault.
+
+Modes:
+    ``"planar"``: motion in the world x-y plane; D = 3 (v_x, v_y, omega_z), d = 2 (f_x, f_y). Every
+        joint must move in that plane (revolute about z, prismatic in x-y).
+    ``"spatial"``: D = 6 (v_x, v_y, v_z, omega_x, omega_y, omega_z), d = 3.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+import yourdfpy
+
+from .descriptions import resolve_hand
+from .exceptions import LinkNotFound, ModelError, ShapeError
+
+Mode = Literal["planar", "spatial"]
+
+#: Default gravity [m/s^2] in world axes: in-plane for planar hands, -z for spatial ones.
+DEFAULT_GRAVITY = {"planar": (0.0, -9.81, 0.0), "spatial": (0.0, 0.0, -9.81)}
+
+_AXIS_TOL = 1e-6
+_PLANE_TOL = 1e-10
+
+
+def check_inertia(name: str, mass: float, inertia: np.ndarray, *, allow_massless: bool = False):
+    """Raise ModelError unless mass > 0 and the 3x3 rotational inertia [kg m^2] is physical.
+
+    Physical means symmetric, positive definite, and its principal moments satisfying the triangle
+    inequality (each at most the sum of the other two).
+    """
+    if not np.isfinite(mass) or not np.all(np.isfinite(inertia)):
+        raise ModelError(f"link {name!r}: mass or inertia is not finite", element=name)
+    if mass <= 0.0:
+        if allow_massless and mass == 0.0 and not np.any(inertia):
+            return
+        raise ModelError(f"link {name!r}: mass must be > 0 kg, got {mass}", element=name)
+    if not np.allclose(inertia, inertia.T, rtol=0.0, atol=1e-12 * max(1.0, np.abs(inertia).max())):
+        raise ModelError(f"link {name!r}: inertia is not symmetric:\n{inertia}", element=name)
+    moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+    if moments[0] <= 0.0:
+        raise ModelError(
+            f"link {name!r}: inertia is not positive definite (principal moments "
+            f"{np.array2string(moments, precision=4)} kg m^2)",
+            element=name,
+        )
+    slack = 1e-9 * moments[-1]
+    if moments[2] > moments[0] + moments[1] + slack:
+        raise ModelError(
+            f"link {name!r}: principal moments {np.array2string(moments, precision=4)} kg m^2 "
+            "violate the triangle inequality (I3 <= I1 + I2)",
+            element=name,
+        )
+
+
+def validate_urdf(path: Path) -> None:
+    """Check every link's inertial element and every joint's axis in a URDF file."""
+    try:
+        robot = yourdfpy.URDF.load(
+            str(path), build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False
+        )
+    except Exception as exc:  # yourdfpy raises plain exceptions for malformed files
+        raise ModelError(f"cannot read URDF {path}: {exc}") from exc
+    for link in robot.robot.links:
+        if link.inertial is None:
+            continue
+        mass = link.inertial.mass if link.inertial.mass is not None else 0.0
+        inertia = link.inertial.inertia if link.inertial.inertia is not None else np.zeros((3, 3))
+        check_inertia(link.name, float(mass), np.asarray(inertia, float), allow_massless=True)
+    for joint in robot.robot.joints:
+        if joint.type in ("fixed", "floating", "planar"):
+            continue
+        axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), float)
+        norm = float(np.linalg.norm(axis))
+        if norm == 0.0 or abs(norm - 1.0) > _AXIS_TOL:
+            raise ModelError(
+                f"joint {joint.name!r}: axis must be a unit vector, got {axis.tolist()} "
+                f"(norm {norm:.6g})",
+                element=joint.name,
+            )
+
+
+class HandModel:
+    """A fixed-base hand as a Pinocchio model, with its mode (planar or spatial) and gravity.
+
+    Attributes:
+        model: the Pinocchio model (do not modify; contact frames are added to copies).
+        mode: ``"planar"`` or ``"spatial"``.
+        gravity: (3,) gravity acceleration in world axes [m/s^2].
+        urdf_path: the file it was loaded from, if any.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        mode: Mode = "spatial",
+        *,
+        gravity: np.ndarray | None = None,
+        urdf_path: Path | None = None,
+    ):
+        if mode not in DEFAULT_GRAVITY:
+            raise ModelError(f"mode must be 'planar' or 'spatial', got {mode!r}")
+        self.model = model.copy()
+        self.mode: Mode = mode
+        self.urdf_path = urdf_path
+        g = np.asarray(DEFAULT_GRAVITY[mode] if gravity is None else gravity, float)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise ShapeError(f"gravity must be a finite 3-vector [m/s^2], got {g}")
+        if mode == "planar" and g[2] != 0.0:
+            raise ModelError(f"planar hands need gravity in the x-y plane, got {g.tolist()}")
+        self.gravity = g
+        self.model.gravity.linear = g
+        self.data = self.model.createData()
+        self._check_inertias()
+        if mode == "planar":
+            self._check_planar()
+
+    @classmethod
+    def from_urdf(
+        cls, source: str | Path, mode: Mode = "spatial", *, gravity: np.ndarray | None = None
+    ) -> HandModel:
+        """Load a fixed-base hand from a URDF path, a project hand name or an example-robot-data name.
+
+        Examples: ``HandModel.from_urdf("two_finger_planar", "planar")``,
+        ``HandModel.from_urdf("allegro_right_hand")``, ``HandModel.from_urdf("my_hand.urdf")``.
+        """
+        path = resolve_hand(source)
+        validate_urdf(path)
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:
+            raise ModelError(f"Pinocchio cannot build a model from {path}: {exc}") from exc
+        return cls(model, mode, gravity=gravity, urdf_path=path)
+
+    # ------------------------------------------------------------------ structure
+    @property
+    def D(self) -> int:
+        """Dimension of an object twist or wrench: 3 (planar) or 6 (spatial)."""
+        return 3 if self.mode == "planar" else 6
+
+    @property
+    def d(self) -> int:
+        """Dimension of a contact force: 2 (planar) or 3 (spatial)."""
+        return 2 if self.mode == "planar" else 3
+
+    @property
+    def nq(self) -> int:
+        """Size of the configuration vector q."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Number of joint velocities, the paper's M."""
+        return self.model.nv
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the moving joints, in the order of q."""
+        return list(self.model.names[1:])
+
+    @property
+    def link_names(self) -> list[str]:
+        """Names of the URDF links (Pinocchio BODY frames), including those merged by fixed joints."""
+        return [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
+
+    def link_frame_id(self, link: str) -> int:
+        """Pinocchio frame index of a link; raises LinkNotFound listing the links that exist."""
+        if link not in self.link_names:
+            raise LinkNotFound(link, self.link_names)
+        return self.model.getFrameId(link, pin.FrameType.BODY)
+
+    def is_base_link(self, link: str) -> bool:
+        """Whether a link is rigidly attached to the world (the palm): its contacts have zero J rows."""
+        return self.model.frames[self.link_frame_id(link)].parentJoint == 0
+
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration (nq,)."""
+        return pin.neutral(self.model)
+
+    def configuration(self, joint_values: np.ndarray) -> np.ndarray:
+        """Validate a configuration vector q (nq,) and return a float copy."""
+        q = np.asarray(joint_values, dtype=float).reshape(-1)
+        if q.shape != (self.nq,) or not np.all(np.isfinite(q)):
+            raise ShapeError(f"q must be a finite vector of {self.nq} joint values, got {q}")
+        return q
+
+    # ------------------------------------------------------------------ kinematics and dynamics
+    def link_pose(self, q: np.ndarray, link: str) -> pin.SE3:
+        """World placement of a link's frame at configuration q."""
+        pin.framesForwardKinematics(self.model, self.data, self.configuration(q))
+        return self.data.oMf[self.link_frame_id(link)].copy()
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M_q(q) of eq. (12): the joint-space inertia matrix (M, M), symmetric positive definite."""
+        M = pin.crba(self.model, self.data, self.configuration(q))
+        return np.triu(M) + np.triu(M, 1).T
+
+    def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """h_q(q, v) of eq. (12): Coriolis, centrifugal and gravity torques (M,) [N m or N]."""
+        v = np.asarray(v, float).reshape(-1)
+        if v.shape != (self.nv,):
+            raise ShapeError(f"v must have {self.nv} entries, got shape {v.shape}")
+        return pin.nonLinearEffects(self.model, self.data, self.configuration(q), v).copy()
+
+    # ------------------------------------------------------------------ checks
+    def _check_inertias(self) -> None:
+        for j in range(1, self.model.njoints):
+            inertia = self.model.inertias[j]
+            check_inertia(self.model.names[j] + " (child body)", inertia.mass, inertia.inertia)
+
+    def _check_planar(self) -> None:
+        """Every joint column of the world Jacobian must have zero v_z, omega_x, omega_y."""
+        data = self.model.createData()
+        rng = np.random.default_rng(0)
+        q_random = pin.integrate(self.model, self.neutral(), rng.normal(size=self.nv))
+        for q in (self.neutral(), q_random):
+            pin.computeJointJacobians(self.model, data, q)
+            out_of_plane = np.abs(data.J[[2, 3, 4], :]).max(axis=0)
+            for j in range(1, self.model.njoints):
+                columns = slice(self.model.idx_vs[j], self.model.idx_vs[j] + self.model.nvs[j])
+                if np.any(out_of_plane[columns] > _PLANE_TOL):
+                    name = self.model.names[j]
+                    raise ModelError(
+                        f"joint {name!r} moves out of the x-y plane; planar mode needs revolute "
+                        "joints about z and prismatic joints in the plane",
+                        element=name,
+                    )

@@ -1,0 +1,1 @@
+"""Hand models (URDF) shipped with hybrid_grasp."""
