@@ -57,6 +57,45 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    from .experiment import run_scenario
+
+    scenario = load_scenario(args.scenario)
+    print(f"running {scenario.name}: {scenario.description}", flush=True)
+    out = run_scenario(scenario, args.out, duration=args.duration, lambda_choice=args.lambda_choice,
+                       control_period=args.period, html=args.html,
+                       progress=False if args.no_progress else None)
+    s = out.summary
+    d = s["dims"]
+    lines = [
+        f"dims: M={d['M']} Ld={d['Ld']} D={d['D']} a={d['a']} a~={d['a_tilde']} p={d['p']} "
+        f"b={d['b']} b'={d['b_ext']} (Lambda = {s['lambda']}, {s['design_mode']} design)",
+        f"orthogonality residual {s['orthogonality_residual']:.2e}; decoupling residuals "
+        f"motion {s['decoupling_residual_motion']:.2e}, force {s['decoupling_residual_force']:.2e}",
+        f"max constraint violation {s['max_constraint_violation_m']:.2e} m; min friction margin "
+        f"{s['min_friction_margin_N']:+.4f} N (after 0.2 s: "
+        f"{_fmt_optional(s['min_friction_margin_after_0.2s_N'])} N); "
+        f"slip events: {len(s['slip_events'])}",
+    ]
+    if "max_phi_error_vs_analytic_deg" in s:
+        lines.append(
+            f"phi vs analytic error dynamics: max {s['max_phi_error_vs_analytic_deg']:.4f} deg, "
+            f"after 0.1 s {s['max_phi_error_vs_analytic_after_0.1s_deg']:.4f} deg; "
+            f"phi(end) = {s['phi_end_deg']:.4f} deg"
+        )
+    lines.append(f"internal-force errors below 1 % after "
+                 f"{', '.join(f'{x * 1e3:.0f}' for x in s['f_tilde_settling_1pct_s'])} ms")
+    lines.append(f"simulated {s['duration_s']:.3f} s in {s['wall_time_s']:.2f} s wall "
+                 f"(real-time factor {s['real_time_factor']:.2f})")
+    print("\n".join("  " + line for line in lines))
+    print(f"files in {out.out_dir}/: " + ", ".join(p.name for p in out.files.values()))
+    return 0
+
+
+def _fmt_optional(value) -> str:
+    return "n/a" if value is None else f"{value:+.4f}"
+
+
 def cmd_scenarios(args: argparse.Namespace) -> int:
     for name, path in builtin_scenarios().items():
         scenario = load_scenario(path)
@@ -76,6 +115,17 @@ def build_parser() -> argparse.ArgumentParser:
                          help=f"built-in name or TOML path (default {DEFAULT_SCENARIO})")
     analyze.add_argument("--json", action="store_true", help="print one JSON object")
     analyze.set_defaults(func=cmd_analyze)
+    run = sub.add_parser("run", help="simulate a scenario under the hybrid closure controller")
+    run.add_argument("scenario", nargs="?", default=None,
+                     help=f"built-in name or TOML path (default {DEFAULT_SCENARIO})")
+    run.add_argument("--out", default=None, help="output folder (default runs/<date>-<name>)")
+    run.add_argument("--duration", type=float, default=None, help="override simulation.duration [s]")
+    run.add_argument("--lambda", dest="lambda_choice", choices=("ext", "paper"), default=None,
+                     help="override controller.lambda")
+    run.add_argument("--period", type=float, default=None, help="override controller.period [s]")
+    run.add_argument("--html", action="store_true", help="also write the meshcat scene.html")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.set_defaults(func=cmd_run)
     scenarios = sub.add_parser("scenarios", help="list the built-in scenarios")
     scenarios.set_defaults(func=cmd_scenarios)
     return parser

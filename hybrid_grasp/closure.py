@@ -22,6 +22,7 @@ Bases are not unique; compare them through projectors (:func:`hybrid_grasp.subsp
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass, field
 
@@ -132,6 +133,22 @@ class ClosureDecomposition:
     def E_P2_G_OJ(self) -> np.ndarray:
         """E~_P2 G_OJ (a~, M): maps contact-equivalent torques to SAFC wrench components (eq. (30))."""
         return self.E_P2_tilde @ self.G_OJ
+
+    @functools.cached_property
+    def motion_torque_map(self) -> np.ndarray:
+        """(E~_P2 G_OJ)^+ E~_P2 (M, D): maps a wrench to the torques that produce its SAFC part.
+
+        Independent of the choice of basis E~_P2 (an orthogonal change of basis cancels).
+        """
+        K = self.E_P1_tilde
+        if K.shape[0] == 0:
+            return np.zeros((self.J.shape[1], self.G_O.shape[0]))
+        return np.linalg.pinv(K, rcond=self.rtol) @ self.E_P2_tilde
+
+    @functools.cached_property
+    def balance_pinv(self) -> np.ndarray:
+        """Pseudo-inverse (Ld, M + D) of [J^T; G_O]: f = balance_pinv (tau_c, w_O) when consistent."""
+        return np.linalg.pinv(np.vstack([self.J.T, self.G_O]), rcond=self.rtol)
 
     @property
     def orthogonality_residual(self) -> float:
@@ -244,7 +261,8 @@ def _check_inputs(J, G_O) -> tuple[np.ndarray, np.ndarray]:
     return J, G_O
 
 
-def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True) -> ClosureDecomposition:
+def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
+              canonical: bool = True) -> ClosureDecomposition:
     """Canonical decomposition of a grasp from its matrices alone (planar or spatial).
 
     Args:
@@ -252,6 +270,8 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True) -> Closu
         G_O: (D, Ld) grasp matrix about Sigma_O; D = 3 (planar) or 6 (spatial).
         rtol: relative tolerance of every rank decision (see :mod:`hybrid_grasp.subspaces`).
         warn: emit a :class:`~hybrid_grasp.exceptions.RankWarning` when a decision is not clear-cut.
+        canonical: make every basis's signs deterministic (:func:`~hybrid_grasp.subspaces.canonical_signs`);
+            a controller that aligns bases to the previous step's skips it.
 
     Returns:
         A frozen :class:`ClosureDecomposition`.
@@ -259,9 +279,9 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True) -> Closu
     J, G_O = _check_inputs(J, G_O)
     D, Ld = G_O.shape
     M = J.shape[1]
-    norm_G = float(np.linalg.norm(G_O, 2))
     J_sub = svd_subspaces(J, "J", rtol)
     G_sub = svd_subspaces(G_O, "G_O", rtol)
+    norm_G = float(G_sub.singular_values[0]) if G_sub.rank else 0.0
     V_J, N_JT = J_sub.corange, J_sub.left_null  # Im J^T (M, r), ker J^T (Ld, Ld - r)
     J_T_pinv = (J_sub.range / J_sub.singular_values) @ V_J.T  # (J^T)^+ = U S^-1 V^T  (Ld, M)
     G_OJ = G_O @ J_T_pinv
@@ -271,18 +291,18 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True) -> Closu
     passive = svd_subspaces(G_O @ N_JT, "G_O (ker J^T)", rtol, norm_G)
     Xi = passive.range
     E_P2_tilde = passive.left_null.T  # (a~, D)
-    hyperstatic = canonical_signs(N_JT @ passive.null)
+    hyperstatic = N_JT @ passive.null
     E_P1_tilde = E_P2_tilde @ G_OJ  # (a~, M): E~_P1^T = G_OJ^T E~_P2^T
     E_P11 = J_sub.null.T  # (M - r, M)
 
     # E_P: orthonormal rows spanning ker A_O, from the canonical blocks.
-    canonical = np.vstack([
+    blocks = np.vstack([
         np.hstack([E_P11, np.zeros((E_P11.shape[0], D))]),
         np.hstack([E_P1_tilde, E_P2_tilde]),
     ])
-    E_P = canonical_signs(np.linalg.qr(canonical.T)[0]).T if canonical.size else canonical
+    E_P = np.linalg.qr(blocks.T)[0].T if blocks.size else blocks
 
-    norm_GOJ = float(np.linalg.norm(G_OJ, 2)) if G_OJ.size else 0.0
+    norm_GOJ = float(np.sqrt(np.sum(G_OJ * G_OJ)))  # Frobenius norm: the scale of G_OJ's ranks
     K = E_P1_tilde  # = E~_P2 G_OJ
     K_sub = svd_subspaces(K, "E~_P2 G_OJ", rtol, norm_GOJ)
     Lambda, lam_decision = intersect_with_null(V_J, G_OJ, "G_OJ (Im J^T)", rtol, norm_GOJ)
@@ -316,6 +336,11 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True) -> Closu
                     RankWarning,
                     stacklevel=2,
                 )
+    sign = canonical_signs if canonical else (lambda basis: basis)
+    E_P2_tilde = sign(E_P2_tilde.T).T
+    E_P1_tilde = E_P2_tilde @ G_OJ
+    E_P = sign(E_P.T).T
+    E_P11 = sign(E_P11.T).T
     return ClosureDecomposition(
         J=_readonly(J),
         G_O=_readonly(G_O),
@@ -325,14 +350,14 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True) -> Closu
         E_P11=_readonly(E_P11),
         E_P1_tilde=_readonly(E_P1_tilde),
         E_P2_tilde=_readonly(E_P2_tilde),
-        Xi=_readonly(Xi),
-        ker_J_T=_readonly(N_JT),
-        ker_G_O=_readonly(G_sub.null),
-        ker_G_O_T=_readonly(G_sub.left_null),
-        hyperstatic_forces=_readonly(hyperstatic),
-        Lambda=_readonly(Lambda),
-        Lambda_ext=_readonly(Lambda_ext),
-        Phi=_readonly(K_sub.null),
+        Xi=_readonly(sign(Xi)),
+        ker_J_T=_readonly(sign(N_JT)),
+        ker_G_O=_readonly(sign(G_sub.null)),
+        ker_G_O_T=_readonly(sign(G_sub.left_null)),
+        hyperstatic_forces=_readonly(sign(hyperstatic)),
+        Lambda=_readonly(sign(Lambda)),
+        Lambda_ext=_readonly(sign(Lambda_ext)),
+        Phi=_readonly(sign(K_sub.null)),
         rank_decisions=decisions,
         rank_Xi_E_P2=rank_both,
         rtol=rtol,

@@ -21,7 +21,12 @@ zeta~ and f~ are continuous. The integral of (46) is kept as a joint-torque vect
 so that it survives the slow rotation of Lambda along the motion.
 
 The measured internal force is f~ = Lambda^T J^T f (Lambda orthonormal, so Lambda^+ = Lambda^T),
-from the contact forces f the force sensors (the simulator) report at the sampling instant.
+from the contact forces f the force sensors (the simulator) report at the sampling instant t_k. That
+reading is the response to the torque held over [t_k-1, t_k], so the sampled integral of (46)
+accumulates (f~_d(t_k-1) - f~(t_k)) T: the error of the period that just ended. With the plant
+decoupled (f~ = u_I) this error obeys e_k+1 = (1 - K_I T) e_k, the discrete form of (48), whatever
+f~_d does; comparing the reading with the *new* f~_d(t_k) instead would add a one-period lag error
+proportional to the rate of f~_d.
 """
 
 from __future__ import annotations
@@ -71,7 +76,6 @@ class GraspState:
         E_P2: (a~, D) aligned SAFC basis (rows); E_P1 = E_P2 G_OJ (a~, M).
         E_P11: (a - a~, M) aligned basis of ker J (rows).
         Lambda: (M, b) aligned internal-force basis.
-        K_pinv: (M, a~) (E~_P2 G_OJ)^+.
     """
 
     kin: ContactKinematics
@@ -81,18 +85,17 @@ class GraspState:
     E_P1: np.ndarray
     E_P11: np.ndarray
     Lambda: np.ndarray
-    K_pinv: np.ndarray
 
     @property
     def M_W(self) -> np.ndarray:
-        """M_W (M, a~) of eq. (36)."""
-        E2, dyn = self.E_P2, self.dyn
-        return dyn.M_q @ self.E_P1.T + self.K_pinv @ (E2 @ dyn.M_Or @ E2.T)
+        """M_W (M, a~) of eq. (36): M_q E~_P1^T + (E~_P2 G_OJ)^+ E~_P2 M_Or E~_P2^T."""
+        dyn = self.dyn
+        return dyn.M_q @ self.E_P1.T + self.dec.motion_torque_map @ (dyn.M_Or @ self.E_P2.T)
 
     @property
     def Q(self) -> np.ndarray:
-        """Q (M,) of eq. (36)."""
-        return self.dyn.h_tilde_q + self.K_pinv @ (self.E_P2 @ self.dyn.h_tilde_Or)
+        """Q (M,) of eq. (36): h~_q + (E~_P2 G_OJ)^+ E~_P2 h~_Or."""
+        return self.dyn.h_tilde_q + self.dec.motion_torque_map @ self.dyn.h_tilde_Or
 
     def required_wrench(self, u_p: np.ndarray) -> np.ndarray:
         """w_O = M_Or E~_P2^T u_p + h~_Or (D,): the finger wrench when zeta~'' = u_p [N, N m]."""
@@ -103,7 +106,7 @@ def evaluate_state(grasp: Grasp, q, v, object_pose: pin.SE3, v_O, *, lambda_choi
                    previous: GraspState | None = None, rtol: float = DEFAULT_RTOL) -> GraspState:
     """Contact layer, decomposition, dynamics and bases (aligned to ``previous``) at one state."""
     kin = grasp.kinematics(q, object_pose)
-    dec = decompose(kin.J, kin.G_O, rtol=rtol, warn=previous is None)
+    dec = decompose(kin.J, kin.G_O, rtol=rtol, warn=previous is None, canonical=previous is None)
     E2 = dec.E_P2_tilde
     Lambda = dec.lambda_basis(lambda_choice)
     E11 = dec.E_P11
@@ -116,10 +119,8 @@ def evaluate_state(grasp: Grasp, q, v, object_pose: pin.SE3, v_O, *, lambda_choi
         E2 = align_basis(E2.T, previous.E_P2.T).T
         Lambda = align_basis(Lambda, previous.Lambda)
         E11 = align_basis(E11.T, previous.E_P11.T).T
-    K = E2 @ dec.G_OJ
     dyn = grasp_dynamics(grasp, kin, dec, q, v, object_pose, v_O)
-    K_pinv = np.linalg.pinv(K, rcond=rtol) if K.size else np.zeros((K.shape[1], 0))
-    return GraspState(kin, dec, dyn, E2, K, E11, Lambda, K_pinv)
+    return GraspState(kin, dec, dyn, E2, E2 @ dec.G_OJ, E11, Lambda)
 
 
 @dataclass(frozen=True)
@@ -249,6 +250,7 @@ class HybridClosureController:
         self.last: ControlStep | None = None
         self._previous: GraspState | None = None
         self._integral_torque = np.zeros(grasp.M)
+        self._held_internal_torque: np.ndarray | None = None
         self._warned_unreachable = False
         self.K_P = self.K_V = self.K_I = None
 
@@ -256,6 +258,7 @@ class HybridClosureController:
         """Clear the integral and the basis history; size the gains; run the offline design."""
         self._previous = None
         self._integral_torque = np.zeros(self.grasp.M)
+        self._held_internal_torque = None
         self._warned_unreachable = False
         self.last = None
         kin = self.grasp.kinematics(self.grasp.q0)
@@ -304,8 +307,13 @@ class HybridClosureController:
         else:
             f_tilde_d = Lam.T @ self.offline.internal_torque(t)
         f_tilde = Lam.T @ (s.kin.J.T @ np.asarray(f_measured, float))
-        integral = Lam.T @ self._integral_torque + (f_tilde_d - f_tilde) * self.period
+        # The reading at t_k is the response to the command of the period that just ended, so the
+        # integral accumulates that period's error, f~_d(t_k-1) - f~(t_k) (at t_0: the error of the
+        # forces before any command). Both are kept as joint-torque vectors (basis-free).
+        held_d = f_tilde_d if self._held_internal_torque is None else Lam.T @ self._held_internal_torque
+        integral = Lam.T @ self._integral_torque + (held_d - f_tilde) * self.period
         self._integral_torque = Lam @ integral
+        self._held_internal_torque = Lam @ f_tilde_d
         u_I = f_tilde_d + self.K_I @ integral
         tau = tau_motion + Lam @ u_I
         tau_c = motion_torque(s.dec, w_O) + Lam @ u_I
@@ -324,8 +332,10 @@ class HybridClosureController:
         return {
             "zeta": last.zeta,
             "zeta_d": last.zeta_d,
+            "zeta_dot": last.zeta_dot,
+            "zeta_dot_d": last.zeta_dot_d,
             "u_p": last.u_p,
-            "f_tilde": last.f_tilde,
+            "f_tilde_measured": last.f_tilde,
             "f_tilde_d": last.f_tilde_d,
             "u_I": last.u_I,
         }

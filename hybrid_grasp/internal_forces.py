@@ -131,14 +131,8 @@ def cone_constraints(kin: ContactKinematics, mu: np.ndarray, *, safety: float = 
 
 # ---------------------------------------------------------------------- force map
 def motion_torque(dec: ClosureDecomposition, w_O: np.ndarray) -> np.ndarray:
-    """(E~_P2 G_OJ)^+ E~_P2 w_O (M,): the part of tau_c that produces the SAFC wrench [N m].
-
-    Independent of the choice of basis E~_P2 (an orthogonal change of basis cancels).
-    """
-    K = dec.E_P2_G_OJ
-    if K.shape[0] == 0:
-        return np.zeros(dec.J.shape[1])
-    return np.linalg.pinv(K, rcond=dec.rtol) @ (dec.E_P2_tilde @ w_O)
+    """(E~_P2 G_OJ)^+ E~_P2 w_O (M,): the part of tau_c that produces the SAFC wrench [N m]."""
+    return dec.motion_torque_map @ w_O
 
 
 def controlled_torque(dec: ClosureDecomposition, Lambda: np.ndarray, w_O: np.ndarray,
@@ -152,8 +146,7 @@ def _balance_solver(dec: ClosureDecomposition, least_norm: bool) -> np.ndarray:
     hyper = dec.hyperstatic_forces.shape[1]
     if hyper and not least_norm:
         raise HyperstaticGraspError(hyper)
-    B = np.vstack([dec.J.T, dec.G_O])
-    return np.linalg.pinv(B, rcond=dec.rtol)
+    return dec.balance_pinv
 
 
 def contact_forces(dec: ClosureDecomposition, tau_c: np.ndarray, w_O: np.ndarray, *,

@@ -20,7 +20,9 @@ import numpy as np
 from .contacts import Contact, Grasp
 from .exceptions import ContactError, HybridGraspError, ScenarioError
 from .hand import HandModel
+from .internal_forces import InternalForceOptimizer
 from .rigid_object import RigidObject
+from .trajectory import MotionSettings
 
 DEFAULT_SCENARIO = "paper-sec8"
 
@@ -124,38 +126,8 @@ class ControllerSettings:
     lambda_choice: str = "ext"
     posture_stiffness: float = 0.0
     posture_damping: float = 0.0
-
-
-@dataclass(frozen=True)
-class InternalForceSettings:
-    """Options of the internal-force optimiser (Sec. VII, eq. (51))."""
-
-    mode: str = "online"
-    criterion: str = "force"
-    safety: float = 0.8
-    min_normal_force: float = 0.5
-    max_normal_force: float = 50.0
-    facets: int = 8
-    fallback: bool = False
+    design_mode: str = "online"
     external_wrench: tuple[float, ...] | None = None
-
-
-@dataclass(frozen=True)
-class MotionSettings:
-    """Desired motion of Sigma_O: a quintic displacement about and along world axes through Sigma_O.
-
-    The desired pose at time t is the initial pose of Sigma_O rotated by angle(t) about ``axis``
-    (through Sigma_O's origin) then translated by translation(t); both go from their ``start`` to
-    their ``end`` values with the quintic time law 10 s^3 - 15 s^4 + 6 s^5, s = t / duration, and
-    hold the end value afterwards.
-    """
-
-    duration: float = 1.0
-    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    start_angle_deg: float = 0.0
-    end_angle_deg: float = 0.0
-    start_translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    end_translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -180,7 +152,7 @@ class Scenario:
     contacts: tuple[Contact, ...]
     q0: np.ndarray
     controller: ControllerSettings = field(default_factory=ControllerSettings)
-    internal_forces: InternalForceSettings = field(default_factory=InternalForceSettings)
+    internal_forces: InternalForceOptimizer = field(default_factory=InternalForceOptimizer)
     motion: MotionSettings = field(default_factory=MotionSettings)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     source: str = ""
@@ -240,6 +212,9 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     urdf = hand_t.string("urdf")
     mode = hand_t.string("mode", "spatial", ("planar", "spatial"))
     gravity = hand_t.vector("gravity", (3,), None) if hand_t.has("gravity") else None
+    if gravity is not None and mode == "planar" and gravity[2] != 0.0:
+        raise ScenarioError(hand_t.key("gravity"),
+                            f"a planar hand needs gravity in the x-y plane, got {gravity.tolist()}")
     try:
         hand = HandModel.from_urdf(urdf, mode, gravity=gravity)
     except HybridGraspError as exc:
@@ -253,7 +228,17 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     inertia = None
     size = None
     if obj_t.has("inertia"):
-        inertia = np.array(obj_t.raw("inertia"), float)
+        value = obj_t.raw("inertia")
+        ok = isinstance(value, list) and len(value) == 3 and all(
+            isinstance(row, list) and len(row) == 3 and all(
+                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+                for x in row)
+            for row in value
+        )
+        if not ok:
+            raise ScenarioError(obj_t.key("inertia"),
+                                f"must be a 3x3 matrix [kg m^2], got {value!r}")
+        inertia = np.array(value, float)
     if obj_t.has("size"):
         size = obj_t.vector("size", dim)
         if np.any(size <= 0):
@@ -300,6 +285,8 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         contacts.append(Contact(link, point.tolist(), normal.tolist(), mu, frame, label))
 
     ctrl_t = top.table("controller")
+    if_t = top.table("internal_forces")
+    external = if_t.vector("external_wrench", (hand.D,)) if if_t.has("external_wrench") else None
     controller = ControllerSettings(
         K_P=_gain(ctrl_t, "K_P", 1e4, "(a~ x a~)"),
         K_V=_gain(ctrl_t, "K_V", 100.0, "(a~ x a~)"),
@@ -308,23 +295,29 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         lambda_choice=ctrl_t.string("lambda", "ext", ("ext", "paper")),
         posture_stiffness=ctrl_t.number("posture_stiffness", 0.0, nonnegative=True),
         posture_damping=ctrl_t.number("posture_damping", 0.0, nonnegative=True),
-    )
-    ctrl_t.done()
-
-    if_t = top.table("internal_forces")
-    external = if_t.vector("external_wrench", (hand.D,)) if if_t.has("external_wrench") else None
-    forces = InternalForceSettings(
-        mode=if_t.string("mode", "online", ("online", "offline")),
-        criterion=if_t.string("criterion", "force", ("force", "torque", "margin")),
-        safety=if_t.number("safety", 0.8, positive=True),
-        min_normal_force=if_t.number("min_normal_force", 0.5, nonnegative=True),
-        max_normal_force=if_t.number("max_normal_force", 50.0, positive=True),
-        facets=int(if_t.number("facets", 8, positive=True)),
-        fallback=if_t.boolean("fallback", False),
+        design_mode=if_t.string("mode", "online", ("online", "offline")),
         external_wrench=None if external is None else tuple(external.tolist()),
     )
-    if forces.safety > 1.0:
-        raise ScenarioError(if_t.key("safety"), f"must be in (0, 1], got {forces.safety}")
+    ctrl_t.done()
+    safety = if_t.number("safety", 0.8, positive=True)
+    if safety > 1.0:
+        raise ScenarioError(if_t.key("safety"), f"must be in (0, 1], got {safety}")
+    facets = if_t.number("facets", 8, positive=True)
+    if facets != int(facets) or facets < 3:
+        raise ScenarioError(if_t.key("facets"), f"must be an integer >= 3, got {facets}")
+    min_normal = if_t.number("min_normal_force", 0.5, nonnegative=True)
+    max_normal = if_t.number("max_normal_force", 50.0, positive=True)
+    if max_normal <= min_normal:
+        raise ScenarioError(if_t.key("max_normal_force"),
+                            f"must exceed min_normal_force = {min_normal}, got {max_normal}")
+    forces = InternalForceOptimizer(
+        criterion=if_t.string("criterion", "force", ("force", "torque", "margin")),
+        safety=safety,
+        min_normal_force=min_normal,
+        max_normal_force=max_normal,
+        facets=int(facets),
+        fallback=if_t.boolean("fallback", False),
+    )
     if_t.done()
 
     mo_t = top.table("motion")

@@ -7,9 +7,10 @@ norm of the matrix the subspace belongs to (not of the product being decomposed,
 identically zero product has rank 0). Each decision is kept as a :class:`RankDecision` so that a
 user can see how clear-cut it was.
 
-Bases are returned as matrices whose *columns* are orthonormal, with a deterministic sign (the
-entry of largest magnitude of each column is positive). Bases are still not unique when a space has
-dimension > 1: compare them through :func:`projector`.
+Bases are returned as matrices whose *columns* are orthonormal, in the order the SVD gives them;
+:func:`canonical_signs` makes their signs deterministic (the entry of largest magnitude of each column
+positive). Bases are still not unique when a space has dimension > 1: compare them through
+:func:`projector`.
 """
 
 from __future__ import annotations
@@ -68,10 +69,9 @@ def canonical_signs(basis: np.ndarray) -> np.ndarray:
     """Flip each column so that its entry of largest magnitude is positive. Shape unchanged."""
     if basis.shape[1] == 0:
         return basis
-    idx = np.argmax(np.abs(basis), axis=0)
-    signs = np.sign(basis[idx, np.arange(basis.shape[1])])
-    signs[signs == 0] = 1.0
-    return basis * signs
+    columns = np.arange(basis.shape[1])
+    pivots = basis[np.abs(basis).argmax(axis=0), columns]
+    return basis * np.where(pivots < 0.0, -1.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,8 @@ class SVDSubspaces:
 
     Attributes:
         range: (m, r) orthonormal basis of Im A.
-        corange: (n, r) orthonormal basis of Im A^T.
+        corange: (n, r) orthonormal basis of Im A^T, paired with ``range``:
+            A = range diag(singular_values) corange^T (its signs follow those of ``range``).
         null: (n, n - r) orthonormal basis of ker A.
         left_null: (m, m - r) orthonormal basis of ker A^T.
         singular_values: (r,) the kept singular values, descending.
@@ -130,9 +131,13 @@ def svd_subspaces(A: np.ndarray, name: str, rtol: float, scale: float | None = N
         smallest_kept=float(s[r - 1]) if r > 0 else np.nan,
         largest_dropped=float(s[r]) if r < s.size else 0.0,
     )
+    range_basis = canonical_signs(U[:, :r])
+    # corange stays paired with range (A = range diag(s) corange^T, so that pinv() is right): its
+    # columns take the flips of their range column, not signs of their own.
+    flips = np.sign(np.einsum("ij,ij->j", range_basis, U[:, :r]))
     return SVDSubspaces(
-        range=canonical_signs(U[:, :r]),
-        corange=canonical_signs(Vt[:r].T) if r else np.zeros((n, 0)),
+        range=range_basis,
+        corange=Vt[:r].T * flips,
         null=canonical_signs(Vt[r:].T),
         left_null=canonical_signs(U[:, r:]),
         singular_values=s[:r],
@@ -157,7 +162,7 @@ def intersect_with_null(
         (n, j) orthonormal basis of {x in S : B x = 0}, and the rank decision on ``B @ basis``.
     """
     sub = svd_subspaces(B @ basis, name, rtol, scale)
-    return canonical_signs(basis @ sub.null), sub.decision
+    return basis @ sub.null, sub.decision
 
 
 def subspace_intersection_dim(U: np.ndarray, V: np.ndarray, tol: float = 1e-8) -> int:

@@ -14,7 +14,6 @@ import pinocchio as pin
 from .contacts import Grasp
 from .exceptions import HybridGraspError
 from .hand import Mode
-from .scenario import MotionSettings
 
 
 def quintic(s: float) -> tuple[float, float, float]:
@@ -28,6 +27,24 @@ def quintic(s: float) -> tuple[float, float, float]:
         30.0 * s * s * (1.0 - s) ** 2,
         60.0 * s * (1.0 - s) * (1.0 - 2.0 * s),
     )
+
+
+@dataclass(frozen=True)
+class MotionSettings:
+    """Desired motion of Sigma_O: a quintic displacement about and along world axes through Sigma_O.
+
+    The desired pose at time t is the initial pose of Sigma_O rotated by angle(t) about ``axis``
+    (through Sigma_O's origin) then translated by translation(t); both go from their ``start`` to
+    their ``end`` values with the quintic time law 10 s^3 - 15 s^4 + 6 s^5, s = t / duration, and
+    hold the end value afterwards.
+    """
+
+    duration: float = 1.0
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    start_angle_deg: float = 0.0
+    end_angle_deg: float = 0.0
+    start_translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    end_translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,333 @@
+"""The main job: run a scenario's controlled simulation and write what a reader needs to check it.
+
+``run_scenario`` ties the layers together: scenario -> grasp -> closure analysis -> controller (law
+(36), online or offline internal-force design) -> simulator (holonomic contacts) -> files:
+
+* ``trajectory.csv``: one row per control period (see :func:`trajectory_columns`);
+* ``summary.json``: dimensions, residuals and the acceptance figures (see :func:`summarise`);
+* ``figure3.png``: panels like the paper's Fig. 3; ``friction.png``: friction margins, constraint
+  violation and energy; ``result.npz``: the whole recorded run; optionally ``scene.html``.
+
+The decoupling (43)-(44) is checked at every control instant by :class:`DecouplingMonitor`: the
+controller's torque is applied to the exact constrained dynamics at the sampling instant, and the
+resulting zeta~'' and f~ are compared with the commanded u_p and u_I.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .closure import decompose
+from .controller import HybridClosureController
+from .plots import figure3, hand_skeleton, object_outline
+from .results import SLIP, SimulationResult, atomic_write
+from .scenario import Scenario
+from .simulator import SimState, Simulator
+from .trajectory import DesiredMotion
+
+
+class DecouplingMonitor:
+    """Wraps the controller; at each sampling instant measures the closed loop's true response.
+
+    After the controller computes tau at state x_k, the simulator's constrained dynamics at x_k under
+    tau give v_O' and f; the monitor reports zeta~'' = E~_P2 v_O' and f~ = Lambda^T J^T f (the
+    internal force acting from t_k on, consistent with the contact forces recorded in the same row)
+    next to the commanded u_p and u_I (eqs. (43)-(44)), and the orthogonality residual of eq. (27).
+    The sensor reading the controller used, taken before the new torque, is ``f_tilde_measured``.
+    """
+
+    def __init__(self, controller: HybridClosureController, simulator: Simulator):
+        self.controller = controller
+        self.simulator = simulator
+        self.period = controller.period
+        self._extra: dict[str, np.ndarray] = {}
+
+    def reset(self, state: SimState) -> None:
+        self.controller.reset(state)
+        self._extra = {}
+
+    def __call__(self, t: float, state: SimState, f_measured: np.ndarray) -> np.ndarray:
+        tau = self.controller(t, state, f_measured)
+        step = self.controller.last
+        a, f = self.simulator.accelerations_and_forces(state, tau)
+        v_dot = self.simulator.object_acceleration(state, a)
+        s = step.state
+        self._extra = {
+            "zeta_ddot": s.E_P2 @ v_dot,
+            "f_tilde": s.Lambda.T @ (s.kin.J.T @ f),
+            "force_prediction_error": np.array([np.max(np.abs(f - step.f_predicted))]),
+            "orthogonality_residual": np.array([s.dec.orthogonality_residual]),
+        }
+        return tau
+
+    def report(self) -> dict[str, np.ndarray]:
+        return {**self.controller.report(), **self._extra}
+
+
+@dataclass(frozen=True)
+class RunOutput:
+    """What :func:`run_scenario` produced: the summary (as in summary.json), the result, the files."""
+
+    summary: dict
+    result: SimulationResult
+    out_dir: Path
+    files: dict[str, Path]
+
+
+def build_controller(scenario: Scenario, grasp, *, lambda_choice: str | None = None,
+                     period: float | None = None) -> HybridClosureController:
+    """The scenario's controller (its settings, optionally overridden)."""
+    c = scenario.controller
+    motion = DesiredMotion(grasp.object.pose, scenario.motion, grasp.mode)
+    return HybridClosureController(
+        grasp, motion, K_P=c.K_P, K_V=c.K_V, K_I=c.K_I,
+        period=c.period if period is None else period,
+        lambda_choice=c.lambda_choice if lambda_choice is None else lambda_choice,
+        optimizer=scenario.internal_forces, design_mode=c.design_mode,
+        external_wrench=c.external_wrench, posture_stiffness=c.posture_stiffness,
+        posture_damping=c.posture_damping,
+    )
+
+
+def analytic_error(e0: np.ndarray, de0: np.ndarray, K_P: np.ndarray, K_V: np.ndarray,
+                   times: np.ndarray) -> np.ndarray:
+    """Solution (len(times), k) of e'' + K_V e' + K_P e = 0 from e(0) = e0, e'(0) = de0.
+
+    Exact propagation with the matrix exponential of the companion matrix over each interval
+    (Taylor series with scaling and squaring), so it is valid for any gains.
+    """
+    k = e0.size
+    A = np.block([[np.zeros((k, k)), np.eye(k)], [-K_P, -K_V]])
+    x = np.concatenate([e0, de0])
+    out = np.empty((times.size, k))
+    out[0] = e0
+    for i in range(1, times.size):
+        x = _expm(A * (times[i] - times[i - 1])) @ x
+        out[i] = x[:k]
+    return out
+
+
+def _expm(A: np.ndarray) -> np.ndarray:
+    norm = float(np.max(np.sum(np.abs(A), axis=1)))
+    squarings = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
+    B = A / 2.0**squarings
+    result = np.eye(A.shape[0])
+    term = np.eye(A.shape[0])
+    for n in range(1, 20):
+        term = term @ B / n
+        result = result + term
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
+def _settling_time(error: np.ndarray, t: np.ndarray, fraction: float) -> float:
+    """First time after which |error| stays below fraction * |error[0]| (inf if never)."""
+    bound = fraction * abs(error[0])
+    above = np.nonzero(np.abs(error) >= bound)[0]
+    if above.size == 0:
+        return 0.0
+    last = above[-1]
+    return float(t[last + 1]) if last + 1 < t.size else math.inf
+
+
+def _relative_residual(commanded: np.ndarray, response: np.ndarray) -> float:
+    scale = max(float(np.max(np.linalg.norm(commanded, axis=1))), 1e-12)
+    return float(np.max(np.linalg.norm(commanded - response, axis=1)) / scale)
+
+
+def _is_pure_rotation(E2: np.ndarray, mode: str) -> bool:
+    return mode == "planar" and E2.shape[0] == 1 and abs(abs(E2[0, 2]) - 1.0) < 1e-9
+
+
+def trajectory_columns(scenario: Scenario, result: SimulationResult) -> list[tuple[str, np.ndarray]]:
+    """Columns of trajectory.csv: t, zeta_i, zeta_d_i, (phi_deg, phi_d_deg), f_tilde_i (acting from
+    t on), f_tilde_d_i, f_tilde_measured_i (the sensor reading at t, before the new torque), per
+    contact its normal force, tangential force and friction margin [N], and the constraint violation
+    [m]."""
+    c = result.controller
+    cols: list[tuple[str, np.ndarray]] = [("t", result.t)]
+    for key in ("zeta", "zeta_d"):
+        cols += [(f"{key}_{i + 1}", c[key][:, i]) for i in range(c[key].shape[1])]
+    if result.mode == "planar":
+        motion = DesiredMotion(scenario.object.pose, scenario.motion, "planar")
+        start = math.degrees(result.object_pose[0, 2])
+        phi_d = np.array([math.degrees(_angle(motion.at(float(t)).pose)) for t in result.t])
+        cols += [("phi_deg", np.degrees(result.object_pose[:, 2])),
+                 ("phi_d_deg", np.degrees(np.unwrap(np.radians(phi_d - start))) + start)]
+    for key in ("f_tilde", "f_tilde_d", "f_tilde_measured"):
+        cols += [(f"{key}_{i + 1}", c[key][:, i]) for i in range(c[key].shape[1])]
+    for i, name in enumerate(result.contact_names):
+        cols.append((f"{name}_normal_N", result.normal_forces[:, i]))
+        tangential = result.tangential_forces[:, i]
+        if tangential.shape[1] == 1:
+            cols.append((f"{name}_tangential_N", tangential[:, 0]))
+        else:
+            cols.append((f"{name}_tangential_N", np.linalg.norm(tangential, axis=1)))
+        cols.append((f"{name}_margin_N", result.friction_margins[:, i]))
+    cols.append(("constraint_violation_m", result.position_violation))
+    return cols
+
+
+def _angle(pose) -> float:
+    return math.atan2(pose.rotation[1, 0], pose.rotation[0, 0])
+
+
+def summarise(scenario: Scenario, result: SimulationResult, controller: HybridClosureController,
+              dims: dict, wall_time: float) -> dict:
+    """The figures of summary.json (see the README, "The main job", for each key)."""
+    c = result.controller
+    t = result.t
+    duration = float(t[-1] - t[0])
+    margins = result.friction_margins
+    late = t >= 0.2 - 1e-12
+    e = c["zeta_d"] - c["zeta"]
+    de0 = c["zeta_dot_d"][0] - c["zeta_dot"][0]
+    analytic = analytic_error(e[0], de0, controller.K_P, controller.K_V, t)
+    active_err = np.max(np.abs(e - analytic), axis=1)
+    f_err = c["f_tilde_d"] - c["f_tilde"]
+    f_err[0] = c["f_tilde_d"][0] - c["f_tilde_measured"][0]  # the error before any command
+    summary = {
+        "scenario": scenario.name,
+        "lambda": controller.lambda_choice,
+        "design_mode": controller.design_mode,
+        "dims": dims,
+        "orthogonality_residual": float(np.max(c["orthogonality_residual"])),
+        "max_constraint_violation_m": float(np.max(result.position_violation)),
+        "max_velocity_violation_m_s": float(np.max(result.velocity_violation)),
+        "min_friction_margin_N": float(np.min(margins)),
+        "min_friction_margin_after_0.2s_N": float(np.min(margins[late])) if late.any() else None,
+        "decoupling_residual_motion": _relative_residual(c["u_p"], c["zeta_ddot"]),
+        "decoupling_residual_force": _relative_residual(c["u_I"], c["f_tilde"]),
+        "max_force_prediction_error_N": float(np.max(c["force_prediction_error"])),
+        "max_active_error_vs_analytic": float(np.max(active_err)),
+        "max_active_error_vs_analytic_after_0.1s": float(np.max(active_err[t >= 0.1 - 1e-12])),
+        "f_tilde_initial_error": f_err[0].tolist(),
+        "f_tilde_settling_1pct_s": [_settling_time(f_err[:, i], t, 0.01)
+                                    for i in range(f_err.shape[1])],
+        "slip_events": [ev.to_dict() for ev in result.events if ev.kind == SLIP],
+        "other_events": [ev.to_dict() for ev in result.events if ev.kind != SLIP],
+        "duration_s": duration,
+        "dt_s": result.dt,
+        "control_period_s": result.period,
+        "integrator": result.integrator,
+        "wall_time_s": wall_time,
+        "real_time_factor": duration / wall_time if wall_time > 0 else None,
+    }
+    if _is_pure_rotation(controller.last.state.E_P2, result.mode):
+        sign = float(np.sign(controller.last.state.E_P2[0, 2]))
+        phi_err = np.degrees(sign * (e[:, 0] - analytic[:, 0]))
+        summary["max_phi_error_vs_analytic_deg"] = float(np.max(np.abs(phi_err)))
+        summary["max_phi_error_vs_analytic_after_0.1s_deg"] = float(
+            np.max(np.abs(phi_err[t >= 0.1 - 1e-12])))
+        summary["phi_end_deg"] = float(np.degrees(result.object_pose[-1, 2]))
+    return summary
+
+
+def default_out_dir(scenario: Scenario) -> Path:
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = Path("runs") / f"{stamp}-{scenario.name}"
+    out, n = base, 1
+    while out.exists():
+        n += 1
+        out = base.with_name(f"{base.name}-{n}")
+    return out
+
+
+def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
+                 duration: float | None = None, lambda_choice: str | None = None,
+                 control_period: float | None = None, html: bool = False,
+                 progress: bool | None = None, write: bool = True) -> RunOutput:
+    """Simulate a scenario under the hybrid closure controller and write its files.
+
+    Args:
+        scenario: a loaded scenario.
+        out_dir: folder for the files (default ``runs/<date>-<name>``); created if needed.
+        duration, lambda_choice, control_period: override the scenario's values.
+        html: also export the meshcat scene (``scene.html``).
+        progress: progress bar (None: automatic).
+        write: write the files (False: only compute the summary).
+    """
+    grasp = scenario.grasp()
+    kin = grasp.kinematics(scenario.q0)
+    dims = decompose(kin.J, kin.G_O).dims
+    sim_settings = scenario.simulation
+    controller = build_controller(scenario, grasp, lambda_choice=lambda_choice,
+                                  period=control_period)
+    simulator = Simulator(grasp, dt=sim_settings.dt, integrator=sim_settings.integrator)
+    monitor = DecouplingMonitor(controller, simulator)
+    started = time.perf_counter()
+    result = simulator.run(monitor, sim_settings.duration if duration is None else duration,
+                           stop_on_slip=sim_settings.stop_on_slip, progress=progress)
+    wall = time.perf_counter() - started
+    summary = summarise(scenario, result, controller, dims, wall)
+    files: dict[str, Path] = {}
+    out = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
+    if write:
+        out.mkdir(parents=True, exist_ok=True)
+        files = write_outputs(scenario, grasp, result, summary, out, html=html,
+                              decomposition=decompose(kin.J, kin.G_O))
+    return RunOutput(summary, result, out, files)
+
+
+def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: dict, out: Path,
+                  *, html: bool, decomposition) -> dict[str, Path]:
+    """Write trajectory.csv, summary.json, figure3.png, friction.png, result.npz (and scene.html)."""
+    files = {}
+    cols = trajectory_columns(scenario, result)
+    header = ",".join(name for name, _ in cols)
+    table = np.column_stack([values for _, values in cols])
+
+    def write_csv(fh) -> None:
+        fh.write(header + "\n")
+        for row in table:
+            fh.write(",".join(repr(float(x)) for x in row) + "\n")
+
+    files["trajectory"] = atomic_write(out / "trajectory.csv", write_csv)
+    files["summary"] = atomic_write(out / "summary.json",
+                                    lambda fh: fh.write(json.dumps(summary, indent=2)))
+    files["result"] = result.to_npz(out / "result.npz")
+    c = result.controller
+    hand_nq = grasp.hand.nq
+    picks = np.unique(np.linspace(0, result.t.size - 1, 5).round().astype(int))
+    snapshots = []
+    for k in picks:
+        pose = _pose_at(result, k)
+        snapshots.append((hand_skeleton(grasp, result.q[k, :hand_nq]), object_outline(grasp, pose)))
+    planar = result.mode == "planar"
+    if planar and _is_pure_rotation(decomposition.E_P2_tilde, "planar"):
+        named = dict(cols)
+        active, active_d, label = named["phi_deg"][:, None], named["phi_d_deg"][:, None], "phi [deg]"
+    else:
+        active, active_d, label = c["zeta"], c["zeta_d"], "active coordinates zeta~"
+    files["figure3"] = figure3(
+        out / "figure3.png", times=result.t, active=active, active_d=active_d,
+        f_tilde=c["f_tilde"], f_tilde_d=c["f_tilde_d"], active_label=label, snapshots=snapshots,
+        title=f"{scenario.name}: Lambda = {summary['lambda']}",
+    )
+    files["friction"] = result.plot(out / "friction.png")
+    if html:
+        from .visualization import export_scene_html
+
+        files["scene"] = export_scene_html(
+            grasp, result.q[0, :hand_nq], _pose_at(result, 0), out / "scene.html",
+            decomposition=decomposition, animation=result,
+        )
+    return files
+
+
+def _pose_at(result: SimulationResult, k: int):
+    import pinocchio as pin
+
+    p = result.object_pose[k]
+    if result.mode == "planar":
+        return pin.SE3(pin.utils.rotate("z", float(p[2])), np.array([p[0], p[1], 0.0]))
+    return pin.XYZQUATToSE3(p)
+
