@@ -174,28 +174,32 @@ class Grasp:
 
     def _check_declaration(self, contact: Contact, i: int) -> tuple[np.ndarray, np.ndarray]:
         if contact.frame not in ("world", "link"):
-            raise ContactError(f"frame must be 'world' or 'link', got {contact.frame!r}", index=i)
+            raise ContactError(f"frame must be 'world' or 'link', got {contact.frame!r}", index=i,
+                               field="frame")
         dims = (2, 3) if self.mode == "planar" else (3,)
         arrays = []
         for label, value in (("point", contact.point), ("normal", contact.normal)):
             a = np.asarray(value, float).reshape(-1)
             if a.size not in dims or not np.all(np.isfinite(a)):
                 want = "a finite 2- or 3-vector" if self.mode == "planar" else "a finite 3-vector"
-                raise ContactError(f"{label} must be {want}, got {list(np.ravel(value))}", index=i)
+                got = np.ravel(value).tolist()
+                raise ContactError(f"{label} must be {want}, got {got}", index=i, field=label)
             arrays.append(np.append(a, 0.0) if a.size == 2 else a)
         point, normal = arrays
         norm = float(np.linalg.norm(normal))
         if norm == 0.0:
-            raise ContactError("normal must be non-zero", index=i)
+            raise ContactError("normal must be non-zero", index=i, field="normal")
         if abs(norm - 1.0) > _UNIT_TOL:
             raise ContactError(
-                f"normal must be a unit vector, got {normal.tolist()} (norm {norm:.9g})", index=i
+                f"normal must be a unit vector, got {normal.tolist()} (norm {norm:.9g})", index=i,
+                field="normal",
             )
         if self.mode == "planar" and (point[2] != 0.0 or normal[2] != 0.0):
-            raise ContactError("planar contacts need z = 0 for point and normal", index=i)
+            raise ContactError("planar contacts need z = 0 for point and normal", index=i,
+                               field="point")
         mu = contact.mu
         if not isinstance(mu, int | float) or not np.isfinite(mu) or mu <= 0.0:
-            raise ContactError(f"mu must be a finite number > 0, got {mu!r}", index=i)
+            raise ContactError(f"mu must be a finite number > 0, got {mu!r}", index=i, field="mu")
         return point, normal / norm
 
     # ------------------------------------------------------------------ sizes
@@ -244,7 +248,7 @@ class Grasp:
             oMc = data.oMf[frame_id]
             J[i * d : (i + 1) * d] = pin.getFrameJacobian(
                 model, data, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-            )[:d]
+            ).reshape(6, M)[:d]  # eigenpy returns (6,) when M = 1
             points[i] = oMc.translation
             normals[i] = oMc.rotation @ self.normals_in_link[i]
             tangents[i] = tangent_basis(normals[i], d)

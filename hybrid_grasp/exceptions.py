@@ -44,10 +44,12 @@ class RobotNotFound(HybridGraspError):
 class ContactError(HybridGraspError):
     """A contact declaration is invalid (normal, friction coefficient, point, frame)."""
 
-    def __init__(self, message: str, *, index: int | None = None):
+    def __init__(self, message: str, *, index: int | None = None, field: str | None = None):
         prefix = f"contact {index}: " if index is not None else ""
         super().__init__(prefix + message)
         self.index = index
+        self.field = field
+        self.detail = message
 
 
 class ShapeError(HybridGraspError):

@@ -31,11 +31,18 @@ _AXIS_TOL = 1e-6
 _PLANE_TOL = 1e-10
 
 
-def check_inertia(name: str, mass: float, inertia: np.ndarray, *, allow_massless: bool = False):
+def check_inertia(
+    name: str, mass: float, inertia: np.ndarray, *, allow_massless: bool = False,
+    strict: bool = True,
+):
     """Raise ModelError unless mass > 0 and the 3x3 rotational inertia [kg m^2] is physical.
 
     Physical means symmetric, positive definite, and its principal moments satisfying the triangle
-    inequality (each at most the sum of the other two).
+    inequality (each at most the sum of the other two). With ``strict=False`` only the mass and the
+    symmetry are checked: for a URDF link that Pinocchio may merge with the links fixed to it, whose
+    merged body is checked strictly (example-robot-data's Allegro ``link_3.0`` violates the
+    triangle inequality and finger_edu's ``finger_lower_link`` has a zero moment; their merged
+    bodies do not).
     """
     if not np.isfinite(mass) or not np.all(np.isfinite(inertia)):
         raise ModelError(f"link {name!r}: mass or inertia is not finite", element=name)
@@ -45,6 +52,8 @@ def check_inertia(name: str, mass: float, inertia: np.ndarray, *, allow_massless
         raise ModelError(f"link {name!r}: mass must be > 0 kg, got {mass}", element=name)
     if not np.allclose(inertia, inertia.T, rtol=0.0, atol=1e-12 * max(1.0, np.abs(inertia).max())):
         raise ModelError(f"link {name!r}: inertia is not symmetric:\n{inertia}", element=name)
+    if not strict:
+        return
     moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
     if moments[0] <= 0.0:
         raise ModelError(
@@ -62,7 +71,11 @@ def check_inertia(name: str, mass: float, inertia: np.ndarray, *, allow_massless
 
 
 def validate_urdf(path: Path) -> None:
-    """Check every link's inertial element and every joint's axis in a URDF file."""
+    """Check every link's mass and every joint's axis in a URDF file.
+
+    The inertias are checked in full on the bodies Pinocchio builds (links merged across fixed
+    joints), by :class:`HandModel`.
+    """
     try:
         robot = yourdfpy.URDF.load(
             str(path), build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False
@@ -74,7 +87,9 @@ def validate_urdf(path: Path) -> None:
             continue
         mass = link.inertial.mass if link.inertial.mass is not None else 0.0
         inertia = link.inertial.inertia if link.inertial.inertia is not None else np.zeros((3, 3))
-        check_inertia(link.name, float(mass), np.asarray(inertia, float), allow_massless=True)
+        check_inertia(
+            link.name, float(mass), np.asarray(inertia, float), allow_massless=True, strict=False
+        )
     for joint in robot.robot.joints:
         if joint.type in ("fixed", "floating", "planar"):
             continue
@@ -212,9 +227,14 @@ class HandModel:
 
     # ------------------------------------------------------------------ checks
     def _check_inertias(self) -> None:
+        """Check each moving body as Pinocchio built it (links merged across fixed joints)."""
         for j in range(1, self.model.njoints):
+            links = [f.name for f in self.model.frames
+                     if f.type == pin.FrameType.BODY and f.parentJoint == j]
+            label = "+".join(links) if links else self.model.names[j]
             inertia = self.model.inertias[j]
-            check_inertia(self.model.names[j] + " (child body)", inertia.mass, inertia.inertia)
+            check_inertia(f"{label} (body of joint {self.model.names[j]})", inertia.mass,
+                          inertia.inertia)
 
     def _check_planar(self) -> None:
         """Every joint column of the world Jacobian must have zero v_z, omega_x, omega_y."""
@@ -223,7 +243,8 @@ class HandModel:
         q_random = pin.integrate(self.model, self.neutral(), rng.normal(size=self.nv))
         for q in (self.neutral(), q_random):
             pin.computeJointJacobians(self.model, data, q)
-            out_of_plane = np.abs(data.J[[2, 3, 4], :]).max(axis=0)
+            J_world = np.asarray(data.J).reshape(6, self.nv)  # eigenpy returns (6,) when nv = 1
+            out_of_plane = np.abs(J_world[[2, 3, 4], :]).max(axis=0)
             for j in range(1, self.model.njoints):
                 columns = slice(self.model.idx_vs[j], self.model.idx_vs[j] + self.model.nvs[j])
                 if np.any(out_of_plane[columns] > _PLANE_TOL):

@@ -162,8 +162,10 @@ class Scenario:
         try:
             return Grasp(self.hand, self.object, self.contacts, self.q0)
         except ContactError as exc:
-            path = f"contacts[{exc.index}]" if exc.index is not None else "contacts"
-            raise ScenarioError(path, str(exc).split(": ", 1)[-1]) from exc
+            path = "contacts" if exc.index is None else f"contacts[{exc.index}]"
+            if exc.field:
+                path += f".{exc.field}"
+            raise ScenarioError(path, exc.detail) from exc
 
 
 # ---------------------------------------------------------------------- loading
@@ -222,7 +224,7 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     q0 = _angles(hand_t, "q0", "q0_deg", (hand.nq,))
     hand_t.done()
 
-    dim = (2, 3) if mode == "planar" else (3,)
+    dim = (2,) if mode == "planar" else (3,)
     obj_t = top.table("object", required=True)
     mass = obj_t.number("mass", positive=True)
     inertia = None
