@@ -81,7 +81,7 @@ class SVDSubspaces:
     Attributes:
         range: (m, r) orthonormal basis of Im A.
         corange: (n, r) orthonormal basis of Im A^T, paired with ``range``:
-            A = range diag(singular_values) corange^T (its signs follow those of ``range``).
+            A = range diag(singular_values) corange^T (signs as the SVD gives them).
         null: (n, n - r) orthonormal basis of ker A.
         left_null: (m, m - r) orthonormal basis of ker A^T.
         singular_values: (r,) the kept singular values, descending.
@@ -131,15 +131,11 @@ def svd_subspaces(A: np.ndarray, name: str, rtol: float, scale: float | None = N
         smallest_kept=float(s[r - 1]) if r > 0 else np.nan,
         largest_dropped=float(s[r]) if r < s.size else 0.0,
     )
-    range_basis = canonical_signs(U[:, :r])
-    # corange stays paired with range (A = range diag(s) corange^T, so that pinv() is right): its
-    # columns take the flips of their range column, not signs of their own.
-    flips = np.sign(np.einsum("ij,ij->j", range_basis, U[:, :r]))
     return SVDSubspaces(
-        range=range_basis,
-        corange=Vt[:r].T * flips,
-        null=canonical_signs(Vt[r:].T),
-        left_null=canonical_signs(U[:, r:]),
+        range=U[:, :r],
+        corange=Vt[:r].T,
+        null=Vt[r:].T,
+        left_null=U[:, r:],
         singular_values=s[:r],
         decision=decision,
     )
