@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import functools
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -33,6 +33,10 @@ from .subspaces import RankDecision, canonical_signs, intersect_with_null, svd_s
 
 #: Default relative tolerance of every rank decision (relative to the norm of J, G_O or G_OJ).
 DEFAULT_RTOL = 1e-9
+
+
+def _identity(basis: np.ndarray) -> np.ndarray:
+    return basis
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -65,7 +69,6 @@ class GraspClasses:
         return dict(self.__dict__)
 
 
-@dataclass(frozen=True)
 class ClosureDecomposition:
     """The subspaces of a grasp at one configuration (see the module docstring for the maths).
 
@@ -75,28 +78,128 @@ class ClosureDecomposition:
     ``ker_G_O`` (Ld, Ld - rank G_O), ``ker_G_O_T`` (D, D - rank G_O), ``hyperstatic_forces``
     (Ld, ·) = ker J^T ∩ ker G_O, ``Lambda`` (M, b), ``Lambda_ext`` (M, b'), ``Phi`` (M, ·).
     ``G_OJ`` (D, M) and ``J_T_pinv`` = (J^T)^+ (Ld, M).
+
+    Built by :func:`decompose`. The SVDs of J and of G_O ker J^T are made at construction; every
+    other subspace is computed on first access and then kept (the object is immutable), so a
+    controller that needs only the SAFC, Lambda_ext and the force map pays for nothing else.
     """
 
-    J: np.ndarray
-    G_O: np.ndarray
-    J_T_pinv: np.ndarray
-    G_OJ: np.ndarray
-    E_P: np.ndarray
-    E_P11: np.ndarray
-    E_P1_tilde: np.ndarray
-    E_P2_tilde: np.ndarray
-    Xi: np.ndarray
-    ker_J_T: np.ndarray
-    ker_G_O: np.ndarray
-    ker_G_O_T: np.ndarray
-    hyperstatic_forces: np.ndarray
-    Lambda: np.ndarray
-    Lambda_ext: np.ndarray
-    Phi: np.ndarray
-    rank_decisions: tuple[RankDecision, ...]
-    rank_Xi_E_P2: int
-    rtol: float
-    failed_assumptions: tuple[str, ...] = field(default=())
+    def __init__(self, J: np.ndarray, G_O: np.ndarray, rtol: float, canonical: bool):
+        D = G_O.shape[0]
+        sign = canonical_signs if canonical else _identity
+        J_sub = svd_subspaces(J, "J", rtol)
+        V_J, N_JT = J_sub.corange, J_sub.left_null  # Im J^T (M, r), ker J^T (Ld, Ld - r)
+        J_T_pinv = (J_sub.range / J_sub.singular_values) @ V_J.T  # (J^T)^+ = U S^-1 V^T
+        G_OJ = G_O @ J_T_pinv
+        # Xi = range(G_O N_JT); its left null space is the SAFC (v_O with G_O^T v_O ⊥ ker J^T, i.e.
+        # in Im J); its null space gives the hyperstatic forces ker J^T ∩ ker G_O. The scale of the
+        # rank decision is ||G_O||_F (not the product's norm, so that a zero product has rank 0).
+        norm_G = float(np.sqrt(np.sum(G_O * G_O)))
+        passive = svd_subspaces(G_O @ N_JT, "G_O (ker J^T)", rtol, norm_G)
+        E_P2_tilde = sign(passive.left_null).T  # (a~, D)
+        self._set(
+            J=_readonly(J), G_O=_readonly(G_O), rtol=rtol, D=D, _sign=sign, _V_J=V_J,
+            _J_decision=J_sub.decision, _passive_decision=passive.decision,
+            _N_passive_pinv=N_JT @ passive.pinv(),  # N (G_O N)^+ (Ld, D), for balance_pinv
+            J_T_pinv=_readonly(J_T_pinv), G_OJ=_readonly(G_OJ),
+            E_P11=_readonly(sign(J_sub.null).T),
+            E_P2_tilde=_readonly(E_P2_tilde),
+            E_P1_tilde=_readonly(E_P2_tilde @ G_OJ),
+            Xi=_readonly(sign(passive.range)),
+            ker_J_T=_readonly(sign(N_JT)),
+            hyperstatic_forces=_readonly(sign(N_JT @ passive.null)),
+            _norm_G=norm_G,
+            _norm_GOJ=float(np.sqrt(np.sum(G_OJ * G_OJ))),  # the scale of G_OJ's rank decisions
+        )
+
+    def _set(self, **values) -> None:
+        self.__dict__.update(values)
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"ClosureDecomposition is immutable (cannot set {name!r})")
+
+    # ------------------------------------------------------------------ lazily computed subspaces
+    @functools.cached_property
+    def _G_O_subspaces(self):
+        return svd_subspaces(self.G_O, "G_O", self.rtol)
+
+    @functools.cached_property
+    def _K_subspaces(self):
+        return svd_subspaces(self.E_P1_tilde, "E~_P2 G_OJ", self.rtol, self._norm_GOJ)
+
+    @functools.cached_property
+    def _Lambda_pair(self):
+        return intersect_with_null(self._V_J, self.G_OJ, "G_OJ (Im J^T)", self.rtol, self._norm_GOJ)
+
+    @functools.cached_property
+    def _Lambda_ext_pair(self):
+        return intersect_with_null(self._V_J, self.E_P1_tilde, "E~_P2 G_OJ (Im J^T)", self.rtol,
+                                   self._norm_GOJ)
+
+    @functools.cached_property
+    def ker_G_O(self) -> np.ndarray:
+        """(Ld, Ld - rank G_O): all internal forces (eq. (49)'s Omega)."""
+        return _readonly(self._sign(self._G_O_subspaces.null))
+
+    @functools.cached_property
+    def ker_G_O_T(self) -> np.ndarray:
+        """(D, D - rank G_O): indeterminate object motions."""
+        return _readonly(self._sign(self._G_O_subspaces.left_null))
+
+    @functools.cached_property
+    def Lambda(self) -> np.ndarray:
+        """(M, b): Im J^T ∩ ker G_OJ, the paper's internal-force basis (eq. (33))."""
+        return _readonly(self._sign(self._Lambda_pair[0]))
+
+    @functools.cached_property
+    def Lambda_ext(self) -> np.ndarray:
+        """(M, b'): Im J^T ∩ ker(E~_P2 G_OJ), every internal force the torques can command."""
+        return _readonly(self._sign(self._Lambda_ext_pair[0]))
+
+    @functools.cached_property
+    def Phi(self) -> np.ndarray:
+        """(M, ·): ker(E~_P2 G_OJ) (eq. (31))."""
+        return _readonly(self._sign(self._K_subspaces.null))
+
+    @functools.cached_property
+    def E_P(self) -> np.ndarray:
+        """(a, M + D): orthonormal rows spanning ker A_O (eq. (4)), from the canonical blocks."""
+        blocks = self.E_P_canonical
+        E_P = np.linalg.qr(blocks.T)[0].T if blocks.size else blocks
+        return _readonly(self._sign(E_P.T).T)
+
+    @functools.cached_property
+    def rank_Xi_E_P2(self) -> int:
+        """rank [Xi, E~_P2^T]: D when eq. (28) holds."""
+        both = np.hstack([self.Xi, self.E_P2_tilde.T])
+        return int(np.linalg.matrix_rank(both, tol=1e-8)) if both.size else 0
+
+    @functools.cached_property
+    def rank_decisions(self) -> tuple[RankDecision, ...]:
+        """Every rank decision: J, G_O, G_O ker J^T, E~_P2 G_OJ, and the two Lambda intersections."""
+        return (self._J_decision, self._G_O_subspaces.decision, self._passive_decision,
+                self._K_subspaces.decision, self._Lambda_pair[1], self._Lambda_ext_pair[1])
+
+    @functools.cached_property
+    def failed_assumptions(self) -> tuple[str, ...]:
+        """The paper's full-rank assumptions that this grasp violates, in words."""
+        failed = []
+        a_tilde = self.E_P2_tilde.shape[0]
+        rank_K = self._K_subspaces.rank
+        dim_indeterminate = self._G_O_subspaces.left_null.shape[1]
+        if rank_K < a_tilde:
+            failed.append(
+                f"E~_P2 G_OJ has rank {rank_K} < a~ = {a_tilde} (eq. (39) assumes full row rank): "
+                "the SAFC contains object motions that no joint torque can drive"
+                + (" (the grasp is indeterminate, ker G_O^T != 0)" if dim_indeterminate else "")
+            )
+        if dim_indeterminate:
+            failed.append(
+                f"ker G_O^T has dimension {dim_indeterminate} != 0: Phi has "
+                f"{self._K_subspaces.null.shape[1]} columns instead of M - a~ = "
+                f"{self.J.shape[1] - a_tilde}"
+            )
+        return tuple(failed)
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -140,15 +243,18 @@ class ClosureDecomposition:
 
         Independent of the choice of basis E~_P2 (an orthogonal change of basis cancels).
         """
-        K = self.E_P1_tilde
-        if K.shape[0] == 0:
-            return np.zeros((self.J.shape[1], self.G_O.shape[0]))
-        return np.linalg.pinv(K, rcond=self.rtol) @ self.E_P2_tilde
+        return self._K_subspaces.pinv() @ self.E_P2_tilde
 
     @functools.cached_property
     def balance_pinv(self) -> np.ndarray:
-        """Pseudo-inverse (Ld, M + D) of [J^T; G_O]: f = balance_pinv (tau_c, w_O) when consistent."""
-        return np.linalg.pinv(np.vstack([self.J.T, self.G_O]), rcond=self.rtol)
+        """(Ld, M + D): the least-norm f with J^T f = tau_c and G_O f = w_O is balance_pinv (tau_c, w_O).
+
+        f = (J^T)^+ tau_c + N y with N = ker J^T and (G_O N) y = w_O - G_OJ tau_c; the two parts are
+        orthogonal, so taking the least-norm y (from the SVD of G_O N made at construction) gives the
+        least-norm f. Unique when the grasp is not hyperstatic.
+        """
+        N_P = self._N_passive_pinv
+        return np.hstack([self.J_T_pinv - N_P @ self.G_OJ, N_P])
 
     @property
     def orthogonality_residual(self) -> float:
@@ -274,60 +380,13 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
             a controller that aligns bases to the previous step's skips it.
 
     Returns:
-        A frozen :class:`ClosureDecomposition`.
+        An immutable :class:`ClosureDecomposition` (with ``warn=False`` its secondary subspaces are
+        computed on first use).
     """
     J, G_O = _check_inputs(J, G_O)
-    D, Ld = G_O.shape
-    M = J.shape[1]
-    J_sub = svd_subspaces(J, "J", rtol)
-    G_sub = svd_subspaces(G_O, "G_O", rtol)
-    norm_G = float(G_sub.singular_values[0]) if G_sub.rank else 0.0
-    V_J, N_JT = J_sub.corange, J_sub.left_null  # Im J^T (M, r), ker J^T (Ld, Ld - r)
-    J_T_pinv = (J_sub.range / J_sub.singular_values) @ V_J.T  # (J^T)^+ = U S^-1 V^T  (Ld, M)
-    G_OJ = G_O @ J_T_pinv
-
-    # Xi = range(G_O N_JT); its left null space is the SAFC (v_O with G_O^T v_O ⊥ ker J^T, i.e. in
-    # Im J); its null space gives the hyperstatic forces ker J^T ∩ ker G_O.
-    passive = svd_subspaces(G_O @ N_JT, "G_O (ker J^T)", rtol, norm_G)
-    Xi = passive.range
-    E_P2_tilde = passive.left_null.T  # (a~, D)
-    hyperstatic = N_JT @ passive.null
-    E_P1_tilde = E_P2_tilde @ G_OJ  # (a~, M): E~_P1^T = G_OJ^T E~_P2^T
-    E_P11 = J_sub.null.T  # (M - r, M)
-
-    # E_P: orthonormal rows spanning ker A_O, from the canonical blocks.
-    blocks = np.vstack([
-        np.hstack([E_P11, np.zeros((E_P11.shape[0], D))]),
-        np.hstack([E_P1_tilde, E_P2_tilde]),
-    ])
-    E_P = np.linalg.qr(blocks.T)[0].T if blocks.size else blocks
-
-    norm_GOJ = float(np.sqrt(np.sum(G_OJ * G_OJ)))  # Frobenius norm: the scale of G_OJ's ranks
-    K = E_P1_tilde  # = E~_P2 G_OJ
-    K_sub = svd_subspaces(K, "E~_P2 G_OJ", rtol, norm_GOJ)
-    Lambda, lam_decision = intersect_with_null(V_J, G_OJ, "G_OJ (Im J^T)", rtol, norm_GOJ)
-    Lambda_ext, ext_decision = intersect_with_null(V_J, K, "E~_P2 G_OJ (Im J^T)", rtol, norm_GOJ)
-
-    both = np.hstack([Xi, E_P2_tilde.T])
-    rank_both = int(np.linalg.matrix_rank(both, tol=1e-8)) if both.size else 0
-
-    decisions = (J_sub.decision, G_sub.decision, passive.decision, K_sub.decision,
-                 lam_decision, ext_decision)
-    failed = []
-    a_tilde = E_P2_tilde.shape[0]
-    if K_sub.rank < a_tilde:
-        failed.append(
-            f"E~_P2 G_OJ has rank {K_sub.rank} < a~ = {a_tilde} (eq. (39) assumes full row rank): "
-            "the SAFC contains object motions that no joint torque can drive"
-            + (" (the grasp is indeterminate, ker G_O^T != 0)" if G_sub.left_null.shape[1] else "")
-        )
-    if G_sub.left_null.shape[1]:
-        failed.append(
-            f"ker G_O^T has dimension {G_sub.left_null.shape[1]} != 0: Phi has "
-            f"{K_sub.null.shape[1]} columns instead of M - a~ = {M - a_tilde}"
-        )
+    dec = ClosureDecomposition(J, G_O, rtol, canonical)
     if warn:
-        for r in decisions:
+        for r in dec.rank_decisions:
             if not r.clear_cut:
                 warnings.warn(
                     f"rank decision for {r.name} is not clear-cut: rank {r.rank}, smallest kept "
@@ -336,30 +395,4 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
                     RankWarning,
                     stacklevel=2,
                 )
-    sign = canonical_signs if canonical else (lambda basis: basis)
-    E_P2_tilde = sign(E_P2_tilde.T).T
-    E_P1_tilde = E_P2_tilde @ G_OJ
-    E_P = sign(E_P.T).T
-    E_P11 = sign(E_P11.T).T
-    return ClosureDecomposition(
-        J=_readonly(J),
-        G_O=_readonly(G_O),
-        J_T_pinv=_readonly(J_T_pinv),
-        G_OJ=_readonly(G_OJ),
-        E_P=_readonly(E_P),
-        E_P11=_readonly(E_P11),
-        E_P1_tilde=_readonly(E_P1_tilde),
-        E_P2_tilde=_readonly(E_P2_tilde),
-        Xi=_readonly(sign(Xi)),
-        ker_J_T=_readonly(sign(N_JT)),
-        ker_G_O=_readonly(sign(G_sub.null)),
-        ker_G_O_T=_readonly(sign(G_sub.left_null)),
-        hyperstatic_forces=_readonly(sign(hyperstatic)),
-        Lambda=_readonly(sign(Lambda)),
-        Lambda_ext=_readonly(sign(Lambda_ext)),
-        Phi=_readonly(sign(K_sub.null)),
-        rank_decisions=decisions,
-        rank_Xi_E_P2=rank_both,
-        rtol=rtol,
-        failed_assumptions=tuple(failed),
-    )
+    return dec

@@ -3,7 +3,8 @@
 Every subspace of the closure analysis (Sec. IV-VI of the paper) is a range, a null space or an
 intersection of those. All of them are computed here from singular value decompositions, with one
 rule for the rank: a singular value counts when it exceeds ``rtol * scale``, where ``scale`` is the
-norm of the matrix the subspace belongs to (not of the product being decomposed, so that an
+norm of the matrix the subspace belongs to: the 2-norm of J or G_O for their own ranks, the
+Frobenius norm of G_O or G_OJ for products built from them (not the norm of the product, so that an
 identically zero product has rank 0). Each decision is kept as a :class:`RankDecision` so that a
 user can see how clear-cut it was.
 

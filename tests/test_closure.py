@@ -677,8 +677,9 @@ def test_rank_thresholds_follow_rtol():
         assert dec.rtol == rtol
         assert by_name["J"].threshold == pytest.approx(rtol * _norm(grasp.J), rel=1e-12)
         assert by_name["G_O"].threshold == pytest.approx(rtol * _norm(grasp.G_O), rel=1e-12)
+        # decisions on products are relative to the Frobenius norm of their parent matrix
         passive = by_name["G_O (ker J^T)"]
-        assert passive.threshold == pytest.approx(rtol * _norm(grasp.G_O), rel=1e-12)
+        assert passive.threshold == pytest.approx(rtol * np.linalg.norm(grasp.G_O), rel=1e-12)
 
 
 # ---------------------------------------------------------------------- degenerate input
