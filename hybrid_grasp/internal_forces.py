@@ -47,6 +47,9 @@ CRITERIA = ("force", "torque", "margin")
 
 #: Regularisation added to the criterion's Hessian so every QP is strictly convex.
 _REGULARISATION = 1e-10
+#: Regularisation of the maximum-margin problem (an LP): large enough for ProxQP to converge when
+#: some directions of f~ do not affect the limiting contact, small against newton-scale margins.
+_MARGIN_REGULARISATION = 1e-7
 #: Relative consistency tolerance of J^T f = tau_c, G_O f = w_O.
 _CONSISTENCY_RTOL = 1e-8
 
@@ -278,7 +281,15 @@ class InternalForceOptimizer:
         L = kin.normals.shape[0]
         b = force_map.F.shape[1]
         if b == 0:
-            return self._finish(kin, mu, cones, force_map, np.zeros(0), None, self.criterion, time)
+            design = cones.margins_per_contact(force_map.f0, L)
+            if design.min() < -1e-9:
+                failing = [int(i) for i in np.nonzero(design < -1e-9)[0]]
+                if not self.fallback:
+                    raise InfeasibleInternalForces(failing, time, design.tolist())
+                warnings.warn(f"no internal force to choose (b = 0) and contacts {failing} are "
+                              "outside their cones", FrictionFallbackWarning, stacklevel=2)
+            return self._finish(kin, mu, cones, force_map, np.zeros(0), None, self.criterion, time,
+                                fallback=design.min() < -1e-9)
         if self.criterion == "margin":
             sol = self._max_margin(cones, force_map)
             if cones.margins_per_contact(force_map.forces(sol.x[:b]), L).min() >= -1e-9:
@@ -318,7 +329,7 @@ class InternalForceOptimizer:
     def _max_margin(self, cones: ConeConstraints, force_map: InternalForceMap) -> QPSolution:
         """maximise s subject to every cone row >= s and n <= max_normal_force; variables (f~, s)."""
         b = force_map.F.shape[1]
-        H = _REGULARISATION * np.eye(b + 1)
+        H = _MARGIN_REGULARISATION * np.eye(b + 1)
         g = np.zeros(b + 1)
         g[-1] = -1.0
         CF = cones.C @ force_map.F

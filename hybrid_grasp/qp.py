@@ -53,7 +53,8 @@ def solve_qp(
     l: np.ndarray | None = None,
     u: np.ndarray | None = None,
     eps_abs: float = 1e-10,
-    max_iter: int = 2000,
+    max_iter: int = 200,
+    max_iter_in: int = 50,
     feasibility_tol: float = 1e-7,
 ) -> QPSolution:
     """Solve a dense convex QP with ProxQP (see the module docstring for the problem).
@@ -63,6 +64,10 @@ def solve_qp(
         A, b: equality constraints (m_eq, n), (m_eq,), optional.
         C, l, u: inequality constraints (m_in, n), (m_in,), (m_in,); ``u`` defaults to +inf.
         eps_abs: ProxQP's absolute accuracy.
+        max_iter, max_iter_in: ProxQP's outer iterations and inner iterations per outer one.
+            ProxQP's default caps (10^4 outer, 1500 inner) let an infeasible friction-cone QP run
+            about 10^6 iterations (seconds) before MAX_ITER_REACHED; feasible ones here need fewer
+            than 30 outer and 80 iterations in all.
         feasibility_tol: constraint violation above which the solution is rejected.
     """
     H = np.asarray(H, float)
@@ -81,6 +86,7 @@ def solve_qp(
     qp.settings.eps_abs = eps_abs
     qp.settings.eps_rel = 0.0
     qp.settings.max_iter = max_iter
+    qp.settings.max_iter_in = max_iter_in
     qp.settings.verbose = False
     qp.init(H, g, A, b, C, l, u)
     qp.solve()

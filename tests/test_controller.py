@@ -1,0 +1,348 @@
+"""Tests of hybrid_grasp.controller: the law (36) with the servos (45)-(46).
+
+The central test checks the decoupling (43)-(44) independently of the controller's algebra: the
+torque of one control step is applied to the constrained forward dynamics written in the test
+helpers (Pinocchio's M_q, h_q; Newton-Euler for the object; Pinocchio's contact accelerations), and
+the resulting SAFC acceleration, internal force and redundant-motion acceleration must equal u_p,
+u_I and d_zeta_d.
+"""
+
+from __future__ import annotations
+
+import warnings
+from types import SimpleNamespace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from spatial_grasps import (
+    STATE_KINDS,
+    constrained_dynamics,
+    paper_scenario,
+    random_state,
+    relative_error,
+)
+
+from hybrid_grasp.controller import (
+    HybridClosureController,
+    evaluate_state,
+    gain_matrix,
+)
+from hybrid_grasp.exceptions import (
+    FrictionFallbackWarning,
+    ShapeError,
+    UnreachableMotionWarning,
+)
+from hybrid_grasp.internal_forces import InternalForceOptimizer
+from hybrid_grasp.subspaces import projector
+from hybrid_grasp.trajectory import (
+    DesiredMotion,
+    MotionSettings,
+    pose_error,
+    solve_hand_configuration,
+)
+
+LAMBDAS = ("ext", "paper")
+
+
+def _paper_setup(settings: MotionSettings | None = None):
+    scenario = paper_scenario()
+    grasp = scenario.grasp()
+    motion = DesiredMotion(grasp.object.pose, settings or scenario.motion, grasp.mode)
+    return grasp, motion
+
+
+def _motion_for(sample, kind):
+    if kind == "paper":
+        return DesiredMotion(sample.grasp.object.pose, paper_scenario().motion, "planar")
+    return DesiredMotion(sample.grasp.object.pose, MotionSettings(), sample.grasp.mode)
+
+
+# ---------------------------------------------------------------------- decoupling (43)-(44)
+@pytest.mark.parametrize("kind", STATE_KINDS)
+@pytest.mark.parametrize("lambda_choice", LAMBDAS)
+@pytest.mark.parametrize("seed", (0, 1, 2))
+def test_closed_loop_decouples(kind, lambda_choice, seed):
+    """zeta~'' = E~_P2 v_O' = u_p, f~ = Lambda^T J^T f = u_I, E_P11 q'' = d_zeta_d (rel. 1e-8)."""
+    sample = random_state(kind, seed)
+    grasp = sample.grasp
+    controller = HybridClosureController(
+        grasp, _motion_for(sample, kind), lambda_choice=lambda_choice,
+        optimizer=InternalForceOptimizer(fallback=True), posture_stiffness=20.0,
+        posture_damping=2.0)
+    rng = np.random.default_rng(10 + seed)
+    t = float(rng.uniform(0.0, 1.0))
+    q = sample.q
+    if kind != "paper":  # move the fingers within ker J so that the posture task is active
+        kin = grasp.kinematics(q, sample.pose)
+        null = np.linalg.svd(kin.J)[2][np.linalg.matrix_rank(kin.J):]
+        q = pin.integrate(grasp.hand.model, q, 0.05 * null.T @ rng.normal(size=null.shape[0]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FrictionFallbackWarning)
+        step = controller.step(t, q, sample.v, sample.pose, sample.v_O, rng.normal(size=grasp.Ld))
+    motion = constrained_dynamics(grasp, q, sample.v, sample.pose, sample.v_O, step.tau)
+    E2, Lam, E11 = step.state.E_P2, step.state.Lambda, step.state.E_P11
+    J = grasp.kinematics(q, sample.pose).J
+    assert relative_error(E2 @ motion.vdot_O, step.u_p) < 1e-8
+    assert relative_error(Lam.T @ (J.T @ motion.f), step.u_I) < 1e-8
+    assert np.linalg.norm(step.u_p) > 1e-2 and np.linalg.norm(step.u_I) > 1e-2
+    assert Lam.shape[1] == (step.state.dec.Lambda_ext if lambda_choice == "ext"
+                            else step.state.dec.Lambda).shape[1]
+    if E11.size:
+        assert np.linalg.norm(step.d_zeta_d) > 1e-3
+        assert relative_error(E11 @ motion.qdd, step.d_zeta_d) < 1e-8
+    else:
+        assert step.d_zeta_d.shape == (0,)
+
+
+def test_servo_outputs_follow_eq_45():
+    """u_p = zeta~_d'' + K_V (zeta~_d' - zeta~') + K_P (zeta~_d - zeta~); e_p from pose_error."""
+    grasp, motion = _paper_setup()
+    sample = random_state("paper", 4)
+    controller = HybridClosureController(grasp, motion, K_P=400.0, K_V=[30.0], K_I=50.0)
+    t = 0.37
+    step = controller.step(t, sample.q, sample.v, sample.pose, sample.v_O, np.zeros(grasp.Ld))
+    desired = motion.at(t)
+    E2 = step.state.E_P2
+    e_p = E2 @ pose_error(desired.pose, sample.pose, "planar")
+    np.testing.assert_allclose(step.zeta_d - step.zeta, e_p, atol=1e-15)
+    np.testing.assert_allclose(step.zeta_dot, E2 @ sample.v_O, atol=1e-15)
+    expected = (E2 @ desired.acceleration + 30.0 * (E2 @ desired.twist - E2 @ sample.v_O)
+                + 400.0 * e_p)
+    np.testing.assert_allclose(step.u_p, expected, rtol=1e-14)
+    assert abs(e_p[0]) > 1e-3
+
+
+# ---------------------------------------------------------------------- gains
+@pytest.mark.parametrize(
+    ("value", "n", "expected"),
+    [
+        (3.0, 2, [[3.0, 0.0], [0.0, 3.0]]),
+        ([1.0, 2.0], 2, [[1.0, 0.0], [0.0, 2.0]]),
+        ([[1.0, 0.5], [0.5, 2.0]], 2, [[1.0, 0.5], [0.5, 2.0]]),
+        (np.float64(7.0), 1, [[7.0]]),
+    ],
+)
+def test_gain_matrix_forms(value, n, expected):
+    np.testing.assert_array_equal(gain_matrix(value, n, "K"), expected)
+
+
+@pytest.mark.parametrize("value", [[1.0, 2.0, 3.0], [[1.0, 0.0, 0.0]], np.ones((3, 3)), np.ones(4)])
+def test_gain_matrix_rejects_wrong_sizes(value):
+    with pytest.raises(ShapeError, match="K_X"):
+        gain_matrix(value, 2, "K_X")
+
+
+@pytest.mark.parametrize(
+    ("gains", "expected_shapes"),
+    [
+        ({"K_P": 1e4, "K_V": 100.0, "K_I": 100.0}, {"K_P": (1, 1), "K_V": (1, 1), "K_I": (3, 3)}),
+        ({"K_P": [1e4], "K_V": [[100.0]], "K_I": [10.0, 20.0, 30.0]},
+         {"K_P": (1, 1), "K_V": (1, 1), "K_I": (3, 3)}),
+        ({"K_I": np.diag([1.0, 2.0, 3.0]) + 0.1}, {"K_I": (3, 3)}),
+    ],
+)
+def test_controller_sizes_its_gains(gains, expected_shapes):
+    """Paper's grasp with Lambda_ext: a~ = 1, b' = 3."""
+    grasp, motion = _paper_setup()
+    controller = HybridClosureController(grasp, motion, **gains)
+    controller.reset()
+    for name, shape in expected_shapes.items():
+        matrix = getattr(controller, name)
+        assert matrix.shape == shape
+        np.testing.assert_array_equal(matrix, gain_matrix(gains[name], shape[0], name))
+
+
+@pytest.mark.parametrize(
+    ("gains", "name"),
+    [
+        ({"K_P": [1.0, 2.0]}, "K_P"),
+        ({"K_V": np.eye(2)}, "K_V"),
+        ({"K_I": [1.0, 2.0]}, "K_I"),  # b' = 3
+        ({"K_I": np.eye(1)}, "K_I"),
+    ],
+)
+def test_controller_rejects_wrong_gain_sizes(gains, name):
+    grasp, motion = _paper_setup()
+    controller = HybridClosureController(grasp, motion, **gains)
+    with pytest.raises(ShapeError, match=name):
+        controller.step(0.0, grasp.q0, np.zeros(grasp.M), grasp.object.pose, np.zeros(grasp.D),
+                        np.zeros(grasp.Ld))
+
+
+def test_paper_lambda_gains_have_size_b():
+    grasp, motion = _paper_setup()
+    controller = HybridClosureController(grasp, motion, lambda_choice="paper", K_I=[5.0])
+    controller.reset()
+    assert controller.K_I.shape == (1, 1)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [({"design_mode": "batch"}, "design_mode"), ({"period": 0.0}, "period"),
+     ({"period": -1e-3}, "period")],
+)
+def test_controller_rejects_bad_options(kwargs, message):
+    grasp, motion = _paper_setup()
+    with pytest.raises(ShapeError, match=message):
+        HybridClosureController(grasp, motion, **kwargs)
+
+
+# ---------------------------------------------------------------------- unreachable motions
+@pytest.mark.parametrize(
+    "settings",
+    [
+        MotionSettings(end_translation=(0.01, 0.0, 0.0)),
+        MotionSettings(end_angle_deg=5.0, end_translation=(0.0, -0.02, 0.0)),
+    ],
+)
+def test_translation_of_the_papers_object_is_unreachable(settings):
+    grasp, motion = _paper_setup(settings)
+    controller = HybridClosureController(grasp, motion)
+    with pytest.warns(UnreachableMotionWarning, match="outside the SAFC"):
+        controller.step(0.5, grasp.q0, np.zeros(grasp.M), grasp.object.pose, np.zeros(grasp.D),
+                        np.zeros(grasp.Ld))
+
+
+def test_rotation_of_the_papers_object_is_reachable():
+    grasp, motion = _paper_setup()
+    controller = HybridClosureController(grasp, motion)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UnreachableMotionWarning)
+        for t in (0.0, 0.3, 0.5, 0.9):
+            controller.step(t, grasp.q0, np.zeros(grasp.M), grasp.object.pose, np.zeros(grasp.D),
+                            np.zeros(grasp.Ld))
+
+
+# ---------------------------------------------------------------------- integral servo (46)
+@pytest.mark.parametrize(
+    "K_I",
+    [[50.0, 100.0, 200.0], [[120.0, 30.0, 0.0], [10.0, 80.0, -20.0], [0.0, 15.0, 150.0]]],
+)
+def test_integral_servo_error_decays_geometrically(K_I):
+    """Constant f~_d, f_measured = the forces the previous torque produced: with f~(k) = u_I(k-1)
+    (decoupling), e(k+1) = (I - K_I T) e(k)."""
+    grasp, motion = _paper_setup(MotionSettings())  # the object held still: f~_d is constant
+    T = 1e-3
+    controller = HybridClosureController(grasp, motion, K_I=K_I, period=T)
+    q, v, pose, v_O = grasp.q0, np.zeros(grasp.M), grasp.object.pose, np.zeros(grasp.D)
+    f_measured = np.zeros(grasp.Ld)
+    errors, targets = [], []
+    for k in range(12):
+        step = controller.step(k * T, q, v, pose, v_O, f_measured)
+        errors.append(step.f_tilde_d - step.f_tilde)
+        targets.append(step.f_tilde_d)
+        f_measured = constrained_dynamics(grasp, q, v, pose, v_O, step.tau).f
+    np.testing.assert_allclose(np.array(targets) - targets[0], 0.0, atol=1e-12)
+    decay = np.eye(3) - np.asarray(controller.K_I) * T
+    assert np.linalg.norm(errors[0]) > 0.1  # the first measurement (zero forces) is far off
+    assert np.linalg.norm(errors[1]) > 1e-3
+    for k in range(1, 11):
+        np.testing.assert_allclose(errors[k + 1], decay @ errors[k],
+                                   atol=1e-9 * np.linalg.norm(errors[1]))
+    np.testing.assert_allclose(errors[11], np.linalg.matrix_power(decay, 10) @ errors[1],
+                               atol=1e-9 * np.linalg.norm(errors[1]))
+
+
+# ---------------------------------------------------------------------- modes and posture
+def test_offline_mode_runs():
+    grasp, motion = _paper_setup()
+    optimizer = InternalForceOptimizer(safety=0.8, min_normal_force=0.5)
+    controller = HybridClosureController(grasp, motion, design_mode="offline", optimizer=optimizer)
+    controller.reset()
+    assert controller.offline is not None and len(controller.offline.solutions) == 101
+    q, v = grasp.q0, np.zeros(grasp.M)
+    pose, v_O = grasp.object.pose, np.zeros(grasp.D)
+    f_measured = np.zeros(grasp.Ld)
+    for k, t in enumerate((0.0, 0.1, 0.25)):
+        step = controller.step(t, q, v, pose, v_O, f_measured)
+        assert step.design is None
+        np.testing.assert_allclose(step.f_tilde_d,
+                                   step.state.Lambda.T @ controller.offline.internal_torque(t),
+                                   atol=1e-14)
+        assert np.all(np.isfinite(step.tau))
+        true = constrained_dynamics(grasp, q, v, pose, v_O, step.tau)
+        assert relative_error(step.state.Lambda.T @ (step.state.kin.J.T @ true.f), step.u_I) < 1e-8
+        if k:
+            assert np.linalg.norm(step.f_tilde_d) > 0.1
+        f_measured = true.f
+
+
+@pytest.mark.parametrize(("stiffness", "damping"), [(20.0, 0.0), (0.0, 3.0), (15.0, 2.5)])
+def test_posture_task_in_ker_J_coordinates(stiffness, damping):
+    """d_zeta_d = E_P11 (K (q0 - q) - D q'): (dim ker J,) coordinates of the redundant motion."""
+    sample = random_state("allegro_hybrid", 5)
+    grasp = sample.grasp
+    motion = DesiredMotion(grasp.object.pose, MotionSettings(), grasp.mode)
+    controller = HybridClosureController(grasp, motion, posture_stiffness=stiffness,
+                                         posture_damping=damping,
+                                         optimizer=InternalForceOptimizer(fallback=True))
+    rng = np.random.default_rng(0)
+    q = pin.integrate(grasp.hand.model, sample.q, 0.05 * rng.normal(size=grasp.M))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FrictionFallbackWarning)
+        step = controller.step(0.0, q, sample.v, sample.pose, sample.v_O, np.zeros(grasp.Ld))
+    E11 = step.state.E_P11
+    assert E11.shape == (6, grasp.M)
+    np.testing.assert_allclose(E11 @ E11.T, np.eye(6), atol=1e-12)
+    np.testing.assert_allclose(grasp.kinematics(q, sample.pose).J @ E11.T, 0.0, atol=1e-12)
+    expected = E11 @ (stiffness * (grasp.q0 - q) - damping * sample.v)
+    np.testing.assert_allclose(step.d_zeta_d, expected, rtol=1e-12, atol=1e-14)
+    true = constrained_dynamics(grasp, q, sample.v, sample.pose, sample.v_O, step.tau)
+    assert relative_error(E11 @ true.qdd, step.d_zeta_d) < 1e-8
+
+
+def test_no_posture_task_without_gains_or_redundancy():
+    sample = random_state("allegro_hybrid", 1)
+    grasp = sample.grasp
+    motion = DesiredMotion(grasp.object.pose, MotionSettings(), grasp.mode)
+    controller = HybridClosureController(grasp, motion,
+                                         optimizer=InternalForceOptimizer(fallback=True))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FrictionFallbackWarning)
+        step = controller.step(0.0, sample.q, sample.v, sample.pose, sample.v_O,
+                               np.zeros(grasp.Ld))
+    np.testing.assert_array_equal(step.d_zeta_d, np.zeros(6))
+    grasp, motion = _paper_setup()  # not redundant
+    step = HybridClosureController(grasp, motion, posture_stiffness=10.0).step(
+        0.0, grasp.q0, np.zeros(grasp.M), grasp.object.pose, np.zeros(grasp.D), np.zeros(grasp.Ld))
+    assert step.d_zeta_d.shape == (0,)
+
+
+def test_call_with_a_state_object_and_report():
+    grasp, motion = _paper_setup()
+    state = SimpleNamespace(hand_q=grasp.q0, hand_v=np.zeros(grasp.M),
+                            object_pose=grasp.object.pose, object_twist=np.zeros(grasp.D))
+    f = np.ones(grasp.Ld)
+    first, second = HybridClosureController(grasp, motion), HybridClosureController(grasp, motion)
+    assert first.report() == {}
+    tau = first(0.2, state, f)
+    step = second.step(0.2, grasp.q0, np.zeros(grasp.M), grasp.object.pose, np.zeros(grasp.D), f)
+    np.testing.assert_array_equal(tau, step.tau)
+    report = first.report()
+    assert {"zeta", "zeta_d", "u_p", "f_tilde_d", "u_I"} <= set(report)
+    for name in ("zeta", "zeta_d", "u_p", "f_tilde_d", "u_I"):
+        np.testing.assert_array_equal(report[name], getattr(step, name))
+
+
+# ---------------------------------------------------------------------- bases along a motion
+@pytest.mark.parametrize("lambda_choice", LAMBDAS)
+def test_bases_are_aligned_to_the_previous_step(lambda_choice):
+    """Recomputed bases are rotated within their span to stay close to the previous ones."""
+    grasp, _ = _paper_setup()
+    previous = None
+    q = grasp.q0
+    for angle in np.radians([0.0, 0.5, 1.0, 1.5]):
+        pose = pin.SE3(pin.utils.rotate("z", angle), np.zeros(3)) * grasp.object.pose
+        q = solve_hand_configuration(grasp, q, pose)
+        state = evaluate_state(grasp, q, np.zeros(grasp.M), pose, np.zeros(grasp.D),
+                               lambda_choice=lambda_choice, previous=previous)
+        fresh = state.dec.lambda_basis(lambda_choice)
+        np.testing.assert_allclose(projector(state.Lambda), projector(fresh), atol=1e-12)
+        np.testing.assert_allclose(state.Lambda.T @ state.Lambda, np.eye(fresh.shape[1]),
+                                   atol=1e-12)
+        np.testing.assert_allclose(state.E_P1, state.E_P2 @ state.dec.G_OJ, atol=1e-15)
+        if previous is not None:
+            assert np.linalg.norm(state.Lambda - previous.Lambda) < 0.05
+            assert np.linalg.norm(state.E_P2 - previous.E_P2) < 0.05
+        previous = state
