@@ -80,7 +80,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if "max_phi_error_vs_analytic_deg" in s:
         lines.append(
             f"phi vs analytic error dynamics: max {s['max_phi_error_vs_analytic_deg']:.4f} deg, "
-            f"after 0.1 s {s['max_phi_error_vs_analytic_after_0.1s_deg']:.4f} deg; "
+            f"after 0.1 s {_fmt_optional(s['max_phi_error_vs_analytic_after_0.1s_deg'])} deg; "
             f"phi(end) = {s['phi_end_deg']:.4f} deg"
         )
     lines.append(f"internal-force errors below 1 % after "
@@ -93,7 +93,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _fmt_optional(value) -> str:
-    return "n/a" if value is None else f"{value:+.4f}"
+    return "n/a" if value is None else f"{value:.4f}"
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:

@@ -338,6 +338,10 @@ class HybridClosureController:
             "f_tilde_measured": last.f_tilde,
             "f_tilde_d": last.f_tilde_d,
             "u_I": last.u_I,
+            **({} if last.design is None else {
+                "design_fallback": np.array([float(last.design.fallback)]),
+                "design_margin": np.array([float(np.min(last.design.design_margins))]),
+            }),
         }
 
     def _posture(self, s: GraspState, q, v) -> np.ndarray:

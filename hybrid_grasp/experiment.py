@@ -143,6 +143,12 @@ def _relative_residual(commanded: np.ndarray, response: np.ndarray) -> float:
     return float(np.max(np.linalg.norm(commanded - response, axis=1)) / scale)
 
 
+def _after(reduce, values: np.ndarray, t: np.ndarray, start: float) -> float | None:
+    """reduce(values at t >= start) as a float, or None when the run ends before ``start``."""
+    late = t >= start - 1e-12
+    return float(reduce(values[late])) if late.any() else None
+
+
 def _is_pure_rotation(E2: np.ndarray, mode: str) -> bool:
     return mode == "planar" and E2.shape[0] == 1 and abs(abs(E2[0, 2]) - 1.0) < 1e-9
 
@@ -187,7 +193,6 @@ def summarise(scenario: Scenario, result: SimulationResult, controller: HybridCl
     t = result.t
     duration = float(t[-1] - t[0])
     margins = result.friction_margins
-    late = t >= 0.2 - 1e-12
     e = c["zeta_d"] - c["zeta"]
     de0 = c["zeta_dot_d"][0] - c["zeta_dot"][0]
     analytic = analytic_error(e[0], de0, controller.K_P, controller.K_V, t)
@@ -203,15 +208,19 @@ def summarise(scenario: Scenario, result: SimulationResult, controller: HybridCl
         "max_constraint_violation_m": float(np.max(result.position_violation)),
         "max_velocity_violation_m_s": float(np.max(result.velocity_violation)),
         "min_friction_margin_N": float(np.min(margins)),
-        "min_friction_margin_after_0.2s_N": float(np.min(margins[late])) if late.any() else None,
+        "min_friction_margin_after_0.2s_N": _after(np.min, margins, t, 0.2),
         "decoupling_residual_motion": _relative_residual(c["u_p"], c["zeta_ddot"]),
         "decoupling_residual_force": _relative_residual(c["u_I"], c["f_tilde"]),
         "max_force_prediction_error_N": float(np.max(c["force_prediction_error"])),
         "max_active_error_vs_analytic": float(np.max(active_err)),
-        "max_active_error_vs_analytic_after_0.1s": float(np.max(active_err[t >= 0.1 - 1e-12])),
+        "max_active_error_vs_analytic_after_0.1s": _after(np.max, active_err, t, 0.1),
         "f_tilde_initial_error": f_err[0].tolist(),
         "f_tilde_settling_1pct_s": [_settling_time(f_err[:, i], t, 0.01)
                                     for i in range(f_err.shape[1])],
+        "friction_violated": bool(np.min(margins) < 0.0) or any(
+            ev.kind == SLIP for ev in result.events),
+        "internal_force_fallback_steps": int(np.nansum(c["design_fallback"]))
+        if "design_fallback" in c else 0,
         "slip_events": [ev.to_dict() for ev in result.events if ev.kind == SLIP],
         "other_events": [ev.to_dict() for ev in result.events if ev.kind != SLIP],
         "duration_s": duration,
@@ -225,8 +234,7 @@ def summarise(scenario: Scenario, result: SimulationResult, controller: HybridCl
         sign = float(np.sign(controller.last.state.E_P2[0, 2]))
         phi_err = np.degrees(sign * (e[:, 0] - analytic[:, 0]))
         summary["max_phi_error_vs_analytic_deg"] = float(np.max(np.abs(phi_err)))
-        summary["max_phi_error_vs_analytic_after_0.1s_deg"] = float(
-            np.max(np.abs(phi_err[t >= 0.1 - 1e-12])))
+        summary["max_phi_error_vs_analytic_after_0.1s_deg"] = _after(np.max, np.abs(phi_err), t, 0.1)
         summary["phi_end_deg"] = float(np.degrees(result.object_pose[-1, 2]))
     return summary
 

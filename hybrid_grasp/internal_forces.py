@@ -308,9 +308,9 @@ class InternalForceOptimizer:
         failing = [int(i) for i in np.nonzero(design < -1e-9)[0]] or [int(np.argmin(design))]
         if not self.fallback:
             raise InfeasibleInternalForces(failing, time, design.tolist())
+        # No instant in the text, so that Python shows it once per place rather than every step.
         warnings.warn(
-            f"internal forces infeasible{'' if time is None else f' at t = {time:.4f} s'} for "
-            f"contacts {failing}; using the maximum-margin solution",
+            f"internal forces infeasible for contacts {failing}; using the maximum-margin solution",
             FrictionFallbackWarning,
             stacklevel=3,
         )

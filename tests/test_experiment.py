@@ -1,0 +1,135 @@
+"""The main job on the paper's scenario: acceptance figures of issue 6, files, CLI."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hybrid_grasp import load_scenario
+from hybrid_grasp.cli import main
+from hybrid_grasp.experiment import analytic_error, run_scenario
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    """The built-in paper scenario, 1 s, all defaults (Lambda_ext, online design, RK4, 1 ms)."""
+    out = tmp_path_factory.mktemp("paper-run")
+    return run_scenario(load_scenario(), out, progress=False)
+
+
+def test_paper_run_follows_the_analytic_error_dynamics(paper_run):
+    s = paper_run.summary
+    # the 1 ms zero-order hold alone accounts for about 0.03 deg
+    assert s["max_phi_error_vs_analytic_deg"] <= 0.05
+    assert s["max_phi_error_vs_analytic_after_0.1s_deg"] <= 0.005
+    assert s["phi_end_deg"] == pytest.approx(10.0, abs=1e-3)
+
+
+def test_paper_run_has_three_internal_forces_that_converge_within_50_ms(paper_run):
+    s = paper_run.summary
+    assert s["dims"]["b_ext"] == 3 and s["dims"]["b"] == 1
+    assert len(s["f_tilde_settling_1pct_s"]) == 3
+    assert max(s["f_tilde_settling_1pct_s"]) <= 0.050
+    assert min(abs(e) for e in s["f_tilde_initial_error"]) > 0.01  # there is an error to remove
+
+
+def test_paper_run_fidelity(paper_run):
+    s = paper_run.summary
+    assert s["decoupling_residual_motion"] <= 1e-8
+    assert s["decoupling_residual_force"] <= 1e-8
+    assert s["max_constraint_violation_m"] <= 1e-9
+    assert s["orthogonality_residual"] <= 1e-12
+    assert s["min_friction_margin_after_0.2s_N"] >= 0.0
+    assert s["internal_force_fallback_steps"] == 0
+    assert s["max_force_prediction_error_N"] <= 1e-9
+
+
+def test_paper_run_files(paper_run):
+    files = paper_run.files
+    for key in ("trajectory", "summary", "figure3", "friction", "result"):
+        assert files[key].is_file() and files[key].stat().st_size > 0
+    with files["trajectory"].open() as fh:
+        rows = list(csv.reader(fh))
+    header = rows[0]
+    for column in ("t", "zeta_1", "zeta_d_1", "phi_deg", "phi_d_deg", "f_tilde_1", "f_tilde_3",
+                   "f_tilde_d_3", "C11_normal_N", "C12_tangential_N", "C21_margin_N",
+                   "constraint_violation_m"):
+        assert column in header
+    assert len(rows) == 1 + 1001  # one row per control period, t = 0 .. 1 s
+    table = np.array(rows[1:], float)
+    phi = table[:, header.index("phi_deg")]
+    phi_d = table[:, header.index("phi_d_deg")]
+    assert phi[0] == pytest.approx(0.0, abs=1e-12) and phi_d[0] == pytest.approx(-1.0, abs=1e-12)
+    summary = json.loads(files["summary"].read_text())
+    for key in ("dims", "orthogonality_residual", "max_constraint_violation_m",
+                "min_friction_margin_N", "min_friction_margin_after_0.2s_N",
+                "decoupling_residual_motion", "decoupling_residual_force", "wall_time_s",
+                "real_time_factor", "max_phi_error_vs_analytic_deg",
+                "max_phi_error_vs_analytic_after_0.1s_deg", "slip_events"):
+        assert key in summary
+    assert not list(files["summary"].parent.glob(".*.tmp"))  # no temporary file left behind
+
+
+def test_zeta_is_phi_for_the_paper_grasp(paper_run):
+    c = paper_run.result.controller
+    phi = paper_run.result.object_pose[:, 2]
+    np.testing.assert_allclose(c["zeta"][:, 0], phi, atol=1e-12)
+
+
+def test_control_period_equal_to_dt_removes_the_hold_error():
+    out = run_scenario(load_scenario(), write=False, duration=0.15, control_period=1e-4,
+                       progress=False)
+    assert out.summary["max_phi_error_vs_analytic_deg"] <= 0.005
+
+
+def test_paper_lambda_runs_and_reports_the_friction_violation():
+    out = run_scenario(load_scenario(), write=False, duration=0.1, lambda_choice="paper",
+                       progress=False)
+    s = out.summary
+    assert s["lambda"] == "paper" and s["dims"]["b"] == 1
+    assert s["friction_violated"]
+    assert s["internal_force_fallback_steps"] > 0
+    assert s["min_friction_margin_N"] < 0.0
+    assert s["slip_events"], "the slip must be listed"
+
+
+@pytest.mark.parametrize(
+    ("K_P", "K_V", "e0", "de0"),
+    [(1e4, 100.0, -0.01, 0.0), (1e4, 200.0, 0.02, 1.0), (100.0, 5.0, 1.0, -3.0)],
+)
+def test_analytic_error_matches_the_closed_form(K_P, K_V, e0, de0):
+    """Under-damped, critically damped and lightly damped cases against the textbook solution."""
+    t = np.linspace(0.0, 0.2, 201)
+    got = analytic_error(np.array([e0]), np.array([de0]), np.array([[K_P]]), np.array([[K_V]]), t)
+    zeta = K_V / (2.0 * math.sqrt(K_P))
+    wn = math.sqrt(K_P)
+    if abs(zeta - 1.0) < 1e-12:
+        expected = (e0 + (de0 + wn * e0) * t) * np.exp(-wn * t)
+    else:
+        wd = wn * math.sqrt(1.0 - zeta**2)
+        expected = np.exp(-zeta * wn * t) * (
+            e0 * np.cos(wd * t) + (de0 + zeta * wn * e0) / wd * np.sin(wd * t))
+    np.testing.assert_allclose(got[:, 0], expected, atol=1e-12 * max(1.0, abs(e0), abs(de0)))
+
+
+def test_cli_run_writes_the_files(tmp_path, capsys):
+    code = main(["run", "--duration", "0.05", "--out", str(tmp_path / "run"), "--no-progress"])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "decoupling residuals" in text and str(tmp_path / "run") in text
+    for name in ("trajectory.csv", "summary.json", "figure3.png", "friction.png", "result.npz"):
+        assert (tmp_path / "run" / name).is_file()
+
+
+def test_cli_run_unknown_scenario_is_an_error(capsys):
+    assert main(["run", "no-such-scenario"]) == 2
+    assert "no scenario" in capsys.readouterr().err
+
+
+def test_cli_scenarios_lists_the_builtin_ones(capsys):
+    assert main(["scenarios"]) == 0
+    assert "paper-sec8 (default)" in capsys.readouterr().out
