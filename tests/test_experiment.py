@@ -11,6 +11,7 @@ import pytest
 
 from hybrid_grasp import load_scenario
 from hybrid_grasp.cli import main
+from hybrid_grasp.exceptions import FrictionFallbackWarning
 from hybrid_grasp.experiment import analytic_error, run_scenario
 
 
@@ -87,8 +88,9 @@ def test_control_period_equal_to_dt_removes_the_hold_error():
 
 
 def test_paper_lambda_runs_and_reports_the_friction_violation():
-    out = run_scenario(load_scenario(), write=False, duration=0.1, lambda_choice="paper",
-                       progress=False)
+    with pytest.warns(FrictionFallbackWarning):
+        out = run_scenario(load_scenario(), write=False, duration=0.1, lambda_choice="paper",
+                           progress=False)
     s = out.summary
     assert s["lambda"] == "paper" and s["dims"]["b"] == 1
     assert s["friction_violated"]
