@@ -1,0 +1,138 @@
+"""Benchmarks of the library's layers on every scene, through the public API, after a warm-up.
+
+Problem: how long does each layer of a control loop take, and how does it grow with the hand and
+the contact set? Strategy: for each scene of :mod:`scenes` (the paper's planar hand, the Allegro
+hand with 4, 8 and 12 contacts, a synthetic 30-joint / 40-contact hand), time
+
+* ``contact-layer``: ``grasp.kinematics(q, object_pose)`` (J, G_O, contact frames; eqs. (2)-(4));
+* ``decompose``: ``decompose(J, G_O)`` (the subspaces of Sec. IV-VI);
+* ``internal-force-qp``: ``optimizer.solve`` on a prepared force map (eq. (51));
+* ``control-step``: ``controller.step`` (kinematics, assembly, decomposition, law (36), online QP),
+  or, for hyperstatic grasps that the controller refuses, the same calls with least-norm forces
+  (:class:`scenes.LeastNormControlStep`, reported under its own name);
+* ``simulator-step-rk4`` / ``simulator-step-euler``: ``Simulator.step`` (dt = 1e-4 s, projection
+  included), advancing the state from call to call;
+* ``paper-run``: the paper's 1 s controlled run end to end (``run_scenario``, no files).
+
+Each benchmark is ``benchmark.pedantic`` with warm-up rounds; ``extra_info`` carries the sizes and
+the p90 / p99 tails. Run: ``pytest benchmarks --benchmark-only --benchmark-json=bench.json``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from scenes import SCENES, LeastNormControlStep, setup
+from timing import pedantic
+
+from hybrid_grasp import decompose, load_scenario
+from hybrid_grasp.experiment import run_scenario
+from hybrid_grasp.simulator import INTEGRATORS
+
+KEYS = tuple(SCENES)
+#: Scenes with a~ > 0 whose grasp is hyperstatic, which ``controller.step`` refuses.
+HYPERSTATIC_CONTROL_KEYS = ("allegro-8", "allegro-12")
+
+#: Rounds of the fast benchmarks (one call per round) and of the control step.
+FAST = {"rounds": 400, "warmup_rounds": 50}
+CONTROL = {"rounds": 200, "warmup_rounds": 20}
+#: Rounds of calls slower than SLOW_CALL_S [s] (the synthetic scene's infeasible QP and fallback).
+SLOW = {"rounds": 30, "warmup_rounds": 3}
+SLOW_CALL_S = 0.02
+
+
+@pytest.mark.benchmark(group="contact-layer")
+@pytest.mark.parametrize("key", KEYS)
+def test_contact_layer(benchmark, key):
+    s = setup(key)
+    grasp, q, pose = s.grasp, s.q, s.object_pose
+    kin = pedantic(benchmark, lambda: grasp.kinematics(q, pose), **FAST, **s.sizes())
+    assert kin.J.shape == (grasp.Ld, grasp.M)
+
+
+@pytest.mark.benchmark(group="decompose")
+@pytest.mark.parametrize("key", KEYS)
+def test_decompose(benchmark, key):
+    s = setup(key)
+    kin = s.grasp.kinematics(s.q, s.object_pose)
+    J, G_O = kin.J, kin.G_O
+    dec = pedantic(benchmark, lambda: decompose(J, G_O), **FAST, **s.sizes())
+    assert dec.dims["a_tilde"] == s.sizes()["a_tilde"]
+
+
+@pytest.mark.benchmark(group="internal-force-qp")
+@pytest.mark.parametrize("key", KEYS)
+def test_internal_force_qp(benchmark, key):
+    s = setup(key)
+    kin = s.grasp.kinematics(s.q, s.object_pose)
+    force_map = s.force_map()
+    optimizer, mu = s.optimizer, s.grasp.mu
+    started = time.perf_counter()
+    solution = optimizer.solve(kin, mu, force_map)
+    rounds = SLOW if time.perf_counter() - started > SLOW_CALL_S else FAST
+    pedantic(benchmark, lambda: optimizer.solve(kin, mu, force_map), **rounds, **s.sizes(),
+             qp_variables=int(force_map.F.shape[1]), fallback=bool(solution.fallback),
+             criterion=solution.criterion)
+
+
+@pytest.mark.benchmark(group="control-step")
+@pytest.mark.parametrize("key", KEYS)
+def test_control_step(benchmark, key):
+    s = setup(key)
+    if s.controller is None:
+        pytest.skip(f"{key}: the controller cannot step this grasp ({s.controller_blocker})")
+    controller = s.controller
+    controller.reset()
+    q, v, pose, v_O = s.q, s.v, s.object_pose, s.v_O
+    f_measured = s.measured_forces()
+    step = pedantic(benchmark, lambda: controller.step(0.0, q, v, pose, v_O, f_measured),
+                    **CONTROL, **s.sizes(), design_mode=controller.design_mode)
+    assert np.all(np.isfinite(step.tau))
+
+
+@pytest.mark.benchmark(group="control-step")
+@pytest.mark.parametrize("key", HYPERSTATIC_CONTROL_KEYS)
+def test_control_step_least_norm_stand_in(benchmark, key):
+    """The control step's work for hyperstatic grasps (see scenes.LeastNormControlStep)."""
+    s = setup(key)
+    if s.controller is not None:
+        pytest.skip(f"{key}: the controller steps this grasp itself (see test_control_step)")
+    step = LeastNormControlStep(s)
+    q, v, pose, v_O = s.q, s.v, s.object_pose, s.v_O
+    tau = pedantic(benchmark, lambda: step(0.0, q, v, pose, v_O), **CONTROL, **s.sizes(),
+                   stand_in=True, blocker=s.controller_blocker)
+    assert np.all(np.isfinite(tau))
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("key", KEYS)
+def test_simulator_step(benchmark, key, integrator):
+    benchmark.group = f"simulator-step-{integrator}"
+    s = setup(key)
+    sim = s.simulators[integrator]
+    tau = np.zeros(s.grasp.M)
+    current = [s.state]
+
+    def one_step():
+        current[0] = sim.step(current[0], tau)
+
+    pedantic(benchmark, one_step, **FAST, **s.sizes(), dt=sim.dt, integrator=integrator)
+    separation, _ = sim.constraint_violation(current[0])
+    benchmark.extra_info["separation_after_m"] = separation
+    assert separation < 1e-9
+
+
+@pytest.mark.benchmark(group="paper-run")
+def test_paper_run(benchmark):
+    scenario = load_scenario()
+
+    def run():
+        return run_scenario(scenario, write=False, progress=False)
+
+    out = pedantic(benchmark, run, rounds=3, warmup_rounds=1,
+                   simulated_s=scenario.simulation.duration, dt=scenario.simulation.dt,
+                   control_period_s=scenario.controller.period)
+    benchmark.extra_info["real_time_factor"] = out.summary["real_time_factor"]
+    assert out.summary["max_constraint_violation_m"] < 1e-9
