@@ -28,7 +28,7 @@ import pinocchio as pin
 
 from .exceptions import ContactError, ShapeError
 from .hand import HandModel
-from .rigid_object import RigidObject
+from .rigid_object import RigidObject, cross
 
 DeclarationFrame = Literal["world", "link"]
 
@@ -88,24 +88,51 @@ class ContactKinematics:
 
 
 def tangent_basis(normal: np.ndarray, d: int) -> np.ndarray:
-    """Unit tangents (d - 1, 3) completing ``normal`` to a right-handed frame.
+    """Unit tangents completing unit normals to right-handed frames.
 
-    Planar: t = z x n. Spatial: t1 is the world axis least aligned with n, made orthogonal to n;
-    t2 = n x t1.
+    Args:
+        normal: (3,) or a stack (L, 3) of unit normals.
+        d: 2 (planar) or 3 (spatial).
+    Returns:
+        (d - 1, 3) or (L, d - 1, 3). Planar: t = z x n. Spatial: t1 is the world axis least aligned
+        with n, made orthogonal to n; t2 = n x t1.
     """
+    n = np.asarray(normal, float)
     if d == 2:
-        return np.array([[-normal[1], normal[0], 0.0]])
-    axis = np.eye(3)[int(np.argmin(np.abs(normal)))]
-    t1 = axis - normal * (normal @ axis)
-    t1 /= np.linalg.norm(t1)
-    return np.array([t1, np.cross(normal, t1)])
+        t = np.stack([-n[..., 1], n[..., 0], np.zeros_like(n[..., 0])], axis=-1)
+        return t[..., None, :]
+    axis = np.eye(3)[np.argmin(np.abs(n), axis=-1)]
+    t1 = axis - n * np.sum(n * axis, axis=-1, keepdims=True)
+    t1 = t1 / np.linalg.norm(t1, axis=-1, keepdims=True)
+    return np.stack([t1, cross(n, t1)], axis=-2)
+
+
+def grasp_matrix(r: np.ndarray, d: int) -> np.ndarray:
+    """G_O (D, L d) of eq. (2)-(4) for contacts at r = p_C - p_O (L, 3), world axes.
+
+    Column block i is [I; [r_i x]] (planar: [[1, 0], [0, 1], [-r_y, r_x]]).
+    """
+    L = r.shape[0]
+    rx, ry, rz = r[:, 0], r[:, 1], r[:, 2]
+    if d == 2:
+        G = np.zeros((3, 2 * L))
+        G[0, 0::2] = 1.0
+        G[1, 1::2] = 1.0
+        G[2, 0::2] = -ry
+        G[2, 1::2] = rx
+        return G
+    G = np.zeros((6, 3 * L))
+    for k in range(3):
+        G[k, k::3] = 1.0
+    G[3, 1::3], G[3, 2::3] = -rz, ry
+    G[4, 0::3], G[4, 2::3] = rz, -rx
+    G[5, 0::3], G[5, 1::3] = -ry, rx
+    return G
 
 
 def grasp_matrix_block(r: np.ndarray, d: int) -> np.ndarray:
-    """G_Oij (D, d) of eq. (2) for a contact at r = p_C - p_O (world axes)."""
-    if d == 2:
-        return np.array([[1.0, 0.0], [0.0, 1.0], [-r[1], r[0]]])
-    return np.vstack([np.eye(3), pin.skew(r)])
+    """G_Oij (D, d) of eq. (2) for one contact at r = p_C - p_O (world axes)."""
+    return grasp_matrix(np.asarray(r, float).reshape(1, 3), d)
 
 
 class Grasp:
@@ -239,11 +266,8 @@ class Grasp:
         pin.updateFramePlacements(model, data)
         L, M = self.L, self.M
         J = np.empty((L * d, M))
-        G_O = np.empty((self.D, L * d))
         points = np.empty((L, 3))
         normals = np.empty((L, 3))
-        tangents = np.empty((L, d - 1, 3))
-        p_O = pose.translation
         for i, frame_id in enumerate(self.frame_ids):
             oMc = data.oMf[frame_id]
             J[i * d : (i + 1) * d] = pin.getFrameJacobian(
@@ -251,8 +275,9 @@ class Grasp:
             ).reshape(6, M)[:d]  # eigenpy returns (6,) when M = 1
             points[i] = oMc.translation
             normals[i] = oMc.rotation @ self.normals_in_link[i]
-            tangents[i] = tangent_basis(normals[i], d)
-            G_O[:, i * d : (i + 1) * d] = grasp_matrix_block(points[i] - p_O, d)
+        p_O = pose.translation
+        tangents = tangent_basis(normals, d)
+        G_O = grasp_matrix(points - p_O, d)
         object_points = self.points_in_object @ pose.rotation.T + p_O
         return ContactKinematics(J, G_O, points, object_points, normals, tangents)
 

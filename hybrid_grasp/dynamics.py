@@ -34,6 +34,7 @@ import pinocchio as pin
 
 from .closure import ClosureDecomposition
 from .contacts import ContactKinematics, Grasp
+from .rigid_object import cross
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,7 @@ def object_point_centripetal(kin: ContactKinematics, object_pose: pin.SE3, v_O: 
     if d == 2:
         return (-(v_O[2] ** 2) * r[:, :2]).reshape(-1)
     omega = v_O[3:]
-    return np.cross(omega, np.cross(omega, r)).reshape(-1)
+    return cross(omega, cross(omega, r)).reshape(-1)
 
 
 def constraint_acceleration_term(grasp: Grasp, kin: ContactKinematics, q: np.ndarray,

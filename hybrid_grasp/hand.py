@@ -134,6 +134,7 @@ class HandModel:
         self.gravity = g
         self.model.gravity.linear = g
         self.data = self.model.createData()
+        self._lower_indices = np.tril_indices(self.model.nv, -1)
         self._check_inertias()
         if mode == "planar":
             self._check_planar()
@@ -215,8 +216,10 @@ class HandModel:
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M_q(q) of eq. (12): the joint-space inertia matrix (M, M), symmetric positive definite."""
-        M = pin.crba(self.model, self.data, self.configuration(q))
-        return np.triu(M) + np.triu(M, 1).T
+        M = pin.crba(self.model, self.data, self.configuration(q))  # upper triangle filled
+        lower = self._lower_indices
+        M[lower] = M.T[lower]
+        return M
 
     def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """h_q(q, v) of eq. (12): Coriolis, centrifugal and gravity torques (M,) [N m or N]."""

@@ -19,6 +19,13 @@ from .exceptions import ModelError, ShapeError
 from .hand import Mode, check_inertia
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors or stacks of them (..., 3); several times faster than np.cross here."""
+    a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2]
+    b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1], axis=-1)
+
+
 def skew(a: np.ndarray) -> np.ndarray:
     """[a x] (3, 3): the matrix with [a x] b = a x b."""
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
@@ -149,7 +156,7 @@ class RigidObject:
         if mode == "planar":
             return np.array([-self.mass * gravity[0], -self.mass * gravity[1], 0.0])
         I_world = pose.rotation @ self.inertia @ pose.rotation.T
-        return np.concatenate([-self.mass * gravity, np.cross(omega, I_world @ omega)])
+        return np.concatenate([-self.mass * gravity, cross(omega, I_world @ omega)])
 
     def M_Or(self, pose: pin.SE3, mode: Mode) -> np.ndarray:
         """M_Or = D_GO^T M_r D_GO (D, D) of eq. (13): the inertia about Sigma_O's origin."""
@@ -170,5 +177,5 @@ class RigidObject:
             omega = np.array([0.0, 0.0, w])
         else:
             omega = v_O[3:]
-            centripetal = np.concatenate([np.cross(omega, np.cross(omega, r)), np.zeros(3)])
+            centripetal = np.concatenate([cross(omega, cross(omega, r)), np.zeros(3)])
         return D.T @ (self.M_r(pose, mode) @ centripetal + self.h_r(pose, omega, gravity, mode))

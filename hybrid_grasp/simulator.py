@@ -75,6 +75,7 @@ from .contacts import Grasp, tangent_basis
 from .exceptions import ShapeError, SimulationError
 from .hand import Mode
 from .results import SINGULAR_CONSTRAINT, SLIP, Event, SimulationResult
+from .rigid_object import cross
 
 #: Default simulation time step [s] and control period [s].
 DEFAULT_DT = 1e-4
@@ -611,7 +612,7 @@ class Simulator:
         if self.mode == "planar":
             lin = np.array([b[0] - w[2] * w[1], b[1] + w[2] * w[0]])
             return np.array([*(R[:2, :2] @ lin), b[2]])
-        return np.concatenate([R @ (b[:3] + np.cross(w[3:], w[:3])), R @ b[3:]])
+        return np.concatenate([R @ (b[:3] + cross(w[3:], w[:3])), R @ b[3:]])
 
     def step(self, state: SimState, tau) -> SimState:
         """One integration step of dt under hand torques tau (M,), then the projection.

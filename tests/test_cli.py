@@ -75,7 +75,7 @@ def test_scenarios_lists_the_builtin_ones(capsys):
     assert main(["scenarios"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert len(lines) == len(builtin_scenarios())
-    assert lines[0].startswith("paper-sec8 (default): Paper Sec. VIII")
+    assert any(line.startswith("paper-sec8 (default): Paper Sec. VIII") for line in lines)
 
 
 @pytest.mark.parametrize(

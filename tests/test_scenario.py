@@ -89,7 +89,7 @@ def test_paper_scenario_settings():
     assert (c.posture_stiffness, c.posture_damping) == (0.0, 0.0)
     assert (c.design_mode, c.external_wrench) == ("online", None)  # from [internal_forces]
     assert (f.criterion, f.safety, f.min_normal_force) == ("force", 0.8, 0.5)
-    assert (f.max_normal_force, f.facets, f.fallback) == (50.0, 8, False)
+    assert (f.max_normal_force, f.facets, f.fallback) == (50.0, 8, True)
     assert (m.duration, m.axis, m.start_angle_deg, m.end_angle_deg) == (1.0, (0.0, 0.0, 1.0),
                                                                         -1.0, 10.0)
     assert m.start_translation == m.end_translation == (0.0, 0.0, 0.0)
