@@ -170,7 +170,8 @@ class OfflineDesign:
 
 def design_offline(grasp: Grasp, motion: DesiredMotion, optimizer: InternalForceOptimizer, *,
                    lambda_choice: str = "ext", times: np.ndarray | None = None,
-                   external_wrench: np.ndarray | None = None) -> OfflineDesign:
+                   external_wrench: np.ndarray | None = None,
+                   least_norm: bool = False) -> OfflineDesign:
     """Solve (51) along the desired trajectory, assuming the object follows it exactly.
 
     The hand follows the object through :func:`~hybrid_grasp.trajectory.solve_hand_configuration`
@@ -191,7 +192,8 @@ def design_offline(grasp: Grasp, motion: DesiredMotion, optimizer: InternalForce
         state = evaluate_state(grasp, q, v, desired.pose, desired.twist,
                                lambda_choice=lambda_choice, previous=previous)
         u_p = state.E_P2 @ desired.acceleration
-        force_map = internal_force_map(state.dec, state.Lambda, state.required_wrench(u_p) - w_ext)
+        force_map = internal_force_map(state.dec, state.Lambda, state.required_wrench(u_p) - w_ext,
+                                       least_norm=least_norm)
         solution = optimizer.solve(state.kin, grasp.mu, force_map, time=float(t),
                                    torque_offset=state.M_W @ u_p + state.Q)
         torques.append(state.Lambda @ solution.f_tilde)
@@ -218,6 +220,9 @@ class HybridClosureController:
             compensated.
         posture_stiffness, posture_damping: gains [1/s^2], [1/s] of the posture task
             d_zeta_d = E_P11 (K (q0 - q) - D q') for redundant hands (0: d_zeta_d = 0).
+        least_norm: for hyperstatic grasps (ker J^T ∩ ker G_O != 0, e.g. more than M + D contact
+            rows) predict and design with the least-norm contact forces; the law itself does not
+            depend on this choice. Without it a hyperstatic grasp raises HyperstaticGraspError.
         rtol: rank tolerance of the decompositions.
 
     Call it as ``tau = controller(t, state, f_measured)`` with ``state`` exposing ``hand_q``,
@@ -229,7 +234,8 @@ class HybridClosureController:
                  period: float = 1e-3, lambda_choice: str = "ext",
                  optimizer: InternalForceOptimizer | None = None, design_mode: str = "online",
                  external_wrench=None, posture_stiffness: float = 0.0,
-                 posture_damping: float = 0.0, rtol: float = DEFAULT_RTOL):
+                 posture_damping: float = 0.0, least_norm: bool = False,
+                 rtol: float = DEFAULT_RTOL):
         if design_mode not in ("online", "offline"):
             raise ShapeError(f"design_mode must be 'online' or 'offline', got {design_mode!r}")
         if period <= 0:
@@ -244,6 +250,7 @@ class HybridClosureController:
                                 else np.asarray(external_wrench, float).reshape(grasp.D))
         self.posture_stiffness = float(posture_stiffness)
         self.posture_damping = float(posture_damping)
+        self.least_norm = bool(least_norm)
         self.rtol = rtol
         self._gains = (K_P, K_V, K_I)
         self.offline: OfflineDesign | None = None
@@ -273,7 +280,8 @@ class HybridClosureController:
         if self.design_mode == "offline" and self.offline is None:
             self.offline = design_offline(self.grasp, self.motion, self.optimizer,
                                           lambda_choice=self.lambda_choice,
-                                          external_wrench=self.external_wrench)
+                                          external_wrench=self.external_wrench,
+                                          least_norm=self.least_norm)
 
     def __call__(self, t: float, state, f_measured: np.ndarray) -> np.ndarray:
         step = self.step(t, state.hand_q, state.hand_v, state.object_pose, state.object_twist,
@@ -300,7 +308,8 @@ class HybridClosureController:
         tau_motion = s.M_W @ u_p + s.Q + s.dyn.M_q @ (s.E_P11.T @ d_zeta_d)
         design = None
         if self.design_mode == "online":
-            force_map = internal_force_map(s.dec, Lam, w_O - self.external_wrench)
+            force_map = internal_force_map(s.dec, Lam, w_O - self.external_wrench,
+                                           least_norm=self.least_norm)
             design = self.optimizer.solve(s.kin, grasp.mu, force_map, time=t,
                                           torque_offset=tau_motion)
             f_tilde_d = design.f_tilde
@@ -317,7 +326,7 @@ class HybridClosureController:
         u_I = f_tilde_d + self.K_I @ integral
         tau = tau_motion + Lam @ u_I
         tau_c = motion_torque(s.dec, w_O) + Lam @ u_I
-        f_predicted = contact_forces(s.dec, tau_c, w_O, least_norm=True)
+        f_predicted = contact_forces(s.dec, tau_c, w_O, least_norm=self.least_norm)
         zeta = E2 @ pose_coordinates(object_pose, mode)
         self._previous = s
         self.last = ControlStep(t, s, zeta, zeta + e_p, zeta_dot, zeta_dot_d, u_p, f_tilde,

@@ -92,7 +92,7 @@ def build_controller(scenario: Scenario, grasp, *, lambda_choice: str | None = N
         lambda_choice=c.lambda_choice if lambda_choice is None else lambda_choice,
         optimizer=scenario.internal_forces, design_mode=c.design_mode,
         external_wrench=c.external_wrench, posture_stiffness=c.posture_stiffness,
-        posture_damping=c.posture_damping,
+        posture_damping=c.posture_damping, least_norm=c.least_norm,
     )
 
 

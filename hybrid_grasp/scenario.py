@@ -128,6 +128,7 @@ class ControllerSettings:
     posture_damping: float = 0.0
     design_mode: str = "online"
     external_wrench: tuple[float, ...] | None = None
+    least_norm: bool = False
 
 
 @dataclass(frozen=True)
@@ -297,6 +298,7 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         lambda_choice=ctrl_t.string("lambda", "ext", ("ext", "paper")),
         posture_stiffness=ctrl_t.number("posture_stiffness", 0.0, nonnegative=True),
         posture_damping=ctrl_t.number("posture_damping", 0.0, nonnegative=True),
+        least_norm=ctrl_t.boolean("least_norm", False),
         design_mode=if_t.string("mode", "online", ("online", "offline")),
         external_wrench=None if external is None else tuple(external.tolist()),
     )
