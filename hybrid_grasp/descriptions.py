@@ -59,7 +59,7 @@ def package_dirs_for(urdf: Path) -> list[str]:
     urdf = Path(urdf).resolve()
     dirs = [str(p) for p in urdf.parents][:4]
     try:
-        dirs.insert(0, str(example_robot_data_root()))
+        dirs[:0] = [str(example_robot_data_root()), str(example_robot_data_root().parents[1])]
     except importlib.metadata.PackageNotFoundError:  # pragma: no cover
         pass
     return dirs

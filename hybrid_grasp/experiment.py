@@ -318,7 +318,7 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
     files["figure3"] = figure3(
         out / "figure3.png", times=result.t, active=active, active_d=active_d,
         f_tilde=c["f_tilde"], f_tilde_d=c["f_tilde_d"], active_label=label, snapshots=snapshots,
-        title=f"{scenario.name}: Lambda = {summary['lambda']}",
+        title=f"{scenario.name}: Lambda = {summary['lambda']}", planar=planar,
     )
     files["friction"] = result.plot(out / "friction.png")
     if html:

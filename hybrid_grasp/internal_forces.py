@@ -265,8 +265,8 @@ class InternalForceOptimizer:
             raise ShapeError("need 0 <= min_normal_force < max_normal_force")
 
     def solve(self, kin: ContactKinematics, mu: np.ndarray, force_map: InternalForceMap, *,
-              torque_offset: np.ndarray | None = None, time: float | None = None
-              ) -> InternalForceSolution:
+              torque_offset: np.ndarray | None = None, time: float | None = None,
+              active_set: tuple[int, ...] | None = None) -> InternalForceSolution:
         """Choose f~ for the force map of one state.
 
         Args:
@@ -275,6 +275,8 @@ class InternalForceOptimizer:
             force_map: f = f0 + F f~ from :func:`internal_force_map`.
             torque_offset: (M,) joint torques at f~ = 0, for the ``"torque"`` criterion [N m].
             time: instant reported in errors [s].
+            active_set: the previous solution's active cone rows (``solution.qp.active_set``), to
+                try first (exact when it is still optimal; see :func:`hybrid_grasp.qp.solve_qp`).
         """
         cones = cone_constraints(kin, mu, safety=self.safety,
                                  min_normal_force=self.min_normal_force, facets=self.facets)
@@ -296,7 +298,8 @@ class InternalForceOptimizer:
                 return self._finish(kin, mu, cones, force_map, sol.x[:b], sol, "margin", time)
         else:
             H, g = self._objective(force_map, torque_offset)
-            sol = solve_qp(H, g, C=cones.C @ force_map.F, l=cones.l - cones.C @ force_map.f0)
+            sol = solve_qp(H, g, C=cones.C @ force_map.F, l=cones.l - cones.C @ force_map.f0,
+                           active_set=active_set)
             if sol.found:
                 return self._finish(kin, mu, cones, force_map, sol.x, sol, self.criterion, time)
             sol = self._max_margin(cones, force_map)

@@ -52,13 +52,14 @@ def object_outline(grasp: Grasp, pose: pin.SE3) -> np.ndarray | None:
 def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d: np.ndarray,
             f_tilde: np.ndarray, f_tilde_d: np.ndarray, active_label: str,
             snapshots: Sequence[tuple[list[np.ndarray], np.ndarray | None]] = (),
-            title: str = "") -> Path:
+            title: str = "", planar: bool = True) -> Path:
     """Panels like Fig. 3: (a) outlines of hand and object, (b) the active coordinate(s) and their
     desired values, (c)... one panel per internal-force component f~_i with f~_d,i.
 
     Args:
         times: (N,) [s]; active, active_d: (N, k) active coordinates (e.g. phi [deg]);
-        f_tilde, f_tilde_d: (N, b); snapshots: (hand segments, object outline) at a few instants.
+        f_tilde, f_tilde_d: (N, b); snapshots: (hand segments, object outline) at a few instants,
+        drawn in the x-y plane (a projection when ``planar`` is False).
     """
     b = f_tilde.shape[1]
     n_panels = 2 + b
@@ -74,7 +75,7 @@ def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d
         if outline is not None:
             ax.plot(outline[:, 0], outline[:, 1], "-", color=colour, lw=1.2)
     ax.set_aspect("equal")
-    ax.set_title("(a) motion of the object")
+    ax.set_title("(a) motion of the object" + ("" if planar else " (x-y projection)"))
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(alpha=0.3)

@@ -139,3 +139,36 @@ def test_non_finite_data_raise(field, value):
     H, g = data.pop("H"), data.pop("g")
     with pytest.raises(SolverError):
         solve_qp(H, g, **data)
+
+
+# ---------------------------------------------------------------------- active-set warm start
+@pytest.mark.parametrize("seed", range(8))
+def test_active_set_guess_gives_the_cold_solution(seed):
+    """With the previous active set the KKT path returns the same optimum as ProxQP, and a wrong
+    guess (a row that is not active, or a missing one) falls back to ProxQP with the same result."""
+    rng = np.random.default_rng(seed)
+    n, m = 4, 10
+    R = rng.normal(size=(n, n))
+    H = R @ R.T + 0.1 * np.eye(n)
+    g = rng.normal(size=n)
+    C = rng.normal(size=(m, n))
+    l = rng.normal(size=m) - 1.0
+    cold = solve_qp(H, g, C=C, l=l)
+    assert cold.found
+    warm = solve_qp(H, g, C=C, l=l, active_set=cold.active_set)
+    assert warm.found and warm.status == "ACTIVE_SET"
+    # ProxQP's x is accurate to about 1e-6 here; the KKT point is exact, so never worse
+    np.testing.assert_allclose(warm.x, cold.x, atol=1e-6)
+
+    def objective(x):
+        return 0.5 * x @ H @ x + g @ x
+
+    assert objective(warm.x) <= objective(cold.x) + 1e-9  # ProxQP may be 1e-11 infeasible
+    inactive = [i for i in range(m) if i not in cold.active_set]
+    for guess in (tuple(sorted(cold.active_set + (inactive[0],))), cold.active_set[1:]):
+        other = solve_qp(H, g, C=C, l=l, active_set=guess)
+        assert other.found
+        np.testing.assert_allclose(other.x, cold.x, atol=1e-6)
+        if guess != cold.active_set:
+            # a guess whose KKT point is not optimal must not be accepted as it is
+            assert other.status != "ACTIVE_SET" or set(other.active_set) == set(cold.active_set)
