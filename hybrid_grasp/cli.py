@@ -19,7 +19,8 @@ def _matrix_text(name: str, A: np.ndarray) -> str:
 
 
 def analysis_report(source: str | None) -> dict:
-    """The ``analyze --json`` object for a scenario: J, G_O, contacts, sizes and the decomposition."""
+    """The ``analyze --json`` object for a scenario: J, G_O, contacts, sizes and the
+    decomposition."""
     scenario = load_scenario(source)
     grasp = scenario.grasp()
     kin = grasp.kinematics(scenario.q0)
@@ -119,7 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scenario", nargs="?", default=None,
                      help=f"built-in name or TOML path (default {DEFAULT_SCENARIO})")
     run.add_argument("--out", default=None, help="output folder (default runs/<date>-<name>)")
-    run.add_argument("--duration", type=float, default=None, help="override simulation.duration [s]")
+    run.add_argument("--duration", type=float, default=None,
+                     help="override simulation.duration [s]")
     run.add_argument("--lambda", dest="lambda_choice", choices=("ext", "paper"), default=None,
                      help="override controller.lambda")
     run.add_argument("--period", type=float, default=None, help="override controller.period [s]")

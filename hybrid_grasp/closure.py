@@ -1,19 +1,21 @@
 """Closure analysis: the canonical decomposition of Sec. IV-VI, SAFC and SPFC, internal forces.
 
-Given the hand Jacobian J (Ld x M) and the grasp matrix G_O (D x Ld) of :mod:`hybrid_grasp.contacts`,
-:func:`decompose` returns every subspace the paper builds on:
+Given the hand Jacobian J (Ld x M) and the grasp matrix G_O (D x Ld) of
+:mod:`hybrid_grasp.contacts`, :func:`decompose` returns every subspace the paper builds on:
 
 * eq. (4):  E_P, orthonormal rows spanning ker A_O, A_O = [J, -G_O^T] (the admissible motions);
 * eq. (15)-(18): its canonical split. E_P11 spans ker J (redundant finger motions);
   E~_P2^T spans the SAFC = {v_O : G_O^T v_O in Im J} (the object motions the constraint allows,
   including the indeterminate ones ker G_O^T); E~_P1 = E~_P2 G_OJ (eq. before (41)) are the
   least-norm joint motions that accompany them;
-* eq. (8):  G_OJ = G_O (J^T)^+, and Xi, an orthonormal basis of Im G_O (I - (J^T)^+ J^T) = G_O ker J^T
+* eq. (8):  G_OJ = G_O (J^T)^+, and Xi, an orthonormal basis of
+  Im G_O (I - (J^T)^+ J^T) = G_O ker J^T
   (the SPFC: wrenches held by the structure without any torque change);
 * eq. (27)-(28): E~_P2 Xi = 0 and rank [Xi, E~_P2^T] = D. In fact SAFC = (Im Xi)^⊥, so a~ + p = D;
 * eq. (31): Phi, a basis of ker(E~_P2 G_OJ);
 * eq. (33): Lambda, a basis of Im J^T ∩ ker G_OJ (the paper's internal forces, b of them), and
-  Lambda_ext, a basis of Im J^T ∩ ker(E~_P2 G_OJ) (b' >= b; b' - b = dim(Im G_OJ ∩ Im Xi)): the torque
+  Lambda_ext, a basis of Im J^T ∩ ker(E~_P2 G_OJ)
+  (b' >= b; b' - b = dim(Im G_OJ ∩ Im Xi)): the torque
   directions that change the contact forces without moving the object, including those that push
   against the passive structure. See the README's notes on the paper.
 
@@ -176,7 +178,8 @@ class ClosureDecomposition:
 
     @functools.cached_property
     def rank_decisions(self) -> tuple[RankDecision, ...]:
-        """Every rank decision: J, G_O, G_O ker J^T, E~_P2 G_OJ, and the two Lambda intersections."""
+        """Every rank decision: J, G_O, G_O ker J^T, E~_P2 G_OJ, and the two Lambda
+        intersections."""
         return (self._J_decision, self._G_O_subspaces.decision, self._passive_decision,
                 self._K_subspaces.decision, self._Lambda_pair[1], self._Lambda_ext_pair[1])
 
@@ -234,7 +237,8 @@ class ClosureDecomposition:
 
     @property
     def E_P2_G_OJ(self) -> np.ndarray:
-        """E~_P2 G_OJ (a~, M): maps contact-equivalent torques to SAFC wrench components (eq. (30))."""
+        """E~_P2 G_OJ (a~, M): maps contact-equivalent torques to SAFC wrench components
+        (eq. (30))."""
         return self.E_P2_tilde @ self.G_OJ
 
     @functools.cached_property
@@ -247,11 +251,12 @@ class ClosureDecomposition:
 
     @functools.cached_property
     def balance_pinv(self) -> np.ndarray:
-        """(Ld, M + D): the least-norm f with J^T f = tau_c and G_O f = w_O is balance_pinv (tau_c, w_O).
+        """(Ld, M + D): the least-norm f with J^T f = tau_c and G_O f = w_O is
+        balance_pinv (tau_c, w_O).
 
         f = (J^T)^+ tau_c + N y with N = ker J^T and (G_O N) y = w_O - G_OJ tau_c; the two parts are
-        orthogonal, so taking the least-norm y (from the SVD of G_O N made at construction) gives the
-        least-norm f. Unique when the grasp is not hyperstatic.
+        orthogonal, so taking the least-norm y (from the SVD of G_O N made at construction) gives
+        the least-norm f. Unique when the grasp is not hyperstatic.
         """
         N_P = self._N_passive_pinv
         return np.hstack([self.J_T_pinv - N_P @ self.G_OJ, N_P])
@@ -276,7 +281,8 @@ class ClosureDecomposition:
         )
 
     def lambda_basis(self, choice: str) -> np.ndarray:
-        """``"ext"`` -> Lambda_ext (the default of the controller), ``"paper"`` -> Lambda of eq. (33)."""
+        """``"ext"`` -> Lambda_ext (the default of the controller), ``"paper"`` -> Lambda of
+        eq. (33)."""
         if choice == "ext":
             return self.Lambda_ext
         if choice == "paper":
@@ -316,10 +322,12 @@ class ClosureDecomposition:
             f"rank G_O = {d['rank_G_O']}",
             f"  admissible motions a = {d['a']} = redundant finger motions {d['dim_ker_J']} "
             f"+ object motions a~ = {d['a_tilde']}",
-            f"  SAFC (E~_P2^T, {d['a_tilde']} directions): object velocities the fingers can produce",
+            f"  SAFC (E~_P2^T, {d['a_tilde']} directions): "
+            "object velocities the fingers can produce",
         ]
         lines += [f"      {_fmt(row)}" for row in self.E_P2_tilde]
-        lines.append(f"  SPFC (Xi, {d['p']} directions): wrenches the structure holds with no torque change")
+        lines.append(f"  SPFC (Xi, {d['p']} directions): "
+                     "wrenches the structure holds with no torque change")
         lines += [f"      {_fmt(col)}" for col in self.Xi.T]
         lines += [
             f"  internal forces: b = {d['b']} (eq. (33), Im J^T ∩ ker G_OJ), "
@@ -355,7 +363,8 @@ def _check_inputs(J, G_O) -> tuple[np.ndarray, np.ndarray]:
     if Ld == 0 or J.shape[0] == 0:
         raise ShapeError("the contact set is empty: J and G_O need at least one contact")
     if J.shape[0] != Ld:
-        raise ShapeError(f"J has {J.shape[0]} rows but G_O has {Ld} columns; they must be equal (Ld)")
+        raise ShapeError(f"J has {J.shape[0]} rows but G_O has {Ld} columns; "
+                         "they must be equal (Ld)")
     if Ld % d:
         raise ShapeError(f"Ld = {Ld} is not a multiple of d = {d} (D = {D})")
     if J.shape[1] == 0:
@@ -376,7 +385,8 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
         G_O: (D, Ld) grasp matrix about Sigma_O; D = 3 (planar) or 6 (spatial).
         rtol: relative tolerance of every rank decision (see :mod:`hybrid_grasp.subspaces`).
         warn: emit a :class:`~hybrid_grasp.exceptions.RankWarning` when a decision is not clear-cut.
-        canonical: make every basis's signs deterministic (:func:`~hybrid_grasp.subspaces.canonical_signs`);
+        canonical: make every basis's signs deterministic
+            (:func:`~hybrid_grasp.subspaces.canonical_signs`);
             a controller that aligns bases to the previous step's skips it.
 
     Returns:

@@ -8,7 +8,8 @@ Conventions:
       G_O (d = 2 planar: x, y; d = 3 spatial: x, y, z), in world-aligned axes.
     * f (Ld,) stacks the forces applied **by the fingers on the object** [N], world axes.
     * J (Ld, M): velocities of the contact points fixed to the finger links, J q' [m/s], from
-      Pinocchio frame Jacobians in ``LOCAL_WORLD_ALIGNED`` (linear rows). Palm contacts have zero rows.
+      Pinocchio frame Jacobians in ``LOCAL_WORLD_ALIGNED`` (linear rows).
+      Palm contacts have zero rows.
     * G_O (D, Ld): w_O = G_O f is the wrench on the object about Sigma_O's origin (world axes), and
       G_O^T v_O stacks the velocities of the object's material points at the contacts.
     * A_O = [J, -G_O^T] (Ld, M + D): A_O (q', v_O) = 0 is the no-sliding constraint, eq. (3).
@@ -26,7 +27,7 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ContactError, ShapeError
+from .exceptions import ContactError
 from .hand import HandModel
 from .rigid_object import RigidObject, cross
 
@@ -83,7 +84,8 @@ class ContactKinematics:
         return np.hstack([self.J, -self.G_O.T])
 
     def separation(self) -> np.ndarray:
-        """(L,) distance between each finger point and its object point [m] (0 when the grasp holds)."""
+        """(L,) distance between each finger point and its object point [m]
+        (0 when the grasp holds)."""
         return np.linalg.norm(self.points - self.object_points, axis=1)
 
 
@@ -160,7 +162,9 @@ class Grasp:
         self.model = hand.model.copy()
         data = self.model.createData()
         pin.framesForwardKinematics(self.model, data, self.q0)
-        links, local_points, local_normals, object_points, mus, names, frame_ids = ([] for _ in range(7))
+        links, local_points, local_normals, object_points, mus, names, frame_ids = (
+            [] for _ in range(7)
+        )
         for i, contact in enumerate(contacts):
             if not isinstance(contact, Contact):
                 raise ContactError(f"expected a Contact, got {type(contact).__name__}", index=i)
@@ -282,7 +286,8 @@ class Grasp:
         return ContactKinematics(J, G_O, points, object_points, normals, tangents)
 
     def Jdot_qdot(self, q, v) -> np.ndarray:
-        """J' q' (Ld,): the contact points' classical accelerations at zero joint acceleration [m/s^2]."""
+        """J' q' (Ld,): the contact points' classical accelerations at zero joint acceleration
+        [m/s^2]."""
         q = self.hand.configuration(q)
         v = np.asarray(v, float)
         pin.forwardKinematics(self.model, self.data, q, v, np.zeros(self.M))

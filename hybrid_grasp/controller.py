@@ -9,12 +9,14 @@ Under this law the closed loop decouples: zeta~'' = u_p, zeta^'' = d_zeta_d (43)
 for the paper's Lambda (eq. (33)) *and* for Lambda_ext. Why (44) holds for Lambda_ext: the law gives
 tau_c = (E~_P2 G_OJ)^+ E~_P2 w_O + Lambda u_I exactly (see :mod:`hybrid_grasp.internal_forces`).
 Im (E~_P2 G_OJ)^+ = Im (E~_P2 G_OJ)^T lies in Im J^T, and Lambda_ext = Im J^T ∩ ker(E~_P2 G_OJ) is
-its orthogonal complement there. So Lambda^T (E~_P2 G_OJ)^+ = 0 for any Lambda inside ker(E~_P2 G_OJ),
+its orthogonal complement there.
+So Lambda^T (E~_P2 G_OJ)^+ = 0 for any Lambda inside ker(E~_P2 G_OJ),
 and f~ = Lambda^T J^T f = Lambda^T tau_c = u_I. The paper's proof instead uses Lambda^T G_OJ^+ = 0,
 which holds only for Lambda ⊂ ker G_OJ (eq. (33)).
 
 Coordinates: zeta~' = E~_P2 v_O; zeta~'' = E~_P2 v_O' (:mod:`hybrid_grasp.dynamics`). The position
-error is e_p = E~_P2 (pose error of Sigma_O), see :func:`hybrid_grasp.trajectory.pose_error`, and the
+error is e_p = E~_P2 (pose error of Sigma_O),
+see :func:`hybrid_grasp.trajectory.pose_error`, and the
 reported zeta~ = E~_P2 (pose coordinates), so zeta~_d - zeta~ = e_p. Bases are recomputed at every
 control step and aligned to the previous step's (:func:`hybrid_grasp.subspaces.align_basis`) so that
 zeta~ and f~ are continuous. The integral of (46) is kept as a joint-torque vector Lambda int(.)
@@ -64,7 +66,9 @@ def gain_matrix(value, n: int, name: str) -> np.ndarray:
         return np.diag(array)
     if array.shape == (n, n):
         return array.copy()
-    raise ShapeError(f"{name} must be a scalar, a {n}-vector or a {n}x{n} matrix, got shape {array.shape}")
+    raise ShapeError(
+        f"{name} must be a scalar, a {n}-vector or a {n}x{n} matrix, got shape {array.shape}"
+    )
 
 
 @dataclass(frozen=True)
@@ -322,7 +326,8 @@ class HybridClosureController:
         # The reading at t_k is the response to the command of the period that just ended, so the
         # integral accumulates that period's error, f~_d(t_k-1) - f~(t_k) (at t_0: the error of the
         # forces before any command). Both are kept as joint-torque vectors (basis-free).
-        held_d = f_tilde_d if self._held_internal_torque is None else Lam.T @ self._held_internal_torque
+        held_d = (f_tilde_d if self._held_internal_torque is None
+                  else Lam.T @ self._held_internal_torque)
         integral = Lam.T @ self._integral_torque + (held_d - f_tilde) * self.period
         self._integral_torque = Lam @ integral
         self._held_internal_torque = Lam @ f_tilde_d

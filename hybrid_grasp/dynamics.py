@@ -14,7 +14,8 @@ acceleration is
 
     v_O' = E~_P2^T zeta~'' + v'_p,      q'' = E~_P1^T zeta~'' + E_P11^T zeta^'' + q''_p,
 
-with zeta~'' = E~_P2 v_O' (the SAFC component of the object's acceleration: the bases are transported
+with zeta~'' = E~_P2 v_O'
+(the SAFC component of the object's acceleration: the bases are transported
 without rotating within their span, which is what :func:`hybrid_grasp.subspaces.align_basis` does
 discretely), and
 
@@ -52,7 +53,8 @@ class GraspDynamics:
         h_tilde_q: (M,) h~_q = h_q + M_q qdd_p of eq. (34).
         h_tilde_Or: (D,) h~_Or = h_Or + M_Or vdot_p of eq. (29).
         compatibility_residual: norm of the part of c no admissible acceleration can satisfy
-            (round-off for a consistent state; non-zero only for hyperstatic grasps off the manifold).
+            (round-off for a consistent state; non-zero only for hyperstatic grasps off the
+            manifold).
     """
 
     M_q: np.ndarray
@@ -69,7 +71,8 @@ class GraspDynamics:
 
 def object_point_centripetal(kin: ContactKinematics, object_pose: pin.SE3, v_O: np.ndarray,
                              d: int) -> np.ndarray:
-    """(G_O^T)' v_O (Ld,): centripetal accelerations of the object's material points at the contacts."""
+    """(G_O^T)' v_O (Ld,): centripetal accelerations of the object's material points at the
+    contacts."""
     r = kin.points - object_pose.translation
     if d == 2:
         return (-(v_O[2] ** 2) * r[:, :2]).reshape(-1)
@@ -78,12 +81,14 @@ def object_point_centripetal(kin: ContactKinematics, object_pose: pin.SE3, v_O: 
 
 
 def constraint_acceleration_term(grasp: Grasp, kin: ContactKinematics, q: np.ndarray,
-                                 v: np.ndarray, object_pose: pin.SE3, v_O: np.ndarray) -> np.ndarray:
+                                 v: np.ndarray, object_pose: pin.SE3,
+                                 v_O: np.ndarray) -> np.ndarray:
     """c = J' q' - (G_O^T)' v_O (Ld,) [m/s^2], so that J q'' - G_O^T v_O' = -c on the constraint."""
     return grasp.Jdot_qdot(q, v) - object_point_centripetal(kin, object_pose, v_O, grasp.d)
 
 
-def particular_acceleration(dec: ClosureDecomposition, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+def particular_acceleration(dec: ClosureDecomposition,
+                            c: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """The admissible acceleration (qdd_p, vdot_p) with vdot_p in Im Xi and qdd_p ⊥ ker J.
 
     Solves J qdd_p - G_O^T vdot_p = -c. Writing vdot_p = Xi y, solvability in Im J requires

@@ -27,7 +27,9 @@ class LinkNotFound(HybridGraspError):
     def __init__(self, name: str, links: Sequence[str]):
         self.name = name
         self.links = list(links)
-        super().__init__(f"link {name!r} is not in the hand; its links are: {', '.join(self.links)}")
+        super().__init__(
+            f"link {name!r} is not in the hand; its links are: {', '.join(self.links)}"
+        )
 
 
 class RobotNotFound(HybridGraspError):
@@ -37,7 +39,8 @@ class RobotNotFound(HybridGraspError):
         self.name = name
         self.available = list(available)
         super().__init__(
-            f"no robot description {name!r} in example-robot-data; known: {', '.join(self.available)}"
+            f"no robot description {name!r} in example-robot-data; "
+            f"known: {', '.join(self.available)}"
         )
 
 

@@ -36,7 +36,8 @@ from .trajectory import DesiredMotion
 class DecouplingMonitor:
     """Wraps the controller; at each sampling instant measures the closed loop's true response.
 
-    After the controller computes tau at state x_k, the simulator's constrained dynamics at x_k under
+    After the controller computes tau at state x_k,
+    the simulator's constrained dynamics at x_k under
     tau give v_O' and f; the monitor reports zeta~'' = E~_P2 v_O' and f~ = Lambda^T J^T f (the
     internal force acting from t_k on, consistent with the contact forces recorded in the same row)
     next to the commanded u_p and u_I (eqs. (43)-(44)), and the orthogonality residual of eq. (27).
@@ -73,7 +74,8 @@ class DecouplingMonitor:
 
 @dataclass(frozen=True)
 class RunOutput:
-    """What :func:`run_scenario` produced: the summary (as in summary.json), the result, the files."""
+    """What :func:`run_scenario` produced: the summary (as in summary.json), the result, the
+    files."""
 
     summary: dict
     result: SimulationResult
@@ -153,7 +155,8 @@ def _is_pure_rotation(E2: np.ndarray, mode: str) -> bool:
     return mode == "planar" and E2.shape[0] == 1 and abs(abs(E2[0, 2]) - 1.0) < 1e-9
 
 
-def trajectory_columns(scenario: Scenario, result: SimulationResult) -> list[tuple[str, np.ndarray]]:
+def trajectory_columns(scenario: Scenario,
+                       result: SimulationResult) -> list[tuple[str, np.ndarray]]:
     """Columns of trajectory.csv: t, zeta_i, zeta_d_i, (phi_deg, phi_d_deg), f_tilde_i (acting from
     t on), f_tilde_d_i, f_tilde_measured_i (the sensor reading at t, before the new torque), per
     contact its normal force, tangential force and friction margin [N], and the constraint violation
@@ -234,7 +237,8 @@ def summarise(scenario: Scenario, result: SimulationResult, controller: HybridCl
         sign = float(np.sign(controller.last.state.E_P2[0, 2]))
         phi_err = np.degrees(sign * (e[:, 0] - analytic[:, 0]))
         summary["max_phi_error_vs_analytic_deg"] = float(np.max(np.abs(phi_err)))
-        summary["max_phi_error_vs_analytic_after_0.1s_deg"] = _after(np.max, np.abs(phi_err), t, 0.1)
+        summary["max_phi_error_vs_analytic_after_0.1s_deg"] = _after(np.max, np.abs(phi_err),
+                                                                     t, 0.1)
         summary["phi_end_deg"] = float(np.degrees(result.object_pose[-1, 2]))
     return summary
 
@@ -287,7 +291,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
 
 def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: dict, out: Path,
                   *, html: bool, decomposition) -> dict[str, Path]:
-    """Write trajectory.csv, summary.json, figure3.png, friction.png, result.npz (and scene.html)."""
+    """Write trajectory.csv, summary.json, figure3.png, friction.png, result.npz
+    (and scene.html)."""
     files = {}
     cols = trajectory_columns(scenario, result)
     header = ",".join(name for name, _ in cols)
@@ -312,7 +317,8 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
     planar = result.mode == "planar"
     if planar and _is_pure_rotation(decomposition.E_P2_tilde, "planar"):
         named = dict(cols)
-        active, active_d, label = named["phi_deg"][:, None], named["phi_d_deg"][:, None], "phi [deg]"
+        active, active_d, label = (named["phi_deg"][:, None], named["phi_d_deg"][:, None],
+                                   "phi [deg]")
     else:
         active, active_d, label = c["zeta"], c["zeta_d"], "active coordinates zeta~"
     files["figure3"] = figure3(

@@ -143,7 +143,8 @@ class HandModel:
     def from_urdf(
         cls, source: str | Path, mode: Mode = "spatial", *, gravity: np.ndarray | None = None
     ) -> HandModel:
-        """Load a fixed-base hand from a URDF path, a project hand name or an example-robot-data name.
+        """Load a fixed-base hand from a URDF path, a project hand name or
+        an example-robot-data name.
 
         Examples: ``HandModel.from_urdf("two_finger_planar", "planar")``,
         ``HandModel.from_urdf("allegro_right_hand")``, ``HandModel.from_urdf("my_hand.urdf")``.
@@ -184,7 +185,8 @@ class HandModel:
 
     @property
     def link_names(self) -> list[str]:
-        """Names of the URDF links (Pinocchio BODY frames), including those merged by fixed joints."""
+        """Names of the URDF links (Pinocchio BODY frames), including those merged by fixed
+        joints."""
         return [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
 
     def link_frame_id(self, link: str) -> int:
@@ -194,7 +196,8 @@ class HandModel:
         return self.model.getFrameId(link, pin.FrameType.BODY)
 
     def is_base_link(self, link: str) -> bool:
-        """Whether a link is rigidly attached to the world (the palm): its contacts have zero J rows."""
+        """Whether a link is rigidly attached to the world (the palm):
+        its contacts have zero J rows."""
         return self.model.frames[self.link_frame_id(link)].parentJoint == 0
 
     def neutral(self) -> np.ndarray:
@@ -215,7 +218,8 @@ class HandModel:
         return self.data.oMf[self.link_frame_id(link)].copy()
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """M_q(q) of eq. (12): the joint-space inertia matrix (M, M), symmetric positive definite."""
+        """M_q(q) of eq. (12): the joint-space inertia matrix (M, M), symmetric positive
+        definite."""
         M = pin.crba(self.model, self.data, self.configuration(q))  # upper triangle filled
         lower = self._lower_indices
         M[lower] = M.T[lower]

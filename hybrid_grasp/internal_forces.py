@@ -1,4 +1,5 @@
-"""Contact forces under the control law, friction cones, and the internal-force optimiser (Sec. VII).
+"""Contact forces under the control law, friction cones, and the internal-force optimiser
+(Sec. VII).
 
 **The force map.** Under the control law (36) the contact-equivalent torques are
 
@@ -6,7 +7,8 @@
 
 and the contact forces f are the solution of J^T f = tau_c, G_O f = w_O (the torque balance and
 the object's equation of motion), unique unless the grasp is hyperstatic (ker J^T ∩ ker G_O != 0).
-The paper's eq. (50), f = G_O^+ w_O + (J^T)^+ Lambda f~, is not that solution: it ignores the passive
+The paper's eq. (50), f = G_O^+ w_O + (J^T)^+ Lambda f~,
+is not that solution: it ignores the passive
 forces in ker J^T that the structure adds, and for Lambda_ext it does not even balance the object
 (its G_O f differs from w_O by G_O (J^T)^+ Lambda_ext f~ != 0). :func:`paper_force_map` keeps it for
 comparison; everything that predicts forces uses :func:`contact_forces` / :class:`InternalForceMap`.
@@ -14,9 +16,11 @@ comparison; everything that predicts forces uses :func:`contact_forces` / :class
 **Friction.** Point contacts with Coulomb friction (9): |t| <= mu n, n >= 0. The optimiser imposes
 the cones with a safety factor (mu_s = safety * mu, as the paper advises) and a minimum normal
 force: exactly in 2-D (two linear inequalities per contact), as an inscribed pyramid with
-``facets`` faces in 3-D (facet j: mu_s cos(pi/k) n - t_j . f >= 0, t_j = cos(2 pi j/k) t1 + sin(...) t2).
+``facets`` faces in 3-D (facet j: mu_s cos(pi/k) n - t_j . f >= 0,
+t_j = cos(2 pi j/k) t1 + sin(...) t2).
 
-**The optimiser** (51): choose f~ minimising a criterion subject to those cones, with f affine in f~.
+**The optimiser** (51): choose f~ minimising a criterion subject to those cones,
+with f affine in f~.
 Criteria: ``"force"`` ||f||^2, ``"torque"`` ||tau||^2, ``"margin"`` (maximise the smallest
 friction margin, with normal forces bounded by ``max_normal_force`` so the problem is bounded).
 Infeasibility raises :class:`~hybrid_grasp.exceptions.InfeasibleInternalForces` naming the contacts
@@ -145,7 +149,8 @@ def controlled_torque(dec: ClosureDecomposition, Lambda: np.ndarray, w_O: np.nda
 
 
 def _balance_solver(dec: ClosureDecomposition, least_norm: bool) -> np.ndarray:
-    """Pseudo-inverse (Ld, M + D) of B = [J^T; G_O]; raises if f is not unique and not least_norm."""
+    """Pseudo-inverse (Ld, M + D) of B = [J^T; G_O];
+    raises if f is not unique and not least_norm."""
     hyper = dec.hyperstatic_forces.shape[1]
     if hyper and not least_norm:
         raise HyperstaticGraspError(hyper)
@@ -320,7 +325,8 @@ class InternalForceOptimizer:
         return self._finish(kin, mu, cones, force_map, best.x[:b], best, "margin", time,
                             fallback=True)
 
-    def _objective(self, force_map: InternalForceMap, torque_offset) -> tuple[np.ndarray, np.ndarray]:
+    def _objective(self, force_map: InternalForceMap,
+                   torque_offset) -> tuple[np.ndarray, np.ndarray]:
         """Hessian and gradient of the force or torque criterion in f~."""
         F, b = force_map.F, force_map.F.shape[1]
         if self.criterion == "force":
@@ -330,7 +336,8 @@ class InternalForceOptimizer:
         return Lam.T @ Lam + _REGULARISATION * np.eye(b), Lam.T @ offset
 
     def _max_margin(self, cones: ConeConstraints, force_map: InternalForceMap) -> QPSolution:
-        """maximise s subject to every cone row >= s and n <= max_normal_force; variables (f~, s)."""
+        """maximise s subject to every cone row >= s and n <= max_normal_force;
+        variables (f~, s)."""
         b = force_map.F.shape[1]
         H = _MARGIN_REGULARISATION * np.eye(b + 1)
         g = np.zeros(b + 1)

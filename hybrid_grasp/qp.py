@@ -6,10 +6,12 @@ ProxQP returns a finite but meaningless x when a problem is infeasible, and ofte
 ``MAX_ITER_REACHED`` rather than ``PRIMAL_INFEASIBLE``: a solution is therefore accepted only if
 the status is ``PROXQP_SOLVED`` *and* the constraint violation measured here is below
 ``feasibility_tol``. Each ProxQP solve builds a fresh problem (cold start): warm starts with the
-previous result were measured to report false infeasibility on sequences of similar friction-cone QPs.
+previous result were measured to report false infeasibility on sequences of similar
+friction-cone QPs.
 
 A sequence of similar QPs (one per control step) usually keeps its active set. Given the previous
-active set, :func:`solve_qp` first solves the equality-constrained KKT system of that set and accepts
+active set, :func:`solve_qp` first solves the equality-constrained KKT system
+of that set and accepts
 the result only if it satisfies every optimality condition (primal feasibility, non-negative
 multipliers): then it *is* the optimum, found without an iterative solve. Otherwise ProxQP runs.
 """

@@ -96,7 +96,8 @@ class RigidObject:
         Args:
             mass: [kg].
             center_of_gravity: world position of G [m] (2- or 3-vector).
-            inertia: (3, 3) inertia about G in body axes [kg m^2]; or give ``size`` for a uniform box.
+            inertia: (3, 3) inertia about G in body axes [kg m^2];
+                or give ``size`` for a uniform box.
             size: box sides [m] (2-vector: a thin plate in the x-y plane).
             rotation: body axes in the world: an angle about z [rad] or a 3x3 rotation matrix.
             frame_origin: world position of Sigma_O's origin [m]; defaults to G.
@@ -152,7 +153,8 @@ class RigidObject:
         return M
 
     def h_r(self, pose: pin.SE3, omega: np.ndarray, gravity: np.ndarray, mode: Mode) -> np.ndarray:
-        """h_r (D,) of eq. (11) at G: (-m g, omega x I_G omega) [N, N m] (planar: no gyroscopic term)."""
+        """h_r (D,) of eq. (11) at G: (-m g, omega x I_G omega) [N, N m]
+        (planar: no gyroscopic term)."""
         if mode == "planar":
             return np.array([-self.mass * gravity[0], -self.mass * gravity[1], 0.0])
         I_world = pose.rotation @ self.inertia @ pose.rotation.T

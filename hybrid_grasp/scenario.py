@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import importlib.resources
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
 from .contacts import Contact, Grasp
 from .exceptions import ContactError, HybridGraspError, ScenarioError
@@ -53,7 +53,8 @@ class _Table:
     def number(self, name: str, default: Any = ..., *, positive: bool = False,
                nonnegative: bool = False) -> float:
         value = self.raw(name, default)
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        if (isinstance(value, bool) or not isinstance(value, int | float)
+                or not math.isfinite(value)):
             raise ScenarioError(self.key(name), f"must be a finite number, got {value!r}")
         if positive and value <= 0:
             raise ScenarioError(self.key(name), f"must be > 0, got {value!r}")
@@ -66,7 +67,8 @@ class _Table:
         if not isinstance(value, str):
             raise ScenarioError(self.key(name), f"must be a string, got {value!r}")
         if choices is not None and value not in choices:
-            raise ScenarioError(self.key(name), f"must be one of {', '.join(choices)}; got {value!r}")
+            raise ScenarioError(self.key(name),
+                                f"must be one of {', '.join(choices)}; got {value!r}")
         return value
 
     def boolean(self, name: str, default: Any = ...) -> bool:
@@ -81,7 +83,8 @@ class _Table:
         size_text = " or ".join(str(s) for s in sizes)
         kind = what or f"{'non-zero ' if nonzero else ''}{size_text}-vector"
         ok = isinstance(value, list) and all(
-            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in value
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+            for x in value
         )
         if not ok or len(value) not in sizes or (nonzero and not any(value)):
             raise ScenarioError(self.key(name), f"must be a {kind}, got {value!r}")
@@ -109,7 +112,8 @@ def _gain(table: _Table, name: str, default: float, size_hint: str) -> float | n
     array = np.array(value, dtype=float) if isinstance(value, list) else None
     if array is None or array.ndim not in (1, 2) or not np.all(np.isfinite(array)):
         raise ScenarioError(
-            table.key(name), f"must be a number, a list (diagonal) or a matrix {size_hint}, got {value!r}"
+            table.key(name),
+            f"must be a number, a list (diagonal) or a matrix {size_hint}, got {value!r}"
         )
     return array
 
@@ -344,7 +348,8 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     start.done()
     end.done()
     if mode == "planar" and motion.axis != (0.0, 0.0, 1.0):
-        raise ScenarioError(mo_t.key("axis"), f"planar motion rotates about z, got {list(motion.axis)}")
+        raise ScenarioError(mo_t.key("axis"),
+                            f"planar motion rotates about z, got {list(motion.axis)}")
     mo_t.done()
 
     sim_t = top.table("simulation")

@@ -9,7 +9,8 @@ identically zero product has rank 0). Each decision is kept as a :class:`RankDec
 user can see how clear-cut it was.
 
 Bases are returned as matrices whose *columns* are orthonormal, in the order the SVD gives them;
-:func:`canonical_signs` makes their signs deterministic (the entry of largest magnitude of each column
+:func:`canonical_signs` makes their signs deterministic
+(the entry of largest magnitude of each column
 positive). Bases are still not unique when a space has dimension > 1: compare them through
 :func:`projector`.
 """
@@ -105,7 +106,8 @@ class SVDSubspaces:
         return (self.corange / self.singular_values) @ self.range.T
 
 
-def svd_subspaces(A: np.ndarray, name: str, rtol: float, scale: float | None = None) -> SVDSubspaces:
+def svd_subspaces(A: np.ndarray, name: str, rtol: float,
+                  scale: float | None = None) -> SVDSubspaces:
     """Decompose A (m x n) into its four fundamental subspaces with a recorded rank decision.
 
     Args:
@@ -143,7 +145,8 @@ def svd_subspaces(A: np.ndarray, name: str, rtol: float, scale: float | None = N
 
 
 def projector(basis: np.ndarray) -> np.ndarray:
-    """Orthogonal projector onto the span of the orthonormal columns of ``basis`` (n x k) -> (n x n)."""
+    """Orthogonal projector onto the span of the orthonormal columns of ``basis`` (n x k)
+    -> (n x n)."""
     return basis @ basis.T
 
 

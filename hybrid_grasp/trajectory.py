@@ -1,7 +1,8 @@
 """Desired object motions, pose errors, and the hand configurations that follow a motion.
 
 A desired motion is a trajectory of Sigma_O: pose T_d(t), twist v_d(t) and acceleration v_d'(t),
-world-aligned (velocity of Sigma_O's origin, angular velocity), as in :mod:`hybrid_grasp.rigid_object`.
+world-aligned (velocity of Sigma_O's origin, angular velocity), as in
+:mod:`hybrid_grasp.rigid_object`.
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ from .hand import Mode
 
 
 def quintic(s: float) -> tuple[float, float, float]:
-    """The time law 10 s^3 - 15 s^4 + 6 s^5 on [0, 1] and its first two derivatives in s (held outside)."""
+    """The time law 10 s^3 - 15 s^4 + 6 s^5 on [0, 1] and its first two derivatives in s
+    (held outside)."""
     if s <= 0.0:
         return 0.0, 0.0, 0.0
     if s >= 1.0:
@@ -98,7 +100,8 @@ def planar_angle(pose: pin.SE3) -> float:
 
 
 def pose_error(desired: pin.SE3, actual: pin.SE3, mode: Mode) -> np.ndarray:
-    """Pose error (D,) of Sigma_O, world-aligned: (p_d - p, log3(R_d R^T)) (planar: (dx, dy, dtheta))."""
+    """Pose error (D,) of Sigma_O, world-aligned: (p_d - p, log3(R_d R^T))
+    (planar: (dx, dy, dtheta))."""
     dp = desired.translation - actual.translation
     if mode == "planar":
         dtheta = planar_angle(pin.SE3(desired.rotation @ actual.rotation.T, np.zeros(3)))
