@@ -448,6 +448,7 @@ class Simulator:
         obj_slice = slice(layout.hand_nv, self.nv)
         self._obj = obj_slice
         self._initial_rank = self._constraint_rank(kin0.A_O)
+        self._last_step = None  # (q, v, tau, a) after the last step(), to reuse its dynamics
         self._kin0 = kin0
 
     # ------------------------------------------------------------------ states
@@ -624,13 +625,19 @@ class Simulator:
         step = int(round(state.t / self.dt)) + 1
         tau_full = self._torque(tau, step=step, t=state.t)
         q, v = state.q.copy(), state.v.copy()
-        a1 = self._accel(q, v, tau_full)
+        last = self._last_step
+        if last is not None and np.array_equal(last[0], q) and np.array_equal(last[1], v) \
+                and np.array_equal(last[2], tau_full):
+            a1 = last[3]  # the projection of the previous step evaluated it, as in run()
+        else:
+            a1 = self._accel(q, v, tau_full)
         if self.integrator == "rk4":
             q, v = self._rk4(q, v, tau_full, a1)
         else:
             q, v = self._euler(q, v, tau_full, a1)
         self._check_runaway(q, v, step, state.t + self.dt)
-        q, v, _, _ = self._project(q, v, tau_full)
+        q, v, a_next, _ = self._project(q, v, tau_full)
+        self._last_step = (q, v, tau_full, a_next.copy())
         return self.state(state.t + self.dt, q, v)
 
     # ------------------------------------------------------------------ measurements
