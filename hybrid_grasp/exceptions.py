@@ -120,6 +120,10 @@ class SimulationError(HybridGraspError):
         self.time = time
 
 
+class VisualizationError(HybridGraspError):
+    """The meshcat server could not be started or did not answer, or the scene is closed."""
+
+
 class RankWarning(UserWarning):
     """A rank decision was not clear-cut: a singular value lies close to the threshold."""
 
