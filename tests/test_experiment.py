@@ -135,3 +135,21 @@ def test_cli_run_unknown_scenario_is_an_error(capsys):
 def test_cli_scenarios_lists_the_builtin_ones(capsys):
     assert main(["scenarios"]) == 0
     assert "paper-sec8 (default)" in capsys.readouterr().out
+
+
+def test_allegro_envelope_run_meets_the_fidelity_bars(tmp_path):
+    """The spatial scenario: decoupling, constraint, analytic error dynamics, friction, files."""
+    out = run_scenario(load_scenario("allegro-envelope"), tmp_path, duration=0.3, progress=False)
+    s = out.summary
+    d = s["dims"]
+    assert d["D"] == 6 and d["a_tilde"] > 0 and d["p"] > 0
+    assert s["decoupling_residual_motion"] <= 1e-8
+    assert s["decoupling_residual_force"] <= 1e-8
+    assert s["max_constraint_violation_m"] <= 1e-9
+    # the 1 deg initial error decays as e'' + K_V e' + K_P e = 0, up to the 1 ms hold [rad]
+    assert s["max_active_error_vs_analytic"] <= 1e-3
+    assert s["max_active_error_vs_analytic_after_0.1s"] <= 1e-4
+    assert s["min_friction_margin_N"] >= 0.0 and not s["slip_events"]
+    assert max(s["f_tilde_settling_1pct_s"]) <= 0.050
+    for key in ("trajectory", "summary", "figure3", "friction", "result"):
+        assert out.files[key].is_file()
