@@ -22,8 +22,6 @@ TIME_TARGETS = (
     ("full control step, paper hand", "control-step", "test_control_step[paper]", 100e-6),
     ("full control step, Allegro 8 contacts", "control-step",
      "test_control_step[allegro-8]", 500e-6),
-    ("full control step, Allegro 8 contacts (least-norm stand-in)", "control-step",
-     "test_control_step_least_norm_stand_in[allegro-8]", 500e-6),
     ("decompose, Allegro 8 contacts", "decompose", "test_decompose[allegro-8]", 60e-6),
     ("paper's 1 s run end to end", "paper-run", "test_paper_run", 1.0),
 )

@@ -27,7 +27,8 @@ phalanges remove 24 or more, which leaves a~ = 0 (checked over all subsets of th
 every 8-subset gives a~ = 0), a power grasp that the controller has nothing to move in. With pairs
 or lines on the four distal phalanges the object keeps a~ = 2 active directions. And since
 Ld = 3 L > M + D = 22 for L >= 8, those grasps are necessarily hyperstatic
-(dim ker J^T ∩ ker G_O >= Ld - 22): see :attr:`SceneSetup.controller_blocker`.
+(dim ker J^T ∩ ker G_O >= Ld - 22): their controller uses the explicit least-norm choice of
+contact forces (``HybridClosureController(least_norm=True)``).
 
 Contacts are declared in world coordinates at the link points that forward kinematics gives at q0
 (``Contact(link, point_world, normal_world, mu)``), each normal pointing from its contact to the
@@ -55,12 +56,10 @@ from hybrid_grasp.experiment import build_controller
 from hybrid_grasp.internal_forces import (
     InternalForceMap,
     InternalForceOptimizer,
-    contact_forces,
     internal_force_map,
-    motion_torque,
 )
 from hybrid_grasp.simulator import INTEGRATORS, SimState, Simulator
-from hybrid_grasp.trajectory import DesiredMotion, MotionSettings, pose_error
+from hybrid_grasp.trajectory import DesiredMotion, MotionSettings
 
 #: Friction coefficient of the Allegro and synthetic scenes' contacts.
 MU = 0.8
@@ -256,9 +255,17 @@ def _grasp_at_link_points(hand: HandModel, q0: np.ndarray, specs, mass: float,
 
 
 def _hold_still(grasp: Grasp, optimizer: InternalForceOptimizer) -> HybridClosureController:
-    """The controller with default gains, holding the object at its initial pose."""
+    """The controller with default gains, holding the object at its initial pose.
+
+    Hyperstatic grasps (every spatial grasp with Ld > M + D) get the controller's explicit
+    least-norm choice of contact forces.
+    """
     motion = DesiredMotion(grasp.object.pose, MotionSettings(), grasp.mode)
-    return HybridClosureController(grasp, motion, optimizer=optimizer)
+    kin = grasp.kinematics(grasp.q0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        hyperstatic = decompose(kin.J, kin.G_O).classes.hyperstatic
+    return HybridClosureController(grasp, motion, optimizer=optimizer, least_norm=hyperstatic)
 
 
 def _gravity(gravity: bool) -> np.ndarray | None:
@@ -414,44 +421,3 @@ SCENES: dict[str, Scene] = {
 def setup(key: str, gravity: bool = True) -> SceneSetup:
     """The built scene ``key`` (built once per process)."""
     return SCENES[key].build(gravity=gravity)
-
-
-# ---------------------------------------------------------------------- stand-in control step
-class LeastNormControlStep:
-    """The work of one control step for a hyperstatic grasp, which the controller refuses.
-
-    ``HybridClosureController.step`` predicts the contact forces with ``internal_force_map(...)``
-    without ``least_norm``, so it raises :class:`HyperstaticGraspError` whenever
-    dim(ker J^T ∩ ker G_O) > 0 (every spatial grasp with Ld > M + D). This stand-in makes the same
-    public calls in the same order (``evaluate_state`` with basis alignment to the previous step,
-    the law's M_W u_p + Q, ``internal_force_map(..., least_norm=True)``, the online QP,
-    ``contact_forces(..., least_norm=True)``), with the PD servo on the measured state and the
-    integral term left out (a few vector products), so that its time is the control step's time
-    to within a few microseconds. It exists for benchmarking only.
-    """
-
-    def __init__(self, scene: SceneSetup):
-        self.scene = scene
-        controller = _hold_still(scene.grasp, scene.optimizer)
-        controller.reset()
-        self.motion = controller.motion
-        self.K_P, self.K_V = controller.K_P, controller.K_V
-        self._previous: GraspState | None = None
-
-    def __call__(self, t: float, q, v, object_pose: pin.SE3, v_O) -> np.ndarray:
-        scene = self.scene
-        s = evaluate_state(scene.grasp, q, v, object_pose, v_O, lambda_choice=scene.lambda_choice,
-                           previous=self._previous)
-        desired = self.motion.at(t)
-        e_p = s.E_P2 @ pose_error(desired.pose, object_pose, scene.grasp.mode)
-        u_p = (s.E_P2 @ desired.acceleration + self.K_V @ (s.E_P2 @ (desired.twist - v_O))
-               + self.K_P @ e_p)
-        w_O = s.required_wrench(u_p)
-        tau_motion = s.M_W @ u_p + s.Q
-        force_map = internal_force_map(s.dec, s.Lambda, w_O, least_norm=True)
-        design = scene.optimizer.solve(s.kin, scene.grasp.mu, force_map, time=t,
-                                       torque_offset=tau_motion)
-        tau_c = motion_torque(s.dec, w_O) + s.Lambda @ design.f_tilde
-        contact_forces(s.dec, tau_c, w_O, least_norm=True)
-        self._previous = s
-        return tau_motion + s.Lambda @ design.f_tilde

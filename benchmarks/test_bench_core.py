@@ -7,9 +7,8 @@ hand with 4, 8 and 12 contacts, a synthetic 30-joint / 40-contact hand), time
 * ``contact-layer``: ``grasp.kinematics(q, object_pose)`` (J, G_O, contact frames; eqs. (2)-(4));
 * ``decompose``: ``decompose(J, G_O)`` (the subspaces of Sec. IV-VI);
 * ``internal-force-qp``: ``optimizer.solve`` on a prepared force map (eq. (51));
-* ``control-step``: ``controller.step`` (kinematics, assembly, decomposition, law (36), online QP),
-  or, for hyperstatic grasps that the controller refuses, the same calls with least-norm forces
-  (:class:`scenes.LeastNormControlStep`, reported under its own name);
+* ``control-step``: ``controller.step`` (kinematics, assembly, decomposition, law (36), online QP;
+  hyperstatic grasps use the controller's least-norm choice of contact forces);
 * ``simulator-step-rk4`` / ``simulator-step-euler``: ``Simulator.step`` (dt = 1e-4 s, projection
   included), advancing the state from call to call;
 * ``paper-run``: the paper's 1 s controlled run end to end (``run_scenario``, no files).
@@ -24,7 +23,7 @@ import time
 
 import numpy as np
 import pytest
-from scenes import SCENES, LeastNormControlStep, setup
+from scenes import SCENES, setup
 from timing import pedantic
 
 from hybrid_grasp import decompose, load_scenario
@@ -32,8 +31,6 @@ from hybrid_grasp.experiment import run_scenario
 from hybrid_grasp.simulator import INTEGRATORS
 
 KEYS = tuple(SCENES)
-#: Scenes with a~ > 0 whose grasp is hyperstatic, which ``controller.step`` refuses.
-HYPERSTATIC_CONTROL_KEYS = ("allegro-8", "allegro-12")
 
 #: Rounds of the fast benchmarks (one call per round) and of the control step.
 FAST = {"rounds": 400, "warmup_rounds": 50}
@@ -90,20 +87,6 @@ def test_control_step(benchmark, key):
     step = pedantic(benchmark, lambda: controller.step(0.0, q, v, pose, v_O, f_measured),
                     **CONTROL, **s.sizes(), design_mode=controller.design_mode)
     assert np.all(np.isfinite(step.tau))
-
-
-@pytest.mark.benchmark(group="control-step")
-@pytest.mark.parametrize("key", HYPERSTATIC_CONTROL_KEYS)
-def test_control_step_least_norm_stand_in(benchmark, key):
-    """The control step's work for hyperstatic grasps (see scenes.LeastNormControlStep)."""
-    s = setup(key)
-    if s.controller is not None:
-        pytest.skip(f"{key}: the controller steps this grasp itself (see test_control_step)")
-    step = LeastNormControlStep(s)
-    q, v, pose, v_O = s.q, s.v, s.object_pose, s.v_O
-    tau = pedantic(benchmark, lambda: step(0.0, q, v, pose, v_O), **CONTROL, **s.sizes(),
-                   stand_in=True, blocker=s.controller_blocker)
-    assert np.all(np.isfinite(tau))
 
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)

@@ -198,9 +198,10 @@ def design_offline(grasp: Grasp, motion: DesiredMotion, optimizer: InternalForce
         u_p = state.E_P2 @ desired.acceleration
         force_map = internal_force_map(state.dec, state.Lambda, state.required_wrench(u_p) - w_ext,
                                        least_norm=least_norm)
+        previous_qp = solutions[-1].qp if solutions and not solutions[-1].fallback else None
         solution = optimizer.solve(
             state.kin, grasp.mu, force_map, time=float(t), torque_offset=state.M_W @ u_p + state.Q,
-            active_set=solutions[-1].qp.active_set if solutions and solutions[-1].qp else None)
+            active_set=previous_qp.active_set if previous_qp is not None else None)
         torques.append(state.Lambda @ solution.f_tilde)
         solutions.append(solution)
         previous = state
@@ -316,9 +317,11 @@ class HybridClosureController:
             force_map = internal_force_map(s.dec, Lam, w_O - self.external_wrench,
                                            least_norm=self.least_norm)
             previous = self.last.design if self.last is not None else None
-            design = self.optimizer.solve(
-                s.kin, grasp.mu, force_map, time=t, torque_offset=tau_motion,
-                active_set=previous.qp.active_set if previous and previous.qp else None)
+            guess = None
+            if previous is not None and previous.qp is not None and not previous.fallback:
+                guess = previous.qp.active_set
+            design = self.optimizer.solve(s.kin, grasp.mu, force_map, time=t,
+                                          torque_offset=tau_motion, active_set=guess)
             f_tilde_d = design.f_tilde
         else:
             f_tilde_d = Lam.T @ self.offline.internal_torque(t)

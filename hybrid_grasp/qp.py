@@ -136,6 +136,8 @@ def _solve_on_active_set(H, g, C, l, active, feasibility_tol):
     H x + g = C_A^T lambda. Returns (x, violation, rows with lambda > 0) or None.
     """
     idx = np.asarray(active, dtype=int)
+    if idx.size and (idx.min() < 0 or idx.max() >= C.shape[0]):
+        return None  # a guess from another problem
     n = H.shape[0]
     k = idx.size
     CA = C[idx]

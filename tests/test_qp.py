@@ -172,3 +172,12 @@ def test_active_set_guess_gives_the_cold_solution(seed):
         if guess != cold.active_set:
             # a guess whose KKT point is not optimal must not be accepted as it is
             assert other.status != "ACTIVE_SET" or set(other.active_set) == set(cold.active_set)
+
+
+def test_active_set_guess_from_another_problem_is_ignored():
+    """Indices beyond the problem's rows (e.g. from a larger fallback QP) fall back to ProxQP."""
+    H, g = np.eye(2), np.array([1.0, 1.0])
+    C, l = np.eye(2), np.zeros(2)
+    sol = solve_qp(H, g, C=C, l=l, active_set=(0, 5))
+    assert sol.found and sol.status == "PROXQP_SOLVED"
+    np.testing.assert_allclose(sol.x, [0.0, 0.0], atol=1e-8)
