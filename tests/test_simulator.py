@@ -18,6 +18,7 @@ import pinocchio as pin
 import pytest
 from scipy.linalg import null_space
 from scipy.optimize import linprog
+from spatial_grasps import constrained_dynamics
 
 from hybrid_grasp import Contact, Grasp, HandModel, RigidObject, load_scenario
 from hybrid_grasp.exceptions import ShapeError, SimulationError
@@ -73,36 +74,13 @@ def paper_sim() -> Simulator:
 
 # ---------------------------------------------------------------------- reference dynamics
 def reference_dynamics(grasp: Grasp, q, v, pose: pin.SE3, v_O, tau):
-    """Independent KKT solve: (q'' (M,), v_O' (D,), f (Ld,)) of
+    """Independent KKT solve (tests/spatial_grasps.py): (q'' (M,), v_O' (D,), f (Ld,)) of
 
         M_q q'' + h_q + J^T f = tau,   M_Or v_O' + h_Or = G_O f,
         J q'' + J' q' = G_O^T v_O' + omega x (omega x r_i).
     """
-    mode, d = grasp.mode, grasp.d
-    model = grasp.hand.model
-    data = model.createData()
-    M_q = pin.crba(model, data, q)
-    M_q = np.triu(M_q) + np.triu(M_q, 1).T
-    h_q = pin.nonLinearEffects(model, data, q, v).copy()
-    M_O = grasp.object.M_Or(pose, mode)
-    h_O = grasp.object.h_Or(pose, v_O, grasp.hand.gravity, mode)
-    kin = grasp.kinematics(q, pose)
-    J, G_O = kin.J, kin.G_O
-    Jdot_qdot = grasp.Jdot_qdot(q, v)
-    r = kin.object_points - pose.translation
-    omega = np.array([0.0, 0.0, v_O[2]]) if mode == "planar" else np.asarray(v_O[3:])
-    centripetal = np.cross(omega, np.cross(omega, r))[:, :d].reshape(-1)
-    M, D, Ld = J.shape[1], G_O.shape[0], J.shape[0]
-    K = np.zeros((M + D + Ld, M + D + Ld))
-    K[:M, :M] = M_q
-    K[:M, M + D:] = J.T
-    K[M:M + D, M:M + D] = M_O
-    K[M:M + D, M + D:] = -G_O
-    K[M + D:, :M] = J
-    K[M + D:, M:M + D] = -G_O.T
-    rhs = np.concatenate([tau - h_q, -h_O, centripetal - Jdot_qdot])
-    x = np.linalg.solve(K, rhs)
-    return x[:M], x[M:M + D], x[M + D:]
+    motion = constrained_dynamics(grasp, q, v, pose, v_O, tau)
+    return motion.qdd, motion.vdot_O, motion.f
 
 
 def random_consistent_state(sim: Simulator, state: SimState, rng, scale: float = 1.0) -> SimState:
