@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from .closure import decompose
 from .controller import HybridClosureController
@@ -30,7 +31,7 @@ from .plots import figure3, hand_skeleton, object_outline
 from .results import SLIP, SimulationResult, atomic_write
 from .scenario import Scenario
 from .simulator import SimState, Simulator
-from .trajectory import DesiredMotion
+from .trajectory import DesiredMotion, planar_angle
 
 
 class DecouplingMonitor:
@@ -168,7 +169,7 @@ def trajectory_columns(scenario: Scenario,
     if result.mode == "planar":
         motion = DesiredMotion(scenario.object.pose, scenario.motion, "planar")
         start = math.degrees(result.object_pose[0, 2])
-        phi_d = np.array([math.degrees(_angle(motion.at(float(t)).pose)) for t in result.t])
+        phi_d = np.array([math.degrees(planar_angle(motion.at(float(t)).pose)) for t in result.t])
         cols += [("phi_deg", np.degrees(result.object_pose[:, 2])),
                  ("phi_d_deg", np.degrees(np.unwrap(np.radians(phi_d - start))) + start)]
     for key in ("f_tilde", "f_tilde_d", "f_tilde_measured"):
@@ -183,10 +184,6 @@ def trajectory_columns(scenario: Scenario,
         cols.append((f"{name}_margin_N", result.friction_margins[:, i]))
     cols.append(("constraint_violation_m", result.position_violation))
     return cols
-
-
-def _angle(pose) -> float:
-    return math.atan2(pose.rotation[1, 0], pose.rotation[0, 0])
 
 
 def summarise(scenario: Scenario, result: SimulationResult, controller: HybridClosureController,
@@ -337,9 +334,7 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
     return files
 
 
-def _pose_at(result: SimulationResult, k: int):
-    import pinocchio as pin
-
+def _pose_at(result: SimulationResult, k: int) -> pin.SE3:
     p = result.object_pose[k]
     if result.mode == "planar":
         return pin.SE3(pin.utils.rotate("z", float(p[2])), np.array([p[0], p[1], 0.0]))

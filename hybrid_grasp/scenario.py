@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 import tomllib
 
 from .contacts import Contact, Grasp
@@ -259,8 +260,6 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         if isinstance(value, int | float) and not isinstance(value, bool):
             rotation = math.radians(value)
         elif mode == "spatial" and isinstance(value, list) and len(value) == 3:
-            import pinocchio as pin
-
             rotation = pin.rpy.rpyToMatrix(*np.radians(np.array(value, float)))
         else:
             raise ScenarioError(obj_t.key("rotation_deg"),
