@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .closure import decompose
+from .closure import ClosureDecomposition, decompose
 from .controller import HybridClosureController
 from .plots import figure3, hand_skeleton, object_outline
 from .results import SLIP, SimulationResult, atomic_write
@@ -107,6 +107,8 @@ def analytic_error(e0: np.ndarray, de0: np.ndarray, K_P: np.ndarray, K_V: np.nda
     (Taylor series with scaling and squaring), so it is valid for any gains.
     """
     k = e0.size
+    if k == 0:
+        return np.zeros((times.size, 0))
     A = np.block([[np.zeros((k, k)), np.eye(k)], [-K_P, -K_V]])
     x = np.concatenate([e0, de0])
     out = np.empty((times.size, k))
@@ -132,13 +134,16 @@ def _expm(A: np.ndarray) -> np.ndarray:
 
 
 def _settling_time(error: np.ndarray, t: np.ndarray, fraction: float) -> float:
-    """First time after which |error| stays below fraction * |error[0]| (inf if never)."""
+    """First time after which |error| stays below fraction * |error[0]| (None if never: inf is
+    not JSON)."""
     bound = fraction * abs(error[0])
+    if bound == 0.0:
+        return 0.0
     above = np.nonzero(np.abs(error) >= bound)[0]
     if above.size == 0:
         return 0.0
     last = above[-1]
-    return float(t[last + 1]) if last + 1 < t.size else math.inf
+    return float(t[last + 1]) if last + 1 < t.size else None
 
 
 def _relative_residual(commanded: np.ndarray, response: np.ndarray) -> float:
@@ -187,28 +192,30 @@ def trajectory_columns(scenario: Scenario,
 
 
 def summarise(scenario: Scenario, result: SimulationResult, controller: HybridClosureController,
-              dims: dict, wall_time: float) -> dict:
+              decomposition: ClosureDecomposition, wall_time: float) -> dict:
     """The figures of summary.json (see the README, "The main job", for each key)."""
-    c = result.controller
-    t = result.t
-    duration = float(t[-1] - t[0])
+    duration = float(result.t[-1] - result.t[0])
     margins = result.friction_margins
+    # Rows where the controller was sampled (a run stopped early ends with a row without it).
+    sampled = np.all(np.isfinite(result.controller["f_tilde_d"]), axis=1)
+    c = {key: values[sampled] for key, values in result.controller.items()}
+    t = result.t[sampled]
     e = c["zeta_d"] - c["zeta"]
     de0 = c["zeta_dot_d"][0] - c["zeta_dot"][0]
     analytic = analytic_error(e[0], de0, controller.K_P, controller.K_V, t)
-    active_err = np.max(np.abs(e - analytic), axis=1)
+    active_err = np.max(np.abs(e - analytic), axis=1, initial=0.0)
     f_err = c["f_tilde_d"] - c["f_tilde"]
     f_err[0] = c["f_tilde_d"][0] - c["f_tilde_measured"][0]  # the error before any command
     summary = {
         "scenario": scenario.name,
         "lambda": controller.lambda_choice,
         "design_mode": controller.design_mode,
-        "dims": dims,
+        "dims": decomposition.dims,
         "orthogonality_residual": float(np.max(c["orthogonality_residual"])),
         "max_constraint_violation_m": float(np.max(result.position_violation)),
         "max_velocity_violation_m_s": float(np.max(result.velocity_violation)),
         "min_friction_margin_N": float(np.min(margins)),
-        "min_friction_margin_after_0.2s_N": _after(np.min, margins, t, 0.2),
+        "min_friction_margin_after_0.2s_N": _after(np.min, margins, result.t, 0.2),
         "decoupling_residual_motion": _relative_residual(c["u_p"], c["zeta_ddot"]),
         "decoupling_residual_force": _relative_residual(c["u_I"], c["f_tilde"]),
         "max_force_prediction_error_N": float(np.max(c["force_prediction_error"])),
@@ -230,8 +237,8 @@ def summarise(scenario: Scenario, result: SimulationResult, controller: HybridCl
         "wall_time_s": wall_time,
         "real_time_factor": duration / wall_time if wall_time > 0 else None,
     }
-    if _is_pure_rotation(controller.last.state.E_P2, result.mode):
-        sign = float(np.sign(controller.last.state.E_P2[0, 2]))
+    if _is_pure_rotation(decomposition.E_P2_tilde, result.mode):
+        sign = float(np.sign(decomposition.E_P2_tilde[0, 2]))
         phi_err = np.degrees(sign * (e[:, 0] - analytic[:, 0]))
         summary["max_phi_error_vs_analytic_deg"] = float(np.max(np.abs(phi_err)))
         summary["max_phi_error_vs_analytic_after_0.1s_deg"] = _after(np.max, np.abs(phi_err),
@@ -266,7 +273,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
     """
     grasp = scenario.grasp()
     kin = grasp.kinematics(scenario.q0)
-    dims = decompose(kin.J, kin.G_O).dims
+    decomposition = decompose(kin.J, kin.G_O)
     sim_settings = scenario.simulation
     controller = build_controller(scenario, grasp, lambda_choice=lambda_choice,
                                   period=control_period)
@@ -276,13 +283,13 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
     result = simulator.run(monitor, sim_settings.duration if duration is None else duration,
                            stop_on_slip=sim_settings.stop_on_slip, progress=progress)
     wall = time.perf_counter() - started
-    summary = summarise(scenario, result, controller, dims, wall)
+    summary = summarise(scenario, result, controller, decomposition, wall)
     files: dict[str, Path] = {}
     out = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
     if write:
         out.mkdir(parents=True, exist_ok=True)
         files = write_outputs(scenario, grasp, result, summary, out, html=html,
-                              decomposition=decompose(kin.J, kin.G_O))
+                              decomposition=decomposition)
     return RunOutput(summary, result, out, files)
 
 
@@ -301,8 +308,8 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
             fh.write(",".join(repr(float(x)) for x in row) + "\n")
 
     files["trajectory"] = atomic_write(out / "trajectory.csv", write_csv)
-    files["summary"] = atomic_write(out / "summary.json",
-                                    lambda fh: fh.write(json.dumps(summary, indent=2)))
+    text = json.dumps(summary, indent=2, allow_nan=False)  # strict JSON: no NaN or Infinity
+    files["summary"] = atomic_write(out / "summary.json", lambda fh: fh.write(text))
     files["result"] = result.to_npz(out / "result.npz")
     c = result.controller
     hand_nq = grasp.hand.nq

@@ -139,10 +139,11 @@ _ARRAY_FIELDS = (
 class SimulationResult:
     """A recorded run: one row per control instant (T rows), all arrays read-only.
 
-    Rows are the control instants t_k = k * period, k = 0 .. K, the last one the end of the run; if
-    the run stopped early (``stop_on_slip``) the last row is the state at which it stopped. The row
-    at t_k holds the state at t_k and the torque applied from t_k on (the last row: the torque held
-    during the last period); forces and margins are those this torque produces at that state.
+    Rows are the control instants t_k = t_0 + k * period, k = 0 .. K, the last one the end of the
+    run. The row at t_k holds the state at t_k, the controller's torque computed there (applied from
+    t_k on; at the end of the run it is computed but not applied) and the forces and margins that
+    torque produces at that state. If the run stopped early (``stop_on_slip``) a last row holds the
+    state at which it stopped under the torque held, with NaN controller columns.
 
     Attributes:
         t: (T,) time [s].

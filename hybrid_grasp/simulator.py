@@ -740,8 +740,10 @@ class Simulator:
         try:
             while True:
                 t = step0_t + k * dt
-                if k % per == 0 and k < n_steps:
-                    # A control instant: sample, hold the new torque, record.
+                if k % per == 0:
+                    # A control instant (the end of the run included): sample, hold the new
+                    # torque, record; every row is the state, the controller's torque at it and
+                    # the forces that torque produces there.
                     state = self.state(t, q, v)
                     accel(q, v, tau_held)
                     f_measured = forces(data.lambda_c).reshape(-1)
@@ -783,11 +785,13 @@ class Simulator:
                             bar = _Progress(stream, n_steps, step0_t + n_steps * dt)
                     if bar is not None:
                         bar.update(k, step0_t + k * dt)
-            # The final record: the state where the run ended, under the torque held.
-            state = self.state(t, q, v)
-            accel(q, v, tau_held)
-            f_applied = forces(data.lambda_c)
-            rec.record(state, tau_held, f_applied, controller.report(), k, events, singular)
+            if stopped_early:
+                # The state where the run stopped, under the torque held; the controller was not
+                # sampled there, so its columns are NaN in this row.
+                state = self.state(t, q, v)
+                accel(q, v, tau_held)
+                f_applied = forces(data.lambda_c)
+                rec.record(state, tau_held, f_applied, {}, k, events, singular)
         finally:
             if bar is not None:
                 bar.close(k, step0_t + k * dt)

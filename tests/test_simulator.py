@@ -287,13 +287,14 @@ def test_controller_is_sampled_at_its_period_with_zero_order_hold(paper_sim):
     state0 = paper_sim.initial_state(object_twist=[0.0, 0.0, 0.3])
     res = paper_sim.run(ctrl, 0.011, state0)  # rounded up to 6 periods
     times = np.array([c[0] for c in ctrl.calls])
-    np.testing.assert_allclose(times, 2e-3 * np.arange(6), atol=1e-15)
+    # sampled at every control instant, the end of the run included
+    np.testing.assert_allclose(times, 2e-3 * np.arange(7), atol=1e-15)
     assert ctrl.reset_state is not None and ctrl.reset_state.t == 0.0
     np.testing.assert_allclose(res.t, 2e-3 * np.arange(7), atol=1e-15)
     assert res.steps == 120
-    # The torque returned at t_k is applied (recorded) from t_k, held for 20 steps of dt.
-    np.testing.assert_array_equal(res.tau[:6], torques[:6])
-    np.testing.assert_array_equal(res.tau[6], torques[5])  # the last row: the torque held
+    # The torque returned at t_k is recorded in row k and applied from t_k, held for 20 steps;
+    # the last row's torque is computed at the end of the run and not applied.
+    np.testing.assert_array_equal(res.tau, torques[:7])
     # Replaying the same torque sequence step by step gives the same trajectory.
     state = state0
     for k in range(6):
@@ -304,15 +305,16 @@ def test_controller_is_sampled_at_its_period_with_zero_order_hold(paper_sim):
     np.testing.assert_allclose(res.q[-1], state.q, atol=1e-12)
     # The controller's report is stacked per key.
     assert res.controller["call"].shape == (7, 1)
-    np.testing.assert_array_equal(res.controller["call"][:, 0], [1, 2, 3, 4, 5, 6, 6])
+    np.testing.assert_array_equal(res.controller["call"][:, 0], [1, 2, 3, 4, 5, 6, 7])
     assert res.controller["tau2"].shape == (7, 4)
 
 
 def test_f_measured_is_the_force_under_the_previous_torque(paper_sim):
     rng = np.random.default_rng(6)
-    torques = 0.05 * rng.normal(size=(5, 4))
+    torques = 0.05 * rng.normal(size=(6, 4))
     ctrl = Recording(torques)
     paper_sim.run(ctrl, 0.005, paper_sim.initial_state(object_twist=[0.0, 0.0, -0.2]))
+    assert len(ctrl.calls) == 6
     previous = np.zeros(4)
     for k, (_, state, f_measured) in enumerate(ctrl.calls):
         _, f_expected = paper_sim.accelerations_and_forces(state, previous)
