@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .exceptions import DecompositionError, RankWarning, ShapeError
+from .exceptions import ConfigurationError, DecompositionError, RankWarning, ShapeError
 from .subspaces import RankDecision, canonical_signs, intersect_with_null, svd_subspaces
 
 #: Default relative tolerance of every rank decision (relative to the norm of J, G_O or G_OJ).
@@ -81,6 +81,9 @@ class ClosureDecomposition:
     (Ld, ·) = ker J^T ∩ ker G_O, ``Lambda`` (M, b), ``Lambda_ext`` (M, b'), ``Phi`` (M, ·).
     ``G_OJ`` (D, M) and ``J_T_pinv`` = (J^T)^+ (Ld, M).
 
+    ``passive_force_map`` (Ld, D) = N (G_O N)^+ with N = ker J^T: the least-norm passive contact
+    forces that produce a given wrench in Im Xi.
+
     Built by :func:`decompose`. The SVDs of J and of G_O ker J^T are made at construction; every
     other subspace is computed on first access and then kept (the object is immutable), so a
     controller that needs only the SAFC, Lambda_ext and the force map pays for nothing else.
@@ -102,7 +105,7 @@ class ClosureDecomposition:
         self._set(
             J=_readonly(J), G_O=_readonly(G_O), rtol=rtol, D=D, _sign=sign, _V_J=V_J,
             _J_decision=J_sub.decision, _passive_decision=passive.decision,
-            _N_passive_pinv=N_JT @ passive.pinv(),  # N (G_O N)^+ (Ld, D), for balance_pinv
+            passive_force_map=_readonly(N_JT @ passive.pinv()),
             J_T_pinv=_readonly(J_T_pinv), G_OJ=_readonly(G_OJ),
             E_P11=_readonly(sign(J_sub.null).T),
             E_P2_tilde=_readonly(E_P2_tilde),
@@ -237,9 +240,8 @@ class ClosureDecomposition:
 
     @property
     def E_P2_G_OJ(self) -> np.ndarray:
-        """E~_P2 G_OJ (a~, M): maps contact-equivalent torques to SAFC wrench components
-        (eq. (30))."""
-        return self.E_P2_tilde @ self.G_OJ
+        """E~_P2 G_OJ (a~, M) of eqs. (30)-(31) and (39); the same array as E_P1_tilde."""
+        return self.E_P1_tilde
 
     @functools.cached_property
     def motion_torque_map(self) -> np.ndarray:
@@ -247,7 +249,7 @@ class ClosureDecomposition:
 
         Independent of the choice of basis E~_P2 (an orthogonal change of basis cancels).
         """
-        return self._K_subspaces.pinv() @ self.E_P2_tilde
+        return _readonly(self._K_subspaces.pinv() @ self.E_P2_tilde)
 
     @functools.cached_property
     def balance_pinv(self) -> np.ndarray:
@@ -258,8 +260,8 @@ class ClosureDecomposition:
         orthogonal, so taking the least-norm y (from the SVD of G_O N made at construction) gives
         the least-norm f. Unique when the grasp is not hyperstatic.
         """
-        N_P = self._N_passive_pinv
-        return np.hstack([self.J_T_pinv - N_P @ self.G_OJ, N_P])
+        N_P = self.passive_force_map
+        return _readonly(np.hstack([self.J_T_pinv - N_P @ self.G_OJ, N_P]))
 
     @property
     def orthogonality_residual(self) -> float:
@@ -394,6 +396,8 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
         computed on first use).
     """
     J, G_O = _check_inputs(J, G_O)
+    if not (isinstance(rtol, int | float) and 0.0 < rtol < 1.0):
+        raise ConfigurationError("rtol", rtol, "a number in (0, 1)")
     dec = ClosureDecomposition(J, G_O, rtol, canonical)
     if warn:
         for r in dec.rank_decisions:

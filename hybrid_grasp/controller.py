@@ -42,7 +42,13 @@ import pinocchio as pin
 from .closure import DEFAULT_RTOL, ClosureDecomposition, decompose
 from .contacts import ContactKinematics, Grasp
 from .dynamics import GraspDynamics, grasp_dynamics
-from .exceptions import DecompositionError, ShapeError, UnreachableMotionWarning
+from .exceptions import (
+    ConfigurationError,
+    DecompositionError,
+    HyperstaticGraspError,
+    ShapeError,
+    UnreachableMotionWarning,
+)
 from .internal_forces import (
     InternalForceOptimizer,
     InternalForceSolution,
@@ -243,17 +249,27 @@ class HybridClosureController:
                  posture_damping: float = 0.0, least_norm: bool = False,
                  rtol: float = DEFAULT_RTOL):
         if design_mode not in ("online", "offline"):
-            raise ShapeError(f"design_mode must be 'online' or 'offline', got {design_mode!r}")
-        if period <= 0:
-            raise ShapeError(f"period must be > 0 s, got {period}")
+            raise ConfigurationError("design_mode", design_mode, "'online' or 'offline'")
+        if lambda_choice not in ("ext", "paper"):
+            raise ConfigurationError("lambda_choice", lambda_choice, "'ext' or 'paper'")
+        if not (isinstance(period, int | float) and np.isfinite(period) and period > 0):
+            raise ConfigurationError("period", period, "a finite number > 0 [s]")
+        for name, gain in (("K_P", K_P), ("K_V", K_V), ("K_I", K_I)):
+            array = np.asarray(gain, float)
+            if not np.all(np.isfinite(array)) or np.any(np.diag(np.atleast_2d(array)) < 0):
+                raise ConfigurationError(name, gain, "finite with a non-negative diagonal")
+        wrench = (np.zeros(grasp.D) if external_wrench is None
+                  else np.asarray(external_wrench, float))
+        if wrench.shape != (grasp.D,) or not np.all(np.isfinite(wrench)):
+            raise ConfigurationError("external_wrench", external_wrench,
+                                     f"a finite {grasp.D}-vector [N, N m]")
         self.grasp = grasp
         self.motion = motion
         self.period = float(period)
         self.lambda_choice = lambda_choice
         self.optimizer = optimizer or InternalForceOptimizer()
         self.design_mode = design_mode
-        self.external_wrench = (np.zeros(grasp.D) if external_wrench is None
-                                else np.asarray(external_wrench, float).reshape(grasp.D))
+        self.external_wrench = wrench
         self.posture_stiffness = float(posture_stiffness)
         self.posture_damping = float(posture_damping)
         self.least_norm = bool(least_norm)
@@ -278,6 +294,8 @@ class HybridClosureController:
         dec = decompose(kin.J, kin.G_O, rtol=self.rtol)
         if dec.dims["rank_E_P2_G_OJ"] < dec.dims["a_tilde"]:
             raise DecompositionError("; ".join(dec.failed_assumptions))
+        if dec.classes.hyperstatic and not self.least_norm:
+            raise HyperstaticGraspError(dec.dims["dim_hyperstatic"])
         a_tilde, b = dec.dims["a_tilde"], dec.lambda_basis(self.lambda_choice).shape[1]
         K_P, K_V, K_I = self._gains
         self.K_P = gain_matrix(K_P, a_tilde, "K_P")
@@ -327,11 +345,11 @@ class HybridClosureController:
             f_tilde_d = Lam.T @ self.offline.internal_torque(t)
         f_tilde = Lam.T @ (s.kin.J.T @ np.asarray(f_measured, float))
         # The reading at t_k is the response to the command of the period that just ended, so the
-        # integral accumulates that period's error, f~_d(t_k-1) - f~(t_k) (at t_0: the error of the
-        # forces before any command). Both are kept as joint-torque vectors (basis-free).
-        held_d = (f_tilde_d if self._held_internal_torque is None
-                  else Lam.T @ self._held_internal_torque)
-        integral = Lam.T @ self._integral_torque + (held_d - f_tilde) * self.period
+        # integral accumulates that period's error, f~_d(t_k-1) - f~(t_k): the left Riemann sum of
+        # (46), zero at t_0. Both are kept as joint-torque vectors (basis-free).
+        integral = Lam.T @ self._integral_torque
+        if self._held_internal_torque is not None:  # at t_0 no period has ended: nothing to add
+            integral = integral + (Lam.T @ self._held_internal_torque - f_tilde) * self.period
         self._integral_torque = Lam @ integral
         self._held_internal_torque = Lam @ f_tilde_d
         u_I = f_tilde_d + self.K_I @ integral

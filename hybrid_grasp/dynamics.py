@@ -92,22 +92,17 @@ def particular_acceleration(dec: ClosureDecomposition,
     """The admissible acceleration (qdd_p, vdot_p) with vdot_p in Im Xi and qdd_p ⊥ ker J.
 
     Solves J qdd_p - G_O^T vdot_p = -c. Writing vdot_p = Xi y, solvability in Im J requires
-    N^T (G_O^T Xi y - c) = 0 with N a basis of ker J^T; then qdd_p = J^+ (G_O^T Xi y - c).
+    N^T (G_O^T vdot_p - c) = 0 with N a basis of ker J^T, i.e. (G_O N)^T vdot_p = N^T c, whose
+    solution in Im Xi = Im (G_O N) is vdot_p = (N (G_O N)^+)^T c (the decomposition's
+    ``passive_force_map``, with its rank decision); then qdd_p = J^+ (G_O^T vdot_p - c).
 
     Returns:
-        qdd_p (M,), vdot_p (D,), and the residual of the solvability condition.
+        qdd_p (M,) [rad/s^2], vdot_p (D,) [m/s^2, rad/s^2], and the residual of the solvability
+        condition [m/s^2] (round-off on the constraint manifold).
     """
     N = dec.ker_J_T
-    Xi = dec.Xi
-    if Xi.shape[1]:
-        A = N.T @ dec.G_O.T @ Xi
-        rhs = N.T @ c
-        y = np.linalg.lstsq(A, rhs, rcond=None)[0]
-        vdot_p = Xi @ y
-        residual = float(np.linalg.norm(A @ y - rhs))
-    else:
-        vdot_p = np.zeros(dec.G_O.shape[0])
-        residual = float(np.linalg.norm(N.T @ c)) if N.size else 0.0
+    vdot_p = dec.passive_force_map.T @ c
+    residual = float(np.linalg.norm(N.T @ (dec.G_O.T @ vdot_p - c))) if N.size else 0.0
     qdd_p = dec.J_T_pinv.T @ (dec.G_O.T @ vdot_p - c)
     return qdd_p, vdot_p, residual
 

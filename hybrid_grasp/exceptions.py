@@ -59,6 +59,26 @@ class ShapeError(HybridGraspError):
     """An array has the wrong shape or holds non-finite values."""
 
 
+class ConfigurationError(HybridGraspError):
+    """An option has an invalid value; names the option, the value and what is allowed."""
+
+    def __init__(self, name: str, value, allowed: str):
+        self.name = name
+        self.value = value
+        super().__init__(f"{name} must be {allowed}, got {value!r}")
+
+
+class UnreachablePose(HybridGraspError):
+    """The hand cannot keep its contacts on the object at a requested object pose."""
+
+    def __init__(self, separation: float, iterations: int):
+        self.separation = separation
+        super().__init__(
+            f"the hand cannot follow the object to this pose: contact separation "
+            f"{separation:.3e} m after {iterations} iterations"
+        )
+
+
 class DecompositionError(HybridGraspError):
     """The closure decomposition cannot be formed (e.g. an assumption of the paper fails)."""
 

@@ -329,6 +329,7 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
         out / "figure3.png", times=result.t, active=active, active_d=active_d,
         f_tilde=c["f_tilde"], f_tilde_d=c["f_tilde_d"], active_label=label, snapshots=snapshots,
         title=f"{scenario.name}: Lambda = {summary['lambda']}", planar=planar,
+        f_tilde_before=c["f_tilde_measured"][0],
     )
     files["friction"] = result.plot(out / "friction.png")
     if html:

@@ -52,14 +52,16 @@ def object_outline(grasp: Grasp, pose: pin.SE3) -> np.ndarray | None:
 def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d: np.ndarray,
             f_tilde: np.ndarray, f_tilde_d: np.ndarray, active_label: str,
             snapshots: Sequence[tuple[list[np.ndarray], np.ndarray | None]] = (),
-            title: str = "", planar: bool = True) -> Path:
+            title: str = "", planar: bool = True,
+            f_tilde_before: np.ndarray | None = None) -> Path:
     """Panels like Fig. 3: (a) outlines of hand and object, (b) the active coordinate(s) and their
     desired values, (c)... one panel per internal-force component f~_i with f~_d,i.
 
     Args:
         times: (N,) [s]; active, active_d: (N, k) active coordinates (e.g. phi [deg]);
         f_tilde, f_tilde_d: (N, b); snapshots: (hand segments, object outline) at a few instants,
-        drawn in the x-y plane (a projection when ``planar`` is False).
+        drawn in the x-y plane (a projection when ``planar`` is False); f_tilde_before: (b,) the
+        reading at t_0 before any command, drawn as a marker.
     """
     b = f_tilde.shape[1]
     n_panels = 2 + b
@@ -81,17 +83,21 @@ def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d
     ax.grid(alpha=0.3)
     ax = axes[1]
     for k in range(active.shape[1]):
-        ax.plot(times, active_d[:, k], "--", color=f"C{k}", label=f"desired {k + 1}")
-        ax.plot(times, active[:, k], "-", color=f"C{k}", label=f"actual {k + 1}")
+        suffix = f" {k + 1}" if active.shape[1] > 1 else ""
+        ax.plot(times, active_d[:, k], "--", color=f"C{2 * k + 1}", label=f"desired{suffix}")
+        ax.plot(times, active[:, k], "-", color=f"C{2 * k}", label=f"actual{suffix}")
     ax.set_title(f"(b) {active_label}")
     ax.set_xlabel("t [s]")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     for i in range(b):
         ax = axes[2 + i]
-        ax.plot(times, f_tilde_d[:, i], "--", color="C1", label="desired")
-        ax.plot(times, f_tilde[:, i], "-", color="C0", label="actual")
+        ax.plot(times, f_tilde_d[:, i], "--", color="C1", label="desired f~_d")
+        ax.plot(times, f_tilde[:, i], "-", color="C0", label="actual f~")
+        if f_tilde_before is not None:
+            ax.plot(times[0], f_tilde_before[i], "o", color="C3", ms=4, label="before control")
         ax.set_title(f"({chr(ord('c') + i)}) f~_{i + 1}")
+        ax.set_ylabel("[N m]")
         ax.set_xlabel("t [s]")
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)

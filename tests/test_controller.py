@@ -29,6 +29,7 @@ from hybrid_grasp.controller import (
     gain_matrix,
 )
 from hybrid_grasp.exceptions import (
+    ConfigurationError,
     FrictionFallbackWarning,
     ShapeError,
     UnreachableMotionWarning,
@@ -184,7 +185,7 @@ def test_paper_lambda_gains_have_size_b():
 )
 def test_controller_rejects_bad_options(kwargs, message):
     grasp, motion = _paper_setup()
-    with pytest.raises(ShapeError, match=message):
+    with pytest.raises(ConfigurationError, match=message):
         HybridClosureController(grasp, motion, **kwargs)
 
 
@@ -220,19 +221,21 @@ def test_rotation_of_the_papers_object_is_reachable():
     [[50.0, 100.0, 200.0], [[120.0, 30.0, 0.0], [10.0, 80.0, -20.0], [0.0, 15.0, 150.0]]],
 )
 def test_integral_servo_error_decays_geometrically(K_I):
-    """Constant f~_d, f_measured = the forces the previous torque produced: with f~(k) = u_I(k-1)
-    (decoupling), e(k+1) = (I - K_I T) e(k)."""
+    """Constant f~_d, f_measured = the forces the previous torque produced plus a sensor bias
+    whose internal-force part is delta: the reading error e(k) = f~_d - f~(k) starts at -delta
+    (the integral is zero at t_0) and obeys e(k+1) = (I - K_I T) e(k), the discrete form of (48)."""
     grasp, motion = _paper_setup(MotionSettings())  # the object held still: f~_d is constant
     T = 1e-3
     controller = HybridClosureController(grasp, motion, K_I=K_I, period=T)
     q, v, pose, v_O = grasp.q0, np.zeros(grasp.M), grasp.object.pose, np.zeros(grasp.D)
     f_measured = np.zeros(grasp.Ld)
+    bias = 0.05 * np.arange(1.0, grasp.Ld + 1.0)  # [N], a miscalibrated sensor
     errors, targets = [], []
     for k in range(12):
         step = controller.step(k * T, q, v, pose, v_O, f_measured)
         errors.append(step.f_tilde_d - step.f_tilde)
         targets.append(step.f_tilde_d)
-        f_measured = constrained_dynamics(grasp, q, v, pose, v_O, step.tau).f
+        f_measured = constrained_dynamics(grasp, q, v, pose, v_O, step.tau).f + bias
     np.testing.assert_allclose(np.array(targets) - targets[0], 0.0, atol=1e-12)
     decay = np.eye(3) - np.asarray(controller.K_I) * T
     assert np.linalg.norm(errors[0]) > 0.1  # the first measurement (zero forces) is far off
