@@ -15,7 +15,8 @@ Conventions:
     * A_O = [J, -G_O^T] (Ld, M + D): A_O (q', v_O) = 0 is the no-sliding constraint, eq. (3).
     * tau_c = J^T f (M,) [N m] are the joint torques equivalent to f, eq. (6).
     * Each contact's normal points from the finger into the object (inward); it is fixed to the
-      finger link. The tangents complete a right-handed orthonormal frame (spatial: n, t1, t2).
+      finger link. The tangents complete a right-handed orthonormal frame (spatial: n, t1, t2),
+      chosen at q0 and fixed to the link too.
 """
 
 from __future__ import annotations
@@ -68,7 +69,8 @@ class ContactKinematics:
         points: (L, 3) contact points on the finger links [m].
         object_points: (L, 3) the object's material points that were at the contacts initially [m].
         normals: (L, 3) inward unit normals.
-        tangents: (L, d - 1, 3) unit tangents.
+        tangents: (L, d - 1, 3) unit tangents, fixed to the finger link like the normal (chosen by
+            :func:`tangent_basis` at q0), so friction pyramids and tangential forces are continuous.
     """
 
     J: np.ndarray
@@ -162,8 +164,8 @@ class Grasp:
         self.model = hand.model.copy()
         data = self.model.createData()
         pin.framesForwardKinematics(self.model, data, self.q0)
-        links, local_points, local_normals, object_points, mus, names, frame_ids = (
-            [] for _ in range(7)
+        links, local_points, local_normals, local_tangents, object_points, mus, names, frame_ids = (
+            [] for _ in range(8)
         )
         for i, contact in enumerate(contacts):
             if not isinstance(contact, Contact):
@@ -188,6 +190,9 @@ class Grasp:
             links.append(contact.link)
             local_points.append(p_link)
             local_normals.append(n_link)
+            # tangents chosen once, at q0 in the world, then carried by the link
+            local_tangents.append(
+                tangent_basis(link_pose.rotation @ n_link, self.hand.d) @ link_pose.rotation)
             object_points.append(obj.pose.actInv(p_world))
             mus.append(float(contact.mu))
             names.append(contact.name or f"C{i}")
@@ -198,6 +203,7 @@ class Grasp:
         self.frame_ids = tuple(frame_ids)
         self.points_in_link = np.array(local_points)
         self.normals_in_link = np.array(local_normals)
+        self.tangents_in_link = np.array(local_tangents)  # (L, d - 1, 3)
         self.points_in_object = np.array(object_points)
         self.contacts = tuple(contacts)
         for array in (self.mu, self.points_in_link, self.normals_in_link, self.points_in_object):
@@ -272,6 +278,7 @@ class Grasp:
         J = np.empty((L * d, M))
         points = np.empty((L, 3))
         normals = np.empty((L, 3))
+        tangents = np.empty((L, d - 1, 3))
         for i, frame_id in enumerate(self.frame_ids):
             oMc = data.oMf[frame_id]
             J[i * d : (i + 1) * d] = pin.getFrameJacobian(
@@ -279,8 +286,8 @@ class Grasp:
             ).reshape(6, M)[:d]  # eigenpy returns (6,) when M = 1
             points[i] = oMc.translation
             normals[i] = oMc.rotation @ self.normals_in_link[i]
+            tangents[i] = self.tangents_in_link[i] @ oMc.rotation.T
         p_O = pose.translation
-        tangents = tangent_basis(normals, d)
         G_O = grasp_matrix(points - p_O, d)
         object_points = self.points_in_object @ pose.rotation.T + p_O
         return ContactKinematics(J, G_O, points, object_points, normals, tangents)

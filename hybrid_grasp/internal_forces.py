@@ -38,6 +38,7 @@ import numpy as np
 from .closure import ClosureDecomposition
 from .contacts import ContactKinematics
 from .exceptions import (
+    ConfigurationError,
     DecompositionError,
     FrictionFallbackWarning,
     HyperstaticGraspError,
@@ -265,9 +266,15 @@ class InternalForceOptimizer:
 
     def __post_init__(self):
         if self.criterion not in CRITERIA:
-            raise ShapeError(f"criterion must be one of {CRITERIA}, got {self.criterion!r}")
-        if self.min_normal_force < 0 or self.max_normal_force <= self.min_normal_force:
-            raise ShapeError("need 0 <= min_normal_force < max_normal_force")
+            raise ConfigurationError("criterion", self.criterion, f"one of {', '.join(CRITERIA)}")
+        if not 0.0 < self.safety <= 1.0:
+            raise ConfigurationError("safety", self.safety, "in (0, 1]")
+        if not (isinstance(self.facets, int) and self.facets >= 3):
+            raise ConfigurationError("facets", self.facets, "an integer >= 3")
+        if not (0.0 <= self.min_normal_force < self.max_normal_force < np.inf):
+            raise ConfigurationError("min_normal_force, max_normal_force",
+                                     (self.min_normal_force, self.max_normal_force),
+                                     "0 <= min_normal_force < max_normal_force < inf [N]")
 
     def solve(self, kin: ContactKinematics, mu: np.ndarray, force_map: InternalForceMap, *,
               torque_offset: np.ndarray | None = None, time: float | None = None,
@@ -313,7 +320,17 @@ class InternalForceOptimizer:
     def _infeasible(self, kin, mu, cones, force_map, best: QPSolution, time):
         b = force_map.F.shape[1]
         design = cones.margins_per_contact(force_map.forces(best.x[:b]), kin.normals.shape[0])
-        failing = [int(i) for i in np.nonzero(design < -1e-9)[0]] or [int(np.argmin(design))]
+        if design.min() >= -1e-9:
+            # Feasible after all: the criterion's QP failed numerically, not the friction cones.
+            warnings.warn(
+                f"the {self.criterion!r} QP did not converge on a feasible problem; using the "
+                "maximum-margin solution",
+                FrictionFallbackWarning,
+                stacklevel=3,
+            )
+            return self._finish(kin, mu, cones, force_map, best.x[:b], best, "margin", time,
+                                fallback=True)
+        failing = [int(i) for i in np.nonzero(design < -1e-9)[0]]
         if not self.fallback:
             raise InfeasibleInternalForces(failing, time, design.tolist())
         # No instant in the text, so that Python shows it once per place rather than every step.

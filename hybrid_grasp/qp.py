@@ -94,6 +94,14 @@ def solve_qp(
     for array in (H, g, A, b, C, l, u):
         if array is not None and not np.all(np.isfinite(array)):
             raise SolverError("QP data contain non-finite values")
+    shapes_ok = H.shape == (n, n) and (A is None) == (b is None) and (
+        A is None or (A.shape == (n_eq, n) and np.shape(b) == (n_eq,))) and (
+        C is None or (C.shape == (n_in, n) and l.shape == (n_in,) and u.shape == (n_in,)))
+    if not shapes_ok:
+        raise SolverError(
+            f"QP data have inconsistent shapes: H {H.shape}, g {g.shape}, "
+            f"A {None if A is None else A.shape}, b {None if b is None else np.shape(b)}, "
+            f"C {None if C is None else C.shape}, l {None if l is None else l.shape}")
     start = time.perf_counter()
     if active_set is not None and n_eq == 0 and C is not None and np.all(u >= _INFINITY):
         warm = _solve_on_active_set(H, g, C, l, active_set, feasibility_tol)
@@ -107,8 +115,11 @@ def solve_qp(
     qp.settings.max_iter = max_iter
     qp.settings.max_iter_in = max_iter_in
     qp.settings.verbose = False
-    qp.init(H, g, A, b, C, l, u)
-    qp.solve()
+    try:
+        qp.init(H, g, A, b, C, l, u)
+        qp.solve()
+    except (RuntimeError, ValueError, TypeError) as exc:  # ProxQP's own argument checks
+        raise SolverError(f"ProxQP rejected the problem: {exc}") from exc
     elapsed = time.perf_counter() - start
     x = np.array(qp.results.x, dtype=float)
     status = qp.results.info.status

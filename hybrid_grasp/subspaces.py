@@ -68,11 +68,16 @@ class RankDecision:
 
 
 def canonical_signs(basis: np.ndarray) -> np.ndarray:
-    """Flip each column so that its entry of largest magnitude is positive. Shape unchanged."""
+    """Flip each column so that its entry of largest magnitude is positive. Shape unchanged.
+
+    Entries within a relative 1e-8 of the largest count as ties, and the first of them decides,
+    so that round-off cannot flip the sign of, e.g., (0.7071, -0.7071).
+    """
     if basis.shape[1] == 0:
         return basis
-    columns = np.arange(basis.shape[1])
-    pivots = basis[np.abs(basis).argmax(axis=0), columns]
+    magnitude = np.abs(basis)
+    first = np.argmax(magnitude >= (1.0 - 1e-8) * magnitude.max(axis=0), axis=0)
+    pivots = basis[first, np.arange(basis.shape[1])]
     return basis * np.where(pivots < 0.0, -1.0, 1.0)
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from .contacts import Grasp
-from .exceptions import HybridGraspError
+from .exceptions import ConfigurationError, UnreachablePose
 from .hand import Mode
 
 
@@ -47,6 +47,18 @@ class MotionSettings:
     end_angle_deg: float = 0.0
     start_translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
     end_translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ConfigurationError("motion.duration", self.duration, "a finite number > 0 [s]")
+        axis = np.asarray(self.axis, float)
+        if axis.shape != (3,) or abs(float(np.linalg.norm(axis)) - 1.0) > 1e-9:
+            raise ConfigurationError("motion.axis", self.axis, "a unit 3-vector")
+        for name in ("start_angle_deg", "end_angle_deg", "start_translation", "end_translation"):
+            value = np.asarray(getattr(self, name), float)
+            if not np.all(np.isfinite(value)) or value.size not in (1, 3):
+                raise ConfigurationError(f"motion.{name}", getattr(self, name),
+                                         "finite (an angle [deg] or a 3-vector [m])")
 
 
 @dataclass(frozen=True)
@@ -125,14 +137,13 @@ def solve_hand_configuration(grasp: Grasp, q_guess: np.ndarray, object_pose: pin
     """
     q = grasp.hand.configuration(q_guess)
     d = grasp.d
-    for _ in range(max_iter):
+    separation = np.inf
+    for _ in range(max(1, max_iter)):
         kin = grasp.kinematics(q, object_pose)
         residual = (kin.points - kin.object_points)[:, :d].reshape(-1)
-        if np.linalg.norm(residual, np.inf) <= tol:
+        separation = float(np.linalg.norm(residual, np.inf))
+        if separation <= tol:
             return q
         step = np.linalg.lstsq(kin.J, -residual, rcond=None)[0]
         q = pin.integrate(grasp.hand.model, q, step)
-    raise HybridGraspError(
-        f"the hand cannot follow the object to this pose: contact separation "
-        f"{np.linalg.norm(residual, np.inf):.3e} m after {max_iter} iterations"
-    )
+    raise UnreachablePose(separation, max_iter)

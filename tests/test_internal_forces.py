@@ -26,6 +26,7 @@ from hybrid_grasp.controller import (
     evaluate_state,
 )
 from hybrid_grasp.exceptions import (
+    ConfigurationError,
     DecompositionError,
     FrictionFallbackWarning,
     HyperstaticGraspError,
@@ -320,10 +321,11 @@ def test_cone_constraints_reject_bad_settings(kwargs, message):
 @pytest.mark.parametrize(
     ("kwargs"),
     [{"criterion": "energy"}, {"min_normal_force": -1.0},
-     {"min_normal_force": 5.0, "max_normal_force": 5.0}],
+     {"min_normal_force": 5.0, "max_normal_force": 5.0}, {"safety": 0.0}, {"safety": 1.2},
+     {"facets": 2}, {"facets": 4.5}],
 )
 def test_optimizer_rejects_bad_settings(kwargs):
-    with pytest.raises(ShapeError):
+    with pytest.raises(ConfigurationError):
         InternalForceOptimizer(**kwargs)
 
 

@@ -322,3 +322,12 @@ def test_align_basis_leaves_mismatched_or_empty_bases_alone():
     assert align_basis(basis, reference) is basis
     empty = np.zeros((4, 0))
     assert align_basis(empty, empty) is empty
+
+
+def test_canonical_signs_do_not_flip_on_round_off_ties():
+    """(0.7071, -0.7071): the first of the tied entries decides, whatever the last bit says."""
+    base = np.array([[np.sqrt(0.5)], [-np.sqrt(0.5)]])
+    for eps in (0.0, 1e-15, -1e-15):
+        perturbed = base + np.array([[0.0], [eps]])
+        assert canonical_signs(perturbed)[0, 0] > 0
+        assert canonical_signs(-perturbed)[0, 0] > 0

@@ -7,7 +7,8 @@ import pinocchio as pin
 import pytest
 from spatial_grasps import allegro_grasp, paper_grasp
 
-from hybrid_grasp.exceptions import HybridGraspError
+from hybrid_grasp import load_scenario
+from hybrid_grasp.exceptions import ConfigurationError, HybridGraspError, UnreachablePose
 from hybrid_grasp.trajectory import (
     DesiredMotion,
     MotionSettings,
@@ -181,3 +182,21 @@ def test_unreachable_pose_raises():
     pose = pin.SE3(np.eye(3), np.array([0.05, 0.0, 0.0])) * grasp.object.pose
     with pytest.raises(HybridGraspError, match="cannot follow"):
         solve_hand_configuration(grasp, grasp.q0, pose)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"duration": 0.0}, {"duration": float("nan")}, {"axis": (0.0, 0.0, 2.0)},
+     {"axis": (1.0, 0.0)}, {"end_angle_deg": float("inf")}],
+)
+def test_motion_settings_reject_bad_values(kwargs):
+    with pytest.raises(ConfigurationError):
+        MotionSettings(**kwargs)
+
+
+def test_unreachable_object_pose_is_a_specific_error():
+    grasp = load_scenario().grasp()
+    far = pin.SE3(np.eye(3), np.array([1.0, 1.0, 0.0]))  # 1.4 m away: out of the fingers' reach
+    with pytest.raises(UnreachablePose) as info:
+        solve_hand_configuration(grasp, grasp.q0, far, max_iter=10)
+    assert info.value.separation > 0.1
