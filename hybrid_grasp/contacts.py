@@ -34,7 +34,9 @@ from .rigid_object import RigidObject, cross
 
 DeclarationFrame = Literal["world", "link"]
 
-_UNIT_TOL = 1e-6
+#: A declared normal may differ from unit length by this much (it is then normalised), so that
+#: hand-typed values such as (0.7071, 0.7071) are accepted.
+_UNIT_TOL = 1e-4
 
 
 @dataclass(frozen=True)
@@ -211,7 +213,7 @@ class Grasp:
 
     def _check_declaration(self, contact: Contact, i: int) -> tuple[np.ndarray, np.ndarray]:
         if contact.frame not in ("world", "link"):
-            raise ContactError(f"frame must be 'world' or 'link', got {contact.frame!r}", index=i,
+            raise ContactError(f"must be 'world' or 'link', got {contact.frame!r}", index=i,
                                field="frame")
         dims = (2, 3) if self.mode == "planar" else (3,)
         arrays = []
@@ -220,23 +222,23 @@ class Grasp:
             if a.size not in dims or not np.all(np.isfinite(a)):
                 want = "a finite 2- or 3-vector" if self.mode == "planar" else "a finite 3-vector"
                 got = np.ravel(value).tolist()
-                raise ContactError(f"{label} must be {want}, got {got}", index=i, field=label)
+                raise ContactError(f"must be {want}, got {got}", index=i, field=label)
             arrays.append(np.append(a, 0.0) if a.size == 2 else a)
         point, normal = arrays
         norm = float(np.linalg.norm(normal))
         if norm == 0.0:
-            raise ContactError("normal must be non-zero", index=i, field="normal")
+            raise ContactError("must be non-zero", index=i, field="normal")
         if abs(norm - 1.0) > _UNIT_TOL:
+            shown = normal[:2] if self.mode == "planar" else normal
             raise ContactError(
-                f"normal must be a unit vector, got {normal.tolist()} (norm {norm:.9g})", index=i,
-                field="normal",
+                f"must be a unit vector (to {_UNIT_TOL:g}), got {shown.tolist()} "
+                f"(norm {norm:.9g})", index=i, field="normal",
             )
         if self.mode == "planar" and (point[2] != 0.0 or normal[2] != 0.0):
-            raise ContactError("planar contacts need z = 0 for point and normal", index=i,
-                               field="point")
+            raise ContactError("and normal need z = 0 in planar mode", index=i, field="point")
         mu = contact.mu
         if not isinstance(mu, int | float) or not np.isfinite(mu) or mu <= 0.0:
-            raise ContactError(f"mu must be a finite number > 0, got {mu!r}", index=i, field="mu")
+            raise ContactError(f"must be a finite number > 0, got {mu!r}", index=i, field="mu")
         return point, normal / norm
 
     # ------------------------------------------------------------------ sizes

@@ -71,7 +71,8 @@ def resolve_hand(name_or_path: str | Path) -> Path:
     if text.endswith(".urdf") or Path(text).exists():
         path = Path(text)
         if not path.is_file():
-            raise RobotNotFound(text, [*PROJECT_HANDS, *sorted(example_robot_urdfs())])
+            raise RobotNotFound(f"{text} (no such file: {path.resolve()})",
+                                [*PROJECT_HANDS, "or an example-robot-data name"])
         return path
     if text in PROJECT_HANDS:
         return project_urdf(text)

@@ -49,10 +49,10 @@ class ContactError(HybridGraspError):
 
     def __init__(self, message: str, *, index: int | None = None, field: str | None = None):
         prefix = f"contact {index}: " if index is not None else ""
-        super().__init__(prefix + message)
+        super().__init__(prefix + (f"{field} " if field else "") + message)
         self.index = index
         self.field = field
-        self.detail = message
+        self.detail = message  # without the field's name (a scenario error names its key)
 
 
 class ShapeError(HybridGraspError):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib.resources
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 import tomllib
 
+from .closure import decompose
 from .contacts import Contact, Grasp
 from .exceptions import ContactError, HybridGraspError, ScenarioError
 from .hand import HandModel
@@ -210,6 +212,22 @@ def _angles(table: _Table, name_rad: str, name_deg: str, sizes: tuple[int, ...])
     return table.vector(name_rad, sizes)
 
 
+def _check_gain_sizes(grasp: Grasp, controller: ControllerSettings) -> None:
+    """Gains must fit the grasp: K_P, K_V a~ x a~; K_I b x b (b: columns of the chosen Lambda)."""
+    kin = grasp.kinematics(grasp.q0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # rank warnings are for analyze and run to report
+        dec = decompose(kin.J, kin.G_O)
+    a_tilde = dec.dims["a_tilde"]
+    b = dec.lambda_basis(controller.lambda_choice).shape[1]
+    for name, value, n in (("K_P", controller.K_P, a_tilde), ("K_V", controller.K_V, a_tilde),
+                           ("K_I", controller.K_I, b)):
+        shape = np.shape(value)
+        if shape not in ((), (n,), (n, n)):
+            raise ScenarioError(f"controller.{name}", f"must be a number, a {n}-vector or a "
+                                f"{n}x{n} matrix for this grasp, got shape {shape}")
+
+
 def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     """Validate a scenario given as a dict (the parsed TOML) and build its models."""
     top = _Table("", data)
@@ -223,6 +241,8 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     if gravity is not None and mode == "planar" and gravity[2] != 0.0:
         raise ScenarioError(hand_t.key("gravity"),
                             f"a planar hand needs gravity in the x-y plane, got {gravity.tolist()}")
+    if urdf.endswith(".urdf") and not Path(urdf).is_absolute() and source not in ("<dict>", ""):
+        urdf = str(Path(source).parent / urdf)  # relative to the scenario file
     try:
         hand = HandModel.from_urdf(urdf, mode, gravity=gravity)
     except HybridGraspError as exc:
@@ -287,6 +307,8 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         mu = c.number("mu", positive=True)
         frame = c.string("frame", "world", ("world", "link"))
         label = c.string("name", f"C{i}")
+        if any(existing.name == label for existing in contacts):
+            raise ScenarioError(c.key("name"), f"must be unique, {label!r} is used twice")
         c.done()
         contacts.append(Contact(link, point.tolist(), normal.tolist(), mu, frame, label))
 
@@ -346,9 +368,9 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     )
     start.done()
     end.done()
-    if mode == "planar" and motion.axis != (0.0, 0.0, 1.0):
+    if mode == "planar" and abs(abs(motion.axis[2]) - 1.0) > 1e-12:
         raise ScenarioError(mo_t.key("axis"),
-                            f"planar motion rotates about z, got {list(motion.axis)}")
+                            f"must be [0, 0, 1] or [0, 0, -1] in planar mode, got {axis.tolist()}")
     mo_t.done()
 
     sim_t = top.table("simulation")
@@ -361,13 +383,18 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     )
     sim_t.done()
     top.done()
-    if controller.period < simulation.dt * (1 - 1e-9):
-        raise ScenarioError("controller.period", f"must be >= simulation.dt = {simulation.dt}, "
-                            f"got {controller.period}")
+    ratio = controller.period / simulation.dt
+    if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ScenarioError("controller.period", f"must be a whole multiple of simulation.dt = "
+                            f"{simulation.dt}, got {controller.period}")
+    if controller.period > simulation.duration * (1 + 1e-9):
+        raise ScenarioError("controller.period", f"must not exceed simulation.duration = "
+                            f"{simulation.duration}, got {controller.period}")
 
     if not simulation.gravity:
         hand = HandModel(hand.model, mode, gravity=np.zeros(3), urdf_path=hand.urdf_path)
     scenario = Scenario(name, description, hand, obj, tuple(contacts), q0, controller, forces,
                         motion, simulation, source)
-    scenario.grasp()  # surfaces contact errors with their key path now
+    grasp = scenario.grasp()  # surfaces contact errors with their key path now
+    _check_gain_sizes(grasp, controller)
     return scenario

@@ -141,7 +141,7 @@ def test_unknown_robot_name_lists_the_known_names():
 
 def test_missing_urdf_file_raises_robot_not_found(tmp_path):
     missing = tmp_path / "missing.urdf"
-    with pytest.raises(RobotNotFound, match="no robot description '.*missing.urdf'"):
+    with pytest.raises(RobotNotFound, match="no robot description '.*missing.urdf \\(no such file"):
         HandModel.from_urdf(missing)
 
 

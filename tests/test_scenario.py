@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,7 @@ import reference_problems as rp
 import tomllib
 
 from hybrid_grasp import Scenario, load_scenario
+from hybrid_grasp.descriptions import project_urdf
 from hybrid_grasp.exceptions import HybridGraspError, ScenarioError
 from hybrid_grasp.scenario import (
     DEFAULT_SCENARIO,
@@ -208,7 +210,7 @@ ERRORS = [
     (("contacts", 0, "point"), [0, 0, 1], "contacts[0].point",
      "contacts[0].point: must be a 2-vector, got [0, 0, 1]"),
     (("contacts", 0, "normal"), [1, 1], "contacts[0].normal",
-     "contacts[0].normal: normal must be a unit vector, got [1.0, 1.0, 0.0]"),
+     "contacts[0].normal: must be a unit vector (to 0.0001), got [1.0, 1.0]"),
     (("contacts", 0, "normal"), [0, 0], "contacts[0].normal",
      "contacts[0].normal: must be a non-zero 2-vector, got [0, 0]"),
     (("contacts", 0, "frame"), "body", "contacts[0].frame",
@@ -256,7 +258,7 @@ ERRORS = [
      "object.rotation_deg: must be an angle about z or [roll, pitch, yaw], got [1, 2, 3]"),
     (("object", "density"), 1000, "object", "object: unknown key(s): density"),
     (("controller", "period"), 1e-5, "controller.period",
-     "controller.period: must be >= simulation.dt = 0.0001, got 1e-05"),
+     "controller.period: must be a whole multiple of simulation.dt = 0.0001, got 1e-05"),
     (("controller", "K_P"), -1, "controller.K_P", "controller.K_P: must be >= 0, got -1"),
     (("controller", "K_P"), "big", "controller.K_P",
      "controller.K_P: must be a number, a list (diagonal) or a matrix (a~ x a~), got 'big'"),
@@ -284,7 +286,7 @@ ERRORS = [
     (("internal_forces", "fallback"), "yes", "internal_forces.fallback",
      "internal_forces.fallback: must be true or false, got 'yes'"),
     (("motion", "axis"), [1, 0, 0], "motion.axis",
-     "motion.axis: planar motion rotates about z, got [1.0, 0.0, 0.0]"),
+     "motion.axis: must be [0, 0, 1] or [0, 0, -1] in planar mode, got [1.0, 0.0, 0.0]"),
     (("motion", "axis"), [0, 0, 0], "motion.axis",
      "motion.axis: must be a non-zero 3-vector, got [0, 0, 0]"),
     (("motion", "start"), 5, "motion.start", "motion.start: must be a table, got 5"),
@@ -358,3 +360,46 @@ def test_missing_file(tmp_path):
         load_scenario(missing)
     with pytest.raises(ScenarioError, match="not a file"):
         load_scenario(Path(tmp_path))  # a directory
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "key", "message"),
+    [
+        (("controller", "K_P"), [[1e4, 0.0], [0.0, 1e4]], "controller.K_P",
+         "controller.K_P: must be a number, a 1-vector or a 1x1 matrix for this grasp"),
+        (("controller", "K_I"), [100.0, 100.0], "controller.K_I",
+         "controller.K_I: must be a number, a 3-vector or a 3x3 matrix for this grasp"),
+        (("controller", "period"), 1.5e-4, "controller.period",
+         "controller.period: must be a whole multiple of simulation.dt"),
+        (("contacts", 1, "name"), "C11", "contacts[1].name",
+         "contacts[1].name: must be unique, 'C11' is used twice"),
+    ],
+)
+def test_settings_that_do_not_fit_the_grasp_are_load_errors(path, value, key, message):
+    data = tomllib.loads(builtin_scenarios()["paper-sec8"].read_text())
+    target = data
+    for part in path[:-1]:
+        target = target[part]
+    target[path[-1]] = value
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(data)
+    assert info.value.path == key
+    assert str(info.value).startswith(message)
+
+
+def test_relative_urdf_path_is_read_next_to_the_scenario_file(tmp_path):
+    folder = tmp_path / "my_hand"
+    folder.mkdir()
+    shutil.copy(project_urdf("two_finger_planar"), folder / "hand.urdf")
+    text = builtin_scenarios()["paper-sec8"].read_text().replace(
+        'urdf = "two_finger_planar"', 'urdf = "hand.urdf"')
+    (folder / "scenario.toml").write_text(text)
+    scenario = load_scenario(folder / "scenario.toml")
+    assert scenario.hand.urdf_path == folder / "hand.urdf"
+
+
+def test_hand_typed_normals_are_accepted_and_normalised():
+    data = tomllib.loads(builtin_scenarios()["paper-sec8"].read_text())
+    data["contacts"][0]["normal"] = [0.7071, 0.7071]  # norm 0.99999
+    grasp = parse_scenario(data).grasp()
+    assert np.linalg.norm(grasp.normals_in_link[0]) == pytest.approx(1.0, abs=1e-15)
