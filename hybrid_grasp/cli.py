@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 
 import numpy as np
 
@@ -62,7 +63,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .experiment import run_scenario
 
     scenario = load_scenario(args.scenario)
-    print(f"running {scenario.name}: {scenario.description}", flush=True)
+    print(f"running {scenario.name} ({scenario.source}): {scenario.description}", flush=True)
     out = run_scenario(scenario, args.out, duration=args.duration, lambda_choice=args.lambda_choice,
                        control_period=args.period, html=args.html,
                        progress=False if args.no_progress else None)
@@ -76,16 +77,33 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"max constraint violation {s['max_constraint_violation_m']:.2e} m; min friction margin "
         f"{s['min_friction_margin_N']:+.4f} N (after 0.2 s: "
         f"{_fmt_optional(s['min_friction_margin_after_0.2s_N'])} N); "
-        f"slip events: {len(s['slip_events'])}",
+        f"slip events: {len(s['slip_events'])}"
+        + (" -- FRICTION VIOLATED (the no-sliding assumption fails)" if s["friction_violated"]
+           else ""),
     ]
+    if s["stopped_early"]:
+        lines.append("stopped early at the first slip (simulation.stop_on_slip = true)")
+    if s["internal_force_fallback_steps"]:
+        lines.append(f"no feasible internal force at {s['internal_force_fallback_steps']} control "
+                     "steps: the maximum-margin one was used")
+    if s["desired_motion_outside_safc"] > 1e-6:
+        lines.append(f"the desired motion leaves the SAFC (up to "
+                     f"{s['desired_motion_outside_safc']:.2e} of its twist): only its SAFC part "
+                     "is tracked")
+    lines.append(
+        f"active coordinates vs analytic error dynamics: max "
+        f"{s['max_active_error_vs_analytic']:.2e}, after 0.1 s "
+        f"{_fmt_optional(s['max_active_error_vs_analytic_after_0.1s'], '.2e')} [rad or m]")
     if "max_phi_error_vs_analytic_deg" in s:
         lines.append(
             f"phi vs analytic error dynamics: max {s['max_phi_error_vs_analytic_deg']:.4f} deg, "
             f"after 0.1 s {_fmt_optional(s['max_phi_error_vs_analytic_after_0.1s_deg'])} deg; "
             f"phi(end) = {s['phi_end_deg']:.4f} deg"
         )
-    lines.append(f"internal-force errors below 1 % after "
-                 f"{', '.join(f'{x * 1e3:.0f}' for x in s['f_tilde_settling_1pct_s'])} ms")
+    settling = ", ".join("never" if x is None else f"{x * 1e3:.1f}"
+                         for x in s["f_tilde_settling_1pct_s"])
+    lines.append(f"internal-force errors below 1 % of their value before control after "
+                 f"{settling} ms")
     lines.append(f"simulated {s['duration_s']:.3f} s in {s['wall_time_s']:.2f} s wall "
                  f"(real-time factor {s['real_time_factor']:.2f})")
     print("\n".join("  " + line for line in lines))
@@ -93,8 +111,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fmt_optional(value) -> str:
-    return "n/a" if value is None else f"{value:.4f}"
+def _fmt_optional(value, spec: str = ".4f") -> str:
+    return "n/a" if value is None else format(value, spec)
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -133,14 +151,32 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _WarningPrinter:
+    """Warnings as one line for people, 'hybrid-grasp: warning: ...', the first of each kind only
+    (a control loop would repeat them every step; the summary counts them)."""
+
+    def __init__(self):
+        self.shown: set[type] = set()
+
+    def __call__(self, message, category, filename, lineno, file=None, line=None) -> None:
+        if category in self.shown:
+            return
+        self.shown.add(category)
+        print(f"hybrid-grasp: warning: {message} ({category.__name__}; further ones not shown)",
+              file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except HybridGraspError as exc:
-        print(f"hybrid-grasp: error: {exc}", file=sys.stderr)
-        return 2
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        warnings.showwarning = _WarningPrinter()
+        try:
+            return args.func(args)
+        except HybridGraspError as exc:
+            print(f"hybrid-grasp: error: {exc}", file=sys.stderr)
+            return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

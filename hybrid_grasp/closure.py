@@ -297,7 +297,7 @@ class ClosureDecomposition:
         return {
             "dims": self.dims,
             "orthogonality_residual": self.orthogonality_residual,
-            "rank_Xi_E_P2_tilde": self.rank_Xi_E_P2,
+            "rank_Xi_E_P2": self.rank_Xi_E_P2,
             "classes": self.classes.to_dict(),
             "failed_assumptions": list(self.failed_assumptions),
             "rank_decisions": [r.to_dict() for r in self.rank_decisions],

@@ -281,6 +281,7 @@ class HybridClosureController:
         self._integral_torque = np.zeros(grasp.M)
         self._held_internal_torque: np.ndarray | None = None
         self._warned_unreachable = False
+        self.motion_outside_safc = 0.0
         self.K_P = self.K_V = self.K_I = None
 
     def reset(self, state=None) -> None:
@@ -301,6 +302,7 @@ class HybridClosureController:
         self.K_P = gain_matrix(K_P, a_tilde, "K_P")
         self.K_V = gain_matrix(K_V, a_tilde, "K_V")
         self.K_I = gain_matrix(K_I, b, "K_I")
+        self.motion_outside_safc = self._check_trajectory(dec.E_P2_tilde)
         if self.design_mode == "offline" and self.offline is None:
             self.offline = design_offline(self.grasp, self.motion, self.optimizer,
                                           lambda_choice=self.lambda_choice,
@@ -389,6 +391,27 @@ class HybridClosureController:
         model = self.grasp.hand.model
         error = pin.difference(model, q, self.grasp.q0)
         return s.E_P11 @ (self.posture_stiffness * error - self.posture_damping * np.asarray(v))
+
+    def _check_trajectory(self, E2: np.ndarray, samples: int = 51) -> float:
+        """Largest component of the desired twist outside the SAFC at q0 along the whole motion,
+        relative to max(1, |twist|); warns once, before the run, when it exceeds UNREACHABLE_TOL."""
+        worst, when = 0.0, 0.0
+        for t in np.linspace(0.0, self.motion.settings.duration, samples):
+            twist = self.motion.at(float(t)).twist
+            outside = np.linalg.norm(twist - E2.T @ (E2 @ twist))
+            relative = float(outside / max(1.0, float(np.linalg.norm(twist))))
+            if relative > worst:
+                worst, when = relative, float(t)
+        if worst > UNREACHABLE_TOL:
+            warnings.warn(
+                f"the desired motion leaves the SAFC: its twist has a component of up to "
+                f"{worst:.3e} (at t = {when:.3f} s) that the hand cannot produce; only the SAFC "
+                "component is tracked",
+                UnreachableMotionWarning,
+                stacklevel=3,
+            )
+            self._warned_unreachable = True
+        return worst
 
     def _check_reachable(self, E2: np.ndarray, desired, t: float) -> None:
         if self._warned_unreachable:

@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from .closure import ClosureDecomposition, decompose
 from .controller import HybridClosureController
+from .exceptions import ConfigurationError
 from .plots import figure3, hand_skeleton, object_outline
 from .results import SLIP, SimulationResult, atomic_write
 from .scenario import Scenario
@@ -224,6 +225,8 @@ def summarise(scenario: Scenario, result: SimulationResult, controller: HybridCl
         "f_tilde_initial_error": f_err[0].tolist(),
         "f_tilde_settling_1pct_s": [_settling_time(f_err[:, i], t, 0.01)
                                     for i in range(f_err.shape[1])],
+        "desired_motion_outside_safc": controller.motion_outside_safc,
+        "stopped_early": result.stopped_early,
         "friction_violated": bool(np.min(margins) < 0.0) or any(
             ev.kind == SLIP for ev in result.events),
         "internal_force_fallback_steps": int(np.nansum(c["design_fallback"]))
@@ -271,6 +274,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
         progress: progress bar (None: automatic).
         write: write the files (False: only compute the summary).
     """
+    out = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
+    if write and out.exists() and not out.is_dir():
+        raise ConfigurationError("out_dir", str(out), "a folder (it is a file)")
     grasp = scenario.grasp()
     kin = grasp.kinematics(scenario.q0)
     decomposition = decompose(kin.J, kin.G_O)
@@ -285,7 +291,6 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
     wall = time.perf_counter() - started
     summary = summarise(scenario, result, controller, decomposition, wall)
     files: dict[str, Path] = {}
-    out = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
     if write:
         out.mkdir(parents=True, exist_ok=True)
         files = write_outputs(scenario, grasp, result, summary, out, html=html,

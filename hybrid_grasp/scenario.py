@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib.resources
 import math
+import tomllib
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,7 +18,6 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-import tomllib
 
 from .closure import decompose
 from .contacts import Contact, Grasp

@@ -200,9 +200,12 @@ def test_controller_rejects_bad_options(kwargs, message):
 def test_translation_of_the_papers_object_is_unreachable(settings):
     grasp, motion = _paper_setup(settings)
     controller = HybridClosureController(grasp, motion)
-    with pytest.warns(UnreachableMotionWarning, match="outside the SAFC"):
+    with pytest.warns(UnreachableMotionWarning, match="leaves the SAFC") as record:
         controller.step(0.5, grasp.q0, np.zeros(grasp.M), grasp.object.pose, np.zeros(grasp.D),
                         np.zeros(grasp.Ld))
+    # checked over the whole trajectory before the first step: the worst case, at the mid-point
+    assert "at t = 0.500 s" in str(record[0].message)
+    assert controller.motion_outside_safc > 1e-3
 
 
 def test_rotation_of_the_papers_object_is_reachable():
