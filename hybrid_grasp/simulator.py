@@ -74,8 +74,10 @@ import pinocchio as pin
 from .contacts import Grasp, tangent_basis
 from .exceptions import ShapeError, SimulationError
 from .hand import Mode
+from .internal_forces import split_forces
 from .results import SINGULAR_CONSTRAINT, SLIP, Event, SimulationResult
 from .rigid_object import cross
+from .trajectory import planar_angle
 
 #: Default simulation time step [s] and control period [s].
 DEFAULT_DT = 1e-4
@@ -834,18 +836,13 @@ class _Recorder:
             self._grow()
         r = self.n
         kin = sim.grasp.kinematics(state.hand_q, state.object_pose)
-        d = sim.d
-        normals = kin.normals[:, :d]
-        tangents = kin.tangents[:, :, :d]
-        fn = np.einsum("ij,ij->i", f, normals)
-        ft = np.einsum("ikj,ij->ik", tangents, f)
+        fn, ft = split_forces(kin, f.reshape(-1))
         self.t[r] = state.t
         self.q[r] = state.q
         self.v[r] = state.v
         pose = state.object_pose
         if sim.mode == "planar":
-            self.pose[r] = (pose.translation[0], pose.translation[1],
-                            math.atan2(pose.rotation[1, 0], pose.rotation[0, 0]))
+            self.pose[r] = (pose.translation[0], pose.translation[1], planar_angle(pose))
         else:
             self.pose[r] = state.q[sim.layout.hand_nq :]
         self.twist[r] = state.object_twist
