@@ -65,13 +65,7 @@ def compare_model(key: str, *, duration: float, rounds: int, warmup: int) -> dic
     """Timing and accuracy of the library and each MuJoCo variant on one scene."""
     s = setup(key, gravity=False)
     sim = s.simulators["rk4"]
-    tau = np.zeros(s.grasp.M)
-    current = [s.state]
-
-    def one_step():
-        current[0] = sim.step(current[0], tau)
-
-    ours_times = step_times(one_step, rounds=rounds, warmup_rounds=warmup)
+    ours_times = step_times(s.passive_stepper(), rounds=rounds, warmup_rounds=warmup)
     result = sim.run(ZeroTorque(period=SAMPLE_PERIOD), duration, state0=s.state, progress=False)
     q_end = result.q[-1, : s.grasp.hand.nq]
     ours = {

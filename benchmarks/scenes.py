@@ -124,6 +124,17 @@ class SceneSetup:
     def hyperstatic(self) -> bool:
         return self.decomposition.classes.hyperstatic
 
+    def passive_stepper(self, integrator: str = "rk4"):
+        """A function that advances this scene's state by one step at zero torque, call by call."""
+        sim = self.simulators[integrator]
+        tau = np.zeros(self.grasp.M)
+        current = [self.state]
+
+        def one_step():
+            current[0] = sim.step(current[0], tau)
+
+        return one_step
+
     def sizes(self) -> dict[str, int]:
         """The sizes a reader needs next to a timing: M, L, Ld, D, a~, p, b', hyperstatic dim."""
         dims = self.decomposition.dims

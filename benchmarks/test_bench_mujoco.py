@@ -12,7 +12,6 @@ Accuracy (constraint violation, energy drift over 1 s) is ``compare_mujoco.py``'
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 mujoco = pytest.importorskip(
@@ -35,14 +34,8 @@ _OURS: dict[str, dict] = {}
 def test_peer_step_hybrid_grasp(benchmark, key):
     benchmark.group = f"peer-rk4-{key}"
     s = setup(key, gravity=False)
-    sim = s.simulators["rk4"]
-    tau = np.zeros(s.grasp.M)
-    current = [s.state]
-
-    def one_step():
-        current[0] = sim.step(current[0], tau)
-
-    pedantic(benchmark, one_step, **ROUNDS, **s.sizes(), engine="hybrid_grasp", dt=sim.dt)
+    pedantic(benchmark, s.passive_stepper(), **ROUNDS, **s.sizes(), engine="hybrid_grasp",
+             dt=s.simulators["rk4"].dt)
     _OURS[key] = {"median_s": median_of(benchmark), "extra_info": benchmark.extra_info}
 
 
