@@ -128,7 +128,8 @@ def evaluate_state(grasp: Grasp, q, v, object_pose: pin.SE3, v_O, *, lambda_choi
             )
         E2 = align_basis(E2.T, previous.E_P2.T).T
         Lambda = align_basis(Lambda, previous.Lambda)
-        E11 = align_basis(E11.T, previous.E_P11.T).T
+        # E_P11 enters the law only through E_P11^T d_zeta_d with d_zeta_d = E_P11 (...): a
+        # projector, so its basis needs no alignment.
     dyn = grasp_dynamics(grasp, kin, dec, q, v, object_pose, v_O)
     return GraspState(kin, dec, dyn, E2, E2 @ dec.G_OJ, E11, Lambda)
 
@@ -137,9 +138,11 @@ def evaluate_state(grasp: Grasp, q, v, object_pose: pin.SE3, v_O, *, lambda_choi
 class ControlStep:
     """What one control step computed (all at the sampling instant t).
 
-    zeta, zeta_d, zeta_dot, zeta_dot_d, e_p (a~,); u_p (a~,) [rad/s^2 or m/s^2];
-    f_tilde, f_tilde_d, u_I (b,); tau (M,) [N m]; f_predicted (Ld,) the contact forces the law
-    produces if the model is exact [N]; design: the optimiser's solution (online mode).
+    t [s]; state: the grasp state the law used; zeta, zeta_d [rad or m], zeta_dot, zeta_dot_d
+    (a~,); u_p (a~,) [rad/s^2 or m/s^2]; f_tilde_measured (the sensor reading at t, before the new
+    torque), f_tilde_d, u_I (b,) [N m]; d_zeta_d (dim ker J,); tau (M,) [N m]; f_predicted (Ld,)
+    the contact forces the new torque produces if the model is exact [N]; design: the optimiser's
+    solution (online mode).
     """
 
     t: float
@@ -149,7 +152,7 @@ class ControlStep:
     zeta_dot: np.ndarray
     zeta_dot_d: np.ndarray
     u_p: np.ndarray
-    f_tilde: np.ndarray
+    f_tilde_measured: np.ndarray
     f_tilde_d: np.ndarray
     u_I: np.ndarray
     d_zeta_d: np.ndarray
@@ -375,7 +378,7 @@ class HybridClosureController:
             "zeta_dot": last.zeta_dot,
             "zeta_dot_d": last.zeta_dot_d,
             "u_p": last.u_p,
-            "f_tilde_measured": last.f_tilde,
+            "f_tilde_measured": last.f_tilde_measured,
             "f_tilde_d": last.f_tilde_d,
             "u_I": last.u_I,
             **({} if last.design is None else {

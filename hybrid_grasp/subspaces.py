@@ -193,5 +193,7 @@ def align_basis(basis: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """
     if basis.shape != reference.shape or basis.shape[1] == 0:
         return basis
+    if basis.shape[1] == 1:  # the orthogonal 1x1 matrices are +-1
+        return basis if float(basis[:, 0] @ reference[:, 0]) >= 0.0 else -basis
     U, _, Vt = np.linalg.svd(basis.T @ reference)
     return basis @ (U @ Vt)

@@ -236,7 +236,7 @@ def test_integral_servo_error_decays_geometrically(K_I):
     errors, targets = [], []
     for k in range(12):
         step = controller.step(k * T, q, v, pose, v_O, f_measured)
-        errors.append(step.f_tilde_d - step.f_tilde)
+        errors.append(step.f_tilde_d - step.f_tilde_measured)
         targets.append(step.f_tilde_d)
         f_measured = constrained_dynamics(grasp, q, v, pose, v_O, step.tau).f + bias
     np.testing.assert_allclose(np.array(targets) - targets[0], 0.0, atol=1e-12)

@@ -9,13 +9,13 @@ from __future__ import annotations
 import copy
 import math
 import shutil
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 import reference_problems as rp
-import tomllib
 
 from hybrid_grasp import Scenario, load_scenario
 from hybrid_grasp.descriptions import project_urdf
