@@ -137,9 +137,16 @@ class ClosureDecomposition:
         return intersect_with_null(self._V_J, self.G_OJ, "G_OJ (Im J^T)", self.rtol, self._norm_GOJ)
 
     @functools.cached_property
+    def _K_on_image(self):
+        """SVD of K V_J, K = E~_P2 G_OJ restricted to Im J^T (where its rows lie): gives both
+        Lambda_ext = V_J ker(K V_J) and K^+ = V_J (K V_J)^+ from one decomposition."""
+        return svd_subspaces(self.E_P1_tilde @ self._V_J, "E~_P2 G_OJ (Im J^T)", self.rtol,
+                             self._norm_GOJ)
+
+    @functools.cached_property
     def _Lambda_ext_pair(self):
-        return intersect_with_null(self._V_J, self.E_P1_tilde, "E~_P2 G_OJ (Im J^T)", self.rtol,
-                                   self._norm_GOJ)
+        sub = self._K_on_image
+        return self._V_J @ sub.null, sub.decision
 
     @functools.cached_property
     def ker_G_O(self) -> np.ndarray:
@@ -249,7 +256,8 @@ class ClosureDecomposition:
 
         Independent of the choice of basis E~_P2 (an orthogonal change of basis cancels).
         """
-        return _readonly(self._K_subspaces.pinv() @ self.E_P2_tilde)
+        # K = (K V_J) V_J^T since the rows of G_OJ lie in Im J^T, so K^+ = V_J (K V_J)^+.
+        return _readonly(self._V_J @ (self._K_on_image.pinv() @ self.E_P2_tilde))
 
     @functools.cached_property
     def balance_pinv(self) -> np.ndarray:
@@ -265,10 +273,10 @@ class ClosureDecomposition:
 
     @property
     def orthogonality_residual(self) -> float:
-        """||E~_P2 Xi||_2 of eq. (27): zero up to round-off."""
+        """||E~_P2 Xi||_F of eq. (27) (Frobenius, >= the spectral norm): zero up to round-off."""
         if self.E_P2_tilde.size == 0 or self.Xi.size == 0:
             return 0.0
-        return float(np.linalg.norm(self.E_P2_tilde @ self.Xi, 2))
+        return float(np.linalg.norm(self.E_P2_tilde @ self.Xi))
 
     @property
     def classes(self) -> GraspClasses:
