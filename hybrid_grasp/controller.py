@@ -53,8 +53,8 @@ from .internal_forces import (
     InternalForceOptimizer,
     InternalForceSolution,
     contact_forces,
+    controlled_torque,
     internal_force_map,
-    motion_torque,
 )
 from .subspaces import align_basis
 from .trajectory import DesiredMotion, pose_coordinates, pose_error, solve_hand_configuration
@@ -359,7 +359,7 @@ class HybridClosureController:
         self._held_internal_torque = Lam @ f_tilde_d
         u_I = f_tilde_d + self.K_I @ integral
         tau = tau_motion + Lam @ u_I
-        tau_c = motion_torque(s.dec, w_O) + Lam @ u_I
+        tau_c = controlled_torque(s.dec, Lam, w_O, u_I)
         f_predicted = contact_forces(s.dec, tau_c, w_O, least_norm=self.least_norm)
         zeta = E2 @ pose_coordinates(object_pose, mode)
         self._previous = s

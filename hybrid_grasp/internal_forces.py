@@ -92,49 +92,56 @@ class ConeConstraints:
     is_normal_bound: np.ndarray
 
     def margins_per_contact(self, f: np.ndarray, L: int) -> np.ndarray:
-        """Smallest row slack (C f - l) of each contact (L,) [N]: >= 0 when its constraints hold."""
+        """Smallest row slack (C f - l) of each contact (L,) [N]: >= 0 when its constraints hold.
+
+        Rows come in equal, contiguous groups per contact (see :func:`cone_constraints`).
+        """
         slack = self.C @ f - self.l
-        out = np.full(L, np.inf)
-        np.minimum.at(out, self.contact, slack)
-        return out
+        return slack.reshape(L, -1).min(axis=1)
 
 
 def cone_constraints(kin: ContactKinematics, mu: np.ndarray, *, safety: float = 1.0,
                      min_normal_force: float = 0.0, facets: int = 8) -> ConeConstraints:
-    """Linearised friction cones (see the module docstring) for the contacts of ``kin``."""
+    """Linearised friction cones (see the module docstring) for the contacts of ``kin``.
+
+    Args:
+        kin: the contact layer (normals (L, 3), tangents (L, d-1, 3), world axes).
+        mu: (L,) friction coefficients.
+        safety: the cones use safety * mu, in (0, 1].
+        min_normal_force: lower bound of every normal force [N].
+        facets: faces of the inscribed pyramid in 3-D (2-D cones are exact: two rows).
+    Returns:
+        k + 1 rows per contact, contact after contact (k = 2 in 2-D, ``facets`` in 3-D): the k
+        cone faces (bound 0), then n . f_i >= min_normal_force.
+    """
     L = kin.normals.shape[0]
     d = kin.tangents.shape[1] + 1
+    mu = np.asarray(mu, float).reshape(-1)
+    if mu.shape != (L,):
+        raise ShapeError(f"mu must have one value per contact ({L}), got shape {mu.shape}")
     if not 0.0 < safety <= 1.0:
         raise ShapeError(f"safety factor must be in (0, 1], got {safety}")
     if d == 3 and facets < 3:
         raise ShapeError(f"a friction pyramid needs at least 3 facets, got {facets}")
-    rows, bounds, owner, is_normal = [], [], [], []
-    for i in range(L):
-        n = kin.normals[i, :d]
-        mu_s = safety * mu[i]
-        if d == 2:
-            t = kin.tangents[i, 0, :2]
-            directions = [t, -t]
-            slope = mu_s
-        else:
-            t1, t2 = kin.tangents[i]
-            angles = 2.0 * np.pi * np.arange(facets) / facets
-            directions = [np.cos(a) * t1 + np.sin(a) * t2 for a in angles]
-            slope = mu_s * np.cos(np.pi / facets)
-        for tj in directions:
-            row = np.zeros(L * d)
-            row[i * d : (i + 1) * d] = slope * n - tj
-            rows.append(row)
-            bounds.append(0.0)
-            owner.append(i)
-            is_normal.append(False)
-        row = np.zeros(L * d)
-        row[i * d : (i + 1) * d] = n
-        rows.append(row)
-        bounds.append(min_normal_force)
-        owner.append(i)
-        is_normal.append(True)
-    return ConeConstraints(np.array(rows), np.array(bounds), np.array(owner), np.array(is_normal))
+    n = kin.normals[:, :d]  # (L, d)
+    if d == 2:
+        t = kin.tangents[:, 0, :2]
+        directions = np.stack([t, -t], axis=1)  # (L, 2, d)
+        slope = safety * mu
+    else:
+        angles = 2.0 * np.pi * np.arange(facets) / facets
+        directions = (np.cos(angles)[None, :, None] * kin.tangents[:, None, 0, :]
+                      + np.sin(angles)[None, :, None] * kin.tangents[:, None, 1, :])
+        slope = safety * mu * np.cos(np.pi / facets)
+    faces = slope[:, None, None] * n[:, None, :] - directions  # (L, k, d)
+    blocks = np.concatenate([faces, n[:, None, :]], axis=1)  # (L, k + 1, d)
+    rows = blocks.shape[1]
+    # block-diagonal: contact i's rows only touch its own d columns
+    C = (blocks[:, :, None, :] * np.eye(L)[:, None, :, None]).reshape(L * rows, L * d)
+    bounds = np.tile(np.append(np.zeros(rows - 1), min_normal_force), L)
+    owner = np.repeat(np.arange(L), rows)
+    is_normal = np.tile(np.append(np.zeros(rows - 1, bool), True), L)
+    return ConeConstraints(C, bounds, owner, is_normal)
 
 
 # ---------------------------------------------------------------------- force map
