@@ -336,7 +336,8 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
         title=f"{scenario.name}: Lambda = {summary['lambda']}", planar=planar,
         f_tilde_before=c["f_tilde_measured"][0],
     )
-    files["friction"] = result.plot(out / "friction.png")
+    files["friction"] = result.plot(out / "friction.png",
+                                    title=f"{scenario.name}, Lambda = {summary['lambda']}")
     if html:
         from .visualization import export_scene_html
 

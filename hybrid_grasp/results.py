@@ -411,8 +411,10 @@ class SimulationResult:
             }
         return cls.from_dict(data)
 
-    def plot(self, path: str | os.PathLike) -> Path:
-        """A PNG of three panels: friction margins, constraint violation, energy (matplotlib)."""
+    def plot(self, path: str | os.PathLike, title: str = "") -> Path:
+        """A PNG of three panels: friction margins, constraint violation, energy (matplotlib).
+
+        ``title`` is prefixed to the figure's title (e.g. the scenario's name)."""
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
@@ -438,5 +440,6 @@ class SimulationResult:
         ax_energy.plot(self.t, self.energy - (self.energy[0] if self.n_records else 0.0))
         ax_energy.set_ylabel("E(t) - E(0) [J]")
         ax_energy.set_xlabel("t [s]")
-        fig.suptitle(f"{self.mode} simulation, {self.integrator}, dt = {self.dt:g} s")
+        fig.suptitle((f"{title}: " if title else "")
+                     + f"{self.mode} simulation, {self.integrator}, dt = {self.dt:g} s")
         return atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=100), binary=True)
