@@ -259,7 +259,8 @@ class InternalForceOptimizer:
         criterion: ``"force"``, ``"torque"`` or ``"margin"``.
         safety: friction safety factor in (0, 1]: cones use safety * mu.
         min_normal_force: minimum normal force at every contact [N].
-        max_normal_force: bound on normal forces for the ``"margin"`` criterion [N].
+        max_normal_force: bound on normal forces for the ``"margin"`` criterion and the fallback
+            [N] (raised to 1.5 x the largest normal force of the load alone if that is larger).
         facets: pyramid facets in 3-D.
         fallback: return the maximum-margin solution (with a warning) instead of raising.
     """
@@ -371,7 +372,10 @@ class InternalForceOptimizer:
         C = np.hstack([CF, -np.ones((CF.shape[0], 1))])
         normal_rows = cones.C[cones.is_normal_bound]
         upper = np.hstack([-normal_rows @ force_map.F, np.zeros((normal_rows.shape[0], 1))])
-        upper_rhs = normal_rows @ force_map.f0 - self.max_normal_force
+        n0 = normal_rows @ force_map.f0  # normal forces of the load alone (f~ = 0)
+        # the bound only keeps the LP bounded: never below what the load alone needs
+        bound = max(self.max_normal_force, 1.5 * float(np.max(n0, initial=0.0)))
+        upper_rhs = n0 - bound
         sol = solve_qp(H, g, C=np.vstack([C, upper]), l=np.concatenate([rhs, upper_rhs]))
         if not sol.found:
             raise SolverError(f"the maximum-margin QP did not converge ({sol.status})")
