@@ -318,10 +318,21 @@ class HybridClosureController:
         return step.tau
 
     def step(self, t: float, q, v, object_pose: pin.SE3, v_O, f_measured) -> ControlStep:
-        """One control step at the sampling instant t; returns everything it computed."""
+        """One control step at the sampling instant t [s]; returns everything it computed.
+
+        Args:
+            q: (nq,) hand configuration; v: (M,) joint velocities [rad/s].
+            object_pose: world placement of Sigma_O; v_O: (D,) its twist, world-aligned.
+            f_measured: (Ld,) contact forces by the fingers on the object at t, world axes [N].
+        """
         if self.K_P is None:
             self.reset()
         grasp, mode = self.grasp, self.grasp.mode
+        v_O = np.asarray(v_O, float).reshape(-1)
+        f_measured = np.asarray(f_measured, float).reshape(-1)
+        if v_O.shape != (grasp.D,) or f_measured.shape != (grasp.Ld,):
+            raise ShapeError(f"v_O must have {grasp.D} entries and f_measured {grasp.Ld}, got "
+                             f"{v_O.shape} and {f_measured.shape}")
         s = evaluate_state(grasp, q, v, object_pose, v_O, lambda_choice=self.lambda_choice,
                            previous=self._previous, rtol=self.rtol)
         E2, Lam = s.E_P2, s.Lambda
@@ -348,7 +359,7 @@ class HybridClosureController:
             f_tilde_d = design.f_tilde
         else:
             f_tilde_d = Lam.T @ self.offline.internal_torque(t)
-        f_tilde = Lam.T @ (s.kin.J.T @ np.asarray(f_measured, float))
+        f_tilde = Lam.T @ (s.kin.J.T @ f_measured)
         # The reading at t_k is the response to the command of the period that just ended, so the
         # integral accumulates that period's error, f~_d(t_k-1) - f~(t_k): the left Riemann sum of
         # (46), zero at t_0. Both are kept as joint-torque vectors (basis-free).
