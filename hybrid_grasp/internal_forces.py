@@ -124,24 +124,28 @@ def cone_constraints(kin: ContactKinematics, mu: np.ndarray, *, safety: float = 
     if d == 3 and facets < 3:
         raise ShapeError(f"a friction pyramid needs at least 3 facets, got {facets}")
     n = kin.normals[:, :d]  # (L, d)
+    k = 2 if d == 2 else facets
+    rows = k + 1
+    blocks = np.empty((L, rows, d))  # per contact: k cone faces, then the normal row
     if d == 2:
         t = kin.tangents[:, 0, :2]
-        directions = np.stack([t, -t], axis=1)  # (L, 2, d)
-        slope = safety * mu
+        slope = (safety * mu)[:, None] * n
+        blocks[:, 0] = slope - t
+        blocks[:, 1] = slope + t
     else:
         angles = 2.0 * np.pi * np.arange(facets) / facets
         directions = (np.cos(angles)[None, :, None] * kin.tangents[:, None, 0, :]
                       + np.sin(angles)[None, :, None] * kin.tangents[:, None, 1, :])
         slope = safety * mu * np.cos(np.pi / facets)
-    faces = slope[:, None, None] * n[:, None, :] - directions  # (L, k, d)
-    blocks = np.concatenate([faces, n[:, None, :]], axis=1)  # (L, k + 1, d)
-    rows = blocks.shape[1]
+        blocks[:, :k] = slope[:, None, None] * n[:, None, :] - directions
+    blocks[:, k] = n
     # block-diagonal: contact i's rows only touch its own d columns
     C = (blocks[:, :, None, :] * np.eye(L)[:, None, :, None]).reshape(L * rows, L * d)
-    bounds = np.tile(np.append(np.zeros(rows - 1), min_normal_force), L)
-    owner = np.repeat(np.arange(L), rows)
-    is_normal = np.tile(np.append(np.zeros(rows - 1, bool), True), L)
-    return ConeConstraints(C, bounds, owner, is_normal)
+    bounds = np.zeros(L * rows)
+    bounds[k::rows] = min_normal_force
+    is_normal = np.zeros(L * rows, dtype=bool)
+    is_normal[k::rows] = True
+    return ConeConstraints(C, bounds, np.arange(L * rows) // rows, is_normal)
 
 
 # ---------------------------------------------------------------------- force map

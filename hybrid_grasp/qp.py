@@ -92,7 +92,7 @@ def solve_qp(
         l = np.full(n_in, -_INFINITY) if l is None else np.asarray(l, float)
         u = np.full(n_in, _INFINITY) if u is None else np.asarray(u, float)
     for array in (H, g, A, b, C, l, u):
-        if array is not None and not np.all(np.isfinite(array)):
+        if array is not None and not np.isfinite(array).all():
             raise SolverError("QP data contain non-finite values")
     shapes_ok = H.shape == (n, n) and (A is None) == (b is None) and (
         A is None or (A.shape == (n_eq, n) and np.shape(b) == (n_eq,))) and (
