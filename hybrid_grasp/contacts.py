@@ -21,6 +21,7 @@ Conventions:
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -28,12 +29,14 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ContactError
+from .exceptions import ContactError, ContactGeometryWarning
 from .hand import HandModel
 from .rigid_object import RigidObject, cross
 
 DeclarationFrame = Literal["world", "link"]
 
+#: Distance [m] from a box object's surface beyond which a contact point draws a warning.
+GEOMETRY_TOL = 2e-3
 #: A declared normal may differ from unit length by this much (it is then normalised), so that
 #: hand-typed values such as (0.7071, 0.7071) are accepted.
 _UNIT_TOL = 1e-4
@@ -210,6 +213,34 @@ class Grasp:
         self.contacts = tuple(contacts)
         for array in (self.mu, self.points_in_link, self.normals_in_link, self.points_in_object):
             array.setflags(write=False)
+        self._check_geometry()
+
+    def _check_geometry(self) -> None:
+        """Warn about contacts that look mistyped: an inward normal pointing away from the object's
+        centre of gravity, or (box objects) a point more than GEOMETRY_TOL off the box surface."""
+        obj = self.object
+        kin = self.kinematics(self.q0)
+        centre = obj.pose.act(obj.com)
+        for i in range(self.L):
+            toward = centre - kin.points[i]
+            if np.linalg.norm(toward) > 0 and kin.normals[i] @ toward <= 0.0:
+                warnings.warn(
+                    f"contact {self.names[i]} (index {i}): its inward normal "
+                    f"{np.round(kin.normals[i][:self.d], 4).tolist()} points away from the "
+                    "object's centre of gravity; normals point from the finger into the object",
+                    ContactGeometryWarning, stacklevel=3)
+            if obj.size is not None:
+                local = self.points_in_object[i] - obj.com  # box centred on G, body axes
+                half = obj.size / 2.0
+                if self.mode == "planar":
+                    local, half = local[:2], half[:2]
+                outside = np.maximum(np.abs(local) - half, 0.0)
+                distance = (np.linalg.norm(outside) if np.any(outside > 0)
+                            else float(np.min(half - np.abs(local))))
+                if distance > GEOMETRY_TOL:
+                    warnings.warn(
+                        f"contact {self.names[i]} (index {i}) is {distance * 1e3:.1f} mm from the "
+                        "surface of the box object", ContactGeometryWarning, stacklevel=3)
 
     def _check_declaration(self, contact: Contact, i: int) -> tuple[np.ndarray, np.ndarray]:
         if contact.frame not in ("world", "link"):

@@ -144,6 +144,11 @@ class VisualizationError(HybridGraspError):
     """The meshcat server could not be started or did not answer, or the scene is closed."""
 
 
+class ContactGeometryWarning(UserWarning):
+    """A contact looks mistyped: its normal points away from the object, or its point is off the
+    surface of a box object."""
+
+
 class RankWarning(UserWarning):
     """A rank decision was not clear-cut: a singular value lies close to the threshold."""
 

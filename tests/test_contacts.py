@@ -9,6 +9,7 @@ principle of virtual work and against blocks computed by hand.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pinocchio as pin
@@ -17,9 +18,9 @@ import reference_problems as rp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hybrid_grasp import Contact, Grasp, HybridGraspError, RigidObject
+from hybrid_grasp import Contact, Grasp, HybridGraspError, RigidObject, load_scenario
 from hybrid_grasp.contacts import grasp_matrix_block, tangent_basis
-from hybrid_grasp.exceptions import ContactError, LinkNotFound, ShapeError
+from hybrid_grasp.exceptions import ContactError, ContactGeometryWarning, LinkNotFound, ShapeError
 
 FD_STEP = 1e-5  # [rad or m] central-difference step along the manifold
 J_RTOL = 1e-9  # FD error allowed, relative to max |J|
@@ -553,3 +554,35 @@ def test_random_planar_grasps_J_and_G_O(angles, along, normal_angle, pose, twist
     velocities = material_point_velocities(kin.points, object_pose.translation, v_O, 3)
     power = sum(f[2 * i : 2 * i + 2] @ velocities[i][:2] for i in range(3))
     assert f @ kin.G_O.T @ v_O == pytest.approx(power, rel=1e-12, abs=1e-13)
+
+
+# ---------------------------------------------------------------------- geometry sanity warnings
+def _paper_contacts(**changes):
+    scenario = load_scenario()
+    contacts = list(scenario.contacts)
+    for index, fields in changes.items():
+        i = int(index[1:])
+        data = {**contacts[i].__dict__, **fields}
+        contacts[i] = Contact(**data)
+    return scenario, contacts
+
+
+@pytest.mark.parametrize(
+    ("changes", "fragment"),
+    [
+        ({"c2": {"normal": (1.0, 0.0)}}, "points away from the object's centre of gravity"),
+        ({"c2": {"point": (0.0823 + 0.01, 0.1)}}, "mm from the surface of the box object"),
+    ],
+)
+def test_mistyped_contacts_draw_a_geometry_warning(changes, fragment):
+    scenario, contacts = _paper_contacts(**changes)
+    with pytest.warns(ContactGeometryWarning, match=fragment):
+        Grasp(scenario.hand, scenario.object, contacts, scenario.q0)
+
+
+@pytest.mark.parametrize("name", ["paper-sec8", "allegro-envelope"])
+def test_builtin_scenarios_have_believable_contacts(name):
+    scenario = load_scenario(name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ContactGeometryWarning)
+        scenario.grasp()
