@@ -57,7 +57,7 @@ from .internal_forces import (
     internal_force_map,
 )
 from .subspaces import align_basis
-from .trajectory import DesiredMotion, pose_coordinates, pose_error, solve_hand_configuration
+from .trajectory import Motion, pose_coordinates, pose_error, solve_hand_configuration
 
 #: A desired motion component outside the SAFC above this (relative) triggers a warning.
 UNREACHABLE_TOL = 1e-6
@@ -181,7 +181,7 @@ class OfflineDesign:
         return np.array([np.interp(t, self.times, column) for column in self.internal_torques.T])
 
 
-def design_offline(grasp: Grasp, motion: DesiredMotion, optimizer: InternalForceOptimizer, *,
+def design_offline(grasp: Grasp, motion: Motion, optimizer: InternalForceOptimizer, *,
                    lambda_choice: str = "ext", times: np.ndarray | None = None,
                    external_wrench: np.ndarray | None = None,
                    least_norm: bool = False) -> OfflineDesign:
@@ -192,7 +192,7 @@ def design_offline(grasp: Grasp, motion: DesiredMotion, optimizer: InternalForce
     Raises InfeasibleInternalForces (with the instant) when a sample has no feasible f~.
     """
     if times is None:
-        times = np.linspace(0.0, motion.settings.duration, 101)
+        times = np.linspace(0.0, motion.duration, 101)
     q = grasp.q0
     previous = None
     torques, solutions = [], []
@@ -222,7 +222,8 @@ class HybridClosureController:
 
     Args:
         grasp: the grasp (hand, object, contacts at q0).
-        motion: the desired motion of Sigma_O.
+        motion: the desired motion of Sigma_O: a :class:`~hybrid_grasp.trajectory.DesiredMotion`
+            or any :class:`~hybrid_grasp.trajectory.Motion` (``at(t)`` and ``duration``).
         K_P, K_V: (a~ x a~) gains [1/s^2], [1/s] (scalar, diagonal or matrix).
         K_I: (b x b) integral gain [1/s].
         period: control period [s] (zero-order hold between samples).
@@ -245,7 +246,7 @@ class HybridClosureController:
     ``f_measured`` (Ld,) the contact forces at the sampling instant [N].
     """
 
-    def __init__(self, grasp: Grasp, motion: DesiredMotion, *, K_P=1e4, K_V=100.0, K_I=100.0,
+    def __init__(self, grasp: Grasp, motion: Motion, *, K_P=1e4, K_V=100.0, K_I=100.0,
                  period: float = 1e-3, lambda_choice: str = "ext",
                  optimizer: InternalForceOptimizer | None = None, design_mode: str = "online",
                  external_wrench=None, posture_stiffness: float = 0.0,
@@ -410,7 +411,7 @@ class HybridClosureController:
         """Largest component of the desired twist outside the SAFC at q0 along the whole motion,
         relative to max(1, |twist|); warns once, before the run, when it exceeds UNREACHABLE_TOL."""
         worst, when = 0.0, 0.0
-        for t in np.linspace(0.0, self.motion.settings.duration, samples):
+        for t in np.linspace(0.0, self.motion.duration, samples):
             twist = self.motion.at(float(t)).twist
             outside = np.linalg.norm(twist - E2.T @ (E2 @ twist))
             relative = float(outside / max(1.0, float(np.linalg.norm(twist))))

@@ -8,6 +8,7 @@ world-aligned (velocity of Sigma_O's origin, angular velocity), as in
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -70,6 +71,20 @@ class DesiredState:
     acceleration: np.ndarray
 
 
+class Motion(Protocol):
+    """What the controller needs of a desired motion: any trajectory of Sigma_O.
+
+    ``at(t)`` returns the desired pose, twist (D,) and acceleration (D,) of Sigma_O at time t [s]
+    (world-aligned, see the module docstring); ``duration`` [s] is the span over which it is checked
+    against the SAFC and designed offline.
+    """
+
+    @property
+    def duration(self) -> float: ...
+
+    def at(self, t: float) -> DesiredState: ...
+
+
 @dataclass(frozen=True)
 class DesiredMotion:
     """A quintic displacement of Sigma_O from its initial pose (see :class:`MotionSettings`).
@@ -81,6 +96,11 @@ class DesiredMotion:
     initial_pose: pin.SE3
     settings: MotionSettings
     mode: Mode
+
+    @property
+    def duration(self) -> float:
+        """Length of the motion [s] (it holds its end pose afterwards)."""
+        return self.settings.duration
 
     def at(self, t: float) -> DesiredState:
         st = self.settings

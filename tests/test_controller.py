@@ -38,6 +38,7 @@ from hybrid_grasp.internal_forces import InternalForceOptimizer
 from hybrid_grasp.subspaces import projector
 from hybrid_grasp.trajectory import (
     DesiredMotion,
+    DesiredState,
     MotionSettings,
     pose_error,
     solve_hand_configuration,
@@ -352,3 +353,34 @@ def test_bases_are_aligned_to_the_previous_step(lambda_choice):
             assert np.linalg.norm(state.Lambda - previous.Lambda) < 0.05
             assert np.linalg.norm(state.E_P2 - previous.E_P2) < 0.05
         previous = state
+
+
+class _SineRotation:
+    """A user-defined motion (any object with at(t) and duration): phi_d = A sin(w t) about z."""
+
+    duration = 0.5
+
+    def __init__(self, initial_pose, amplitude=0.05, frequency=4.0):
+        self.initial_pose, self.A, self.w = initial_pose, amplitude, frequency
+
+    def at(self, t):
+        phi = self.A * np.sin(self.w * t)
+        rate = self.A * self.w * np.cos(self.w * t)
+        acc = -self.A * self.w**2 * np.sin(self.w * t)
+        pose = pin.SE3(pin.utils.rotate("z", phi) @ self.initial_pose.rotation,
+                       self.initial_pose.translation)
+        return DesiredState(pose, np.array([0.0, 0.0, rate]), np.array([0.0, 0.0, acc]))
+
+
+def test_controller_follows_a_user_defined_motion():
+    grasp, _ = _paper_setup()
+    motion = _SineRotation(grasp.object.pose)
+    controller = HybridClosureController(grasp, motion, K_P=400.0, K_V=40.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UnreachableMotionWarning)  # a rotation about Sigma_O
+        step = controller.step(0.1, grasp.q0, np.zeros(grasp.M), grasp.object.pose,
+                               np.zeros(grasp.D), np.zeros(grasp.Ld))
+    desired = motion.at(0.1)
+    phi_d = motion.A * np.sin(motion.w * 0.1)
+    expected = desired.acceleration[2] + 40.0 * desired.twist[2] + 400.0 * phi_d  # E~_P2 = +z
+    np.testing.assert_allclose(step.u_p, [expected], rtol=1e-12)
