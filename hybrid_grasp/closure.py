@@ -129,10 +129,6 @@ class ClosureDecomposition:
         return svd_subspaces(self.G_O, "G_O", self.rtol)
 
     @functools.cached_property
-    def _K_subspaces(self):
-        return svd_subspaces(self.E_P1_tilde, "E~_P2 G_OJ", self.rtol, self._norm_GOJ)
-
-    @functools.cached_property
     def _Lambda_pair(self):
         return intersect_with_null(self._V_J, self.G_OJ, "G_OJ (Im J^T)", self.rtol, self._norm_GOJ)
 
@@ -170,8 +166,12 @@ class ClosureDecomposition:
 
     @functools.cached_property
     def Phi(self) -> np.ndarray:
-        """(M, ·): ker(E~_P2 G_OJ) (eq. (31))."""
-        return _readonly(self._sign(self._K_subspaces.null))
+        """(M, ·): ker(E~_P2 G_OJ) (eq. (31)) = ker J ⊕ Lambda_ext.
+
+        The rows of E~_P2 G_OJ lie in Im J^T, so its kernel is ker J plus the part of Im J^T it
+        annihilates, which is Lambda_ext; both bases are orthonormal and mutually orthogonal.
+        """
+        return _readonly(np.hstack([self.E_P11.T, self.Lambda_ext]))
 
     @functools.cached_property
     def E_P(self) -> np.ndarray:
@@ -188,17 +188,17 @@ class ClosureDecomposition:
 
     @functools.cached_property
     def rank_decisions(self) -> tuple[RankDecision, ...]:
-        """Every rank decision: J, G_O, G_O ker J^T, E~_P2 G_OJ, and the two Lambda
-        intersections."""
+        """Every rank decision: J, G_O, G_O ker J^T, G_OJ and E~_P2 G_OJ on Im J^T (the ranks of
+        Lambda and of Lambda_ext; the latter is also the rank of E~_P2 G_OJ)."""
         return (self._J_decision, self._G_O_subspaces.decision, self._passive_decision,
-                self._K_subspaces.decision, self._Lambda_pair[1], self._Lambda_ext_pair[1])
+                self._Lambda_pair[1], self._Lambda_ext_pair[1])
 
     @functools.cached_property
     def failed_assumptions(self) -> tuple[str, ...]:
         """The paper's full-rank assumptions that this grasp violates, in words."""
         failed = []
         a_tilde = self.E_P2_tilde.shape[0]
-        rank_K = self._K_subspaces.rank
+        rank_K = self._K_on_image.rank
         dim_indeterminate = self._G_O_subspaces.left_null.shape[1]
         if rank_K < a_tilde:
             failed.append(
@@ -209,7 +209,7 @@ class ClosureDecomposition:
         if dim_indeterminate:
             failed.append(
                 f"ker G_O^T has dimension {dim_indeterminate} != 0: Phi has "
-                f"{self._K_subspaces.null.shape[1]} columns instead of M - a~ = "
+                f"{self.Phi.shape[1]} columns instead of M - a~ = "
                 f"{self.J.shape[1] - a_tilde}"
             )
         return tuple(failed)
@@ -235,7 +235,7 @@ class ClosureDecomposition:
             "dim_ker_G_O_T": self.ker_G_O_T.shape[1],
             "dim_ker_G_O": self.ker_G_O.shape[1],
             "dim_hyperstatic": self.hyperstatic_forces.shape[1],
-            "rank_E_P2_G_OJ": ranks["E~_P2 G_OJ"],
+            "rank_E_P2_G_OJ": ranks["E~_P2 G_OJ (Im J^T)"],
         }
 
     @property
