@@ -101,7 +101,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"phi(end) = {s['phi_end_deg']:.4f} deg"
         )
     settling = ", ".join("never" if x is None else f"{x * 1e3:.1f}"
-                         for x in s["f_tilde_settling_1pct_s"])
+                         for x in s["f_tilde_settling_1pct_s"]) or "n/a (b = 0)"
     lines.append(f"internal-force errors below 1 % of their value before control after "
                  f"{settling} ms")
     lines.append(f"simulated {s['duration_s']:.3f} s in {s['wall_time_s']:.2f} s wall "

@@ -25,6 +25,7 @@ Bases are not unique; compare them through projectors (:func:`hybrid_grasp.subsp
 from __future__ import annotations
 
 import functools
+import numbers
 import warnings
 from dataclasses import dataclass
 
@@ -404,7 +405,7 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
         computed on first use).
     """
     J, G_O = _check_inputs(J, G_O)
-    if not (isinstance(rtol, int | float) and 0.0 < rtol < 1.0):
+    if isinstance(rtol, bool) or not isinstance(rtol, numbers.Real) or not 0.0 < rtol < 1.0:
         raise ConfigurationError("rtol", rtol, "a number in (0, 1)")
     dec = ClosureDecomposition(J, G_O, rtol, canonical)
     if warn:

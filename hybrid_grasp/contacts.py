@@ -217,13 +217,15 @@ class Grasp:
 
     def _check_geometry(self) -> None:
         """Warn about contacts that look mistyped: an inward normal pointing away from the object's
-        centre of gravity, or (box objects) a point more than GEOMETRY_TOL off the box surface."""
+        centre of gravity (meaningful for convex objects), or (box objects) a point more than
+        GEOMETRY_TOL off the box surface."""
         obj = self.object
         kin = self.kinematics(self.q0)
         centre = obj.pose.act(obj.com)
         for i in range(self.L):
             toward = centre - kin.points[i]
-            if np.linalg.norm(toward) > 0 and kin.normals[i] @ toward <= 0.0:
+            # (a contact on a thin plate has n . toward = 0 up to round-off: not a mistake)
+            if kin.normals[i] @ toward < -1e-6 * float(np.linalg.norm(toward)):
                 warnings.warn(
                     f"contact {self.names[i]} (index {i}): its inward normal "
                     f"{np.round(kin.normals[i][:self.d], 4).tolist()} points away from the "

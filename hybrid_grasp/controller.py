@@ -33,6 +33,7 @@ proportional to the rate of f~_d.
 
 from __future__ import annotations
 
+import numbers
 import warnings
 from dataclasses import dataclass, field
 
@@ -256,12 +257,15 @@ class HybridClosureController:
             raise ConfigurationError("design_mode", design_mode, "'online' or 'offline'")
         if lambda_choice not in ("ext", "paper"):
             raise ConfigurationError("lambda_choice", lambda_choice, "'ext' or 'paper'")
-        if not (isinstance(period, int | float) and np.isfinite(period) and period > 0):
+        if isinstance(period, bool) or not isinstance(period, numbers.Real) \
+                or not np.isfinite(period) or period <= 0:
             raise ConfigurationError("period", period, "a finite number > 0 [s]")
         for name, gain in (("K_P", K_P), ("K_V", K_V), ("K_I", K_I)):
             array = np.asarray(gain, float)
-            if not np.all(np.isfinite(array)) or np.any(np.diag(np.atleast_2d(array)) < 0):
-                raise ConfigurationError(name, gain, "finite with a non-negative diagonal")
+            diagonal = array if array.ndim < 2 else np.diag(array) if array.ndim == 2 else None
+            if diagonal is None or not np.all(np.isfinite(array)) or np.any(diagonal < 0):
+                raise ConfigurationError(name, gain, "a number, vector or matrix, finite, with a "
+                                         "non-negative diagonal")
         wrench = (np.zeros(grasp.D) if external_wrench is None
                   else np.asarray(external_wrench, float))
         if wrench.shape != (grasp.D,) or not np.all(np.isfinite(wrench)):

@@ -198,7 +198,7 @@ def summarise(scenario: Scenario, result: SimulationResult, controller: HybridCl
     duration = float(result.t[-1] - result.t[0])
     margins = result.friction_margins
     # Rows where the controller was sampled (a run stopped early ends with a row without it).
-    sampled = np.all(np.isfinite(result.controller["f_tilde_d"]), axis=1)
+    sampled = np.isfinite(result.controller["force_prediction_error"][:, 0])
     c = {key: values[sampled] for key, values in result.controller.items()}
     t = result.t[sampled]
     e = c["zeta_d"] - c["zeta"]

@@ -30,6 +30,7 @@ with a :class:`~hybrid_grasp.exceptions.FrictionFallbackWarning`.
 
 from __future__ import annotations
 
+import numbers
 import warnings
 from dataclasses import dataclass
 
@@ -281,7 +282,8 @@ class InternalForceOptimizer:
             raise ConfigurationError("criterion", self.criterion, f"one of {', '.join(CRITERIA)}")
         if not 0.0 < self.safety <= 1.0:
             raise ConfigurationError("safety", self.safety, "in (0, 1]")
-        if not (isinstance(self.facets, int) and self.facets >= 3):
+        if isinstance(self.facets, bool) or not isinstance(self.facets, numbers.Integral) \
+                or self.facets < 3:
             raise ConfigurationError("facets", self.facets, "an integer >= 3")
         if not (0.0 <= self.min_normal_force < self.max_normal_force < np.inf):
             raise ConfigurationError("min_normal_force, max_normal_force",

@@ -787,7 +787,7 @@ class Simulator:
                             bar = _Progress(stream, n_steps, step0_t + n_steps * dt)
                     if bar is not None:
                         bar.update(k, step0_t + k * dt)
-            if stopped_early:
+            if stopped_early and k % per != 0:  # (at a control instant the row exists already)
                 # The state where the run stopped, under the torque held; the controller was not
                 # sampled there, so its columns are NaN in this row.
                 state = self.state(t, q, v)

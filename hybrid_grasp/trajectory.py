@@ -53,8 +53,9 @@ class MotionSettings:
         if not (np.isfinite(self.duration) and self.duration > 0):
             raise ConfigurationError("motion.duration", self.duration, "a finite number > 0 [s]")
         axis = np.asarray(self.axis, float)
-        if axis.shape != (3,) or abs(float(np.linalg.norm(axis)) - 1.0) > 1e-9:
-            raise ConfigurationError("motion.axis", self.axis, "a unit 3-vector")
+        if axis.shape != (3,) or abs(float(np.linalg.norm(axis)) - 1.0) > 1e-4:
+            raise ConfigurationError("motion.axis", self.axis, "a unit 3-vector (to 1e-4)")
+        object.__setattr__(self, "axis", tuple((axis / np.linalg.norm(axis)).tolist()))
         for name in ("start_angle_deg", "end_angle_deg", "start_translation", "end_translation"):
             value = np.asarray(getattr(self, name), float)
             if not np.all(np.isfinite(value)) or value.size not in (1, 3):

@@ -384,3 +384,18 @@ def test_controller_follows_a_user_defined_motion():
     phi_d = motion.A * np.sin(motion.w * 0.1)
     expected = desired.acceleration[2] + 40.0 * desired.twist[2] + 400.0 * phi_d  # E~_P2 = +z
     np.testing.assert_allclose(step.u_p, [expected], rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "ok"),
+    [({"K_P": [1e4]}, True), ({"K_P": np.int64(100)}, True), ({"period": np.float32(1e-3)}, True),
+     ({"K_P": [[1e4]]}, True), ({"K_P": [-1.0]}, False), ({"K_V": np.ones((1, 1, 1))}, False),
+     ({"period": True}, False)],
+)
+def test_controller_option_types(kwargs, ok):
+    grasp, motion = _paper_setup()
+    if ok:
+        HybridClosureController(grasp, motion, **kwargs).reset()
+    else:
+        with pytest.raises(ConfigurationError):
+            HybridClosureController(grasp, motion, **kwargs)

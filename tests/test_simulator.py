@@ -507,3 +507,12 @@ def test_progress_bar_only_on_a_terminal(paper_sim, monkeypatch):
     monkeypatch.setattr(sys, "stderr", pipe)
     paper_sim.run(ZeroTorque(), 0.03, progress=True)
     assert pipe.getvalue() == ""
+
+
+def test_an_early_stop_at_a_control_instant_adds_no_duplicate_row():
+    """With the period equal to dt every step is a control instant: the stop row is that record."""
+    grasp = load_scenario().grasp()
+    sim = Simulator(grasp)
+    result = sim.run(ZeroTorque(period=sim.dt), 0.01, stop_on_slip=True)  # slips at once
+    assert result.stopped_early
+    assert np.all(np.diff(result.t) > 0)
