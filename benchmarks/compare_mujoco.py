@@ -36,12 +36,12 @@ except ImportError:  # pragma: no cover - the optional peer
     sys.exit("compare_mujoco.py needs MuJoCo: pip install -e '.[bench]'")
 
 import pinocchio as pin
+from hybrid_grasp.simulator import ZeroTorque
 from mujoco_peer import MujocoPeer, PeerSettings
 from scenes import SCENES, setup
 from timing import percentiles, step_times
 
 import hybrid_grasp
-from hybrid_grasp.simulator import ZeroTorque
 
 DEFAULT_MODELS = ("paper", "allegro-4", "allegro-8")
 #: MuJoCo configurations: the issue's constraint settings and a stiffer impedance.

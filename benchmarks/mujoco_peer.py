@@ -17,7 +17,7 @@ model and object, so that both simulators integrate the same mechanism with no n
 * no geoms, contacts disabled, gravity off by default (the passive test), dt = 1e-4 s, RK4.
 
 :class:`MujocoPeer` moves states between the two simulators (:meth:`MujocoPeer.set_state` takes a
-library :class:`~hybrid_grasp.simulator.SimState`) and measures what the comparison reports: the
+library :class:`~hybrid_grasp.simulation.SimState`) and measures what the comparison reports: the
 largest contact separation [m] and the kinetic + potential energy [J].
 """
 
@@ -32,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from hybrid_grasp import Grasp
-from hybrid_grasp.simulator import SimState
+from hybrid_grasp.simulation import SimState
 
 _REVOLUTE_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
                   "JointModelRZ": (0.0, 0.0, 1.0)}
@@ -91,12 +91,13 @@ def _joint_xml(model: pin.Model, j: int) -> str:
 
 def grasp_mjcf(grasp: Grasp, settings: PeerSettings = PeerSettings()) -> str:
     """MJCF text of the grasp (see the module docstring)."""
-    model = grasp.model  # the hand with its contact frames
+    model = grasp.model  # the hand, its contact frames and the object's joint (skipped here)
     obj = grasp.object
     gravity = np.asarray(grasp.hand.gravity, float) if settings.gravity else np.zeros(3)
     children: dict[int, list[int]] = {}
     for j in range(1, model.njoints):
-        children.setdefault(model.parents[j], []).append(j)
+        if j != grasp.object_joint:
+            children.setdefault(model.parents[j], []).append(j)
     sites: dict[int, list[str]] = {}
     for i, frame_id in enumerate(grasp.frame_ids):
         frame = model.frames[frame_id]

@@ -1,56 +1,40 @@
-"""Benchmark scenes: a registry of grasps, each with a consistent state, a controller, simulators.
+"""Benchmark scenes: grasps of the problem registry, each with a consistent state, a controller,
+simulators.
 
 Problem: time the library's layers (contact layer, closure decomposition, internal-force QP, control
 step, simulator step) on grasps of growing size, always through the public API, so that the
 figures say what a user pays. Strategy, after mink's benchmark scenes: a small registry of
 :class:`Scene` (``key``, ``label``, ``build``); ``build()`` returns a :class:`SceneSetup` holding
-the grasp, a consistent state (the simulator's projected initial state, moving where the grasp
-allows), the controller (or the reason it cannot step) and one simulator per integrator.
+the grasp (from :mod:`hybrid_grasp.problems`, the registry the tests use too), a consistent state
+(the simulator's projected initial state, moving where the grasp allows), the controller (or the
+reason it cannot step) and one simulator per integrator.
 
-The scenes
-    ``paper``        the planar two-finger hand of the paper's Sec. VIII (``load_scenario()``):
-                     M = 4, L = 3, a~ = 1, p = 2.
-    ``allegro-4``    Allegro right hand: the palm and the distal phalanges of thumb, index and
-                     middle finger (an object pressed against the palm): M = 16, L = 4, a~ = 3,
-                     p = 3, not hyperstatic.
-    ``allegro-8``    two contacts on each distal phalanx (thumb, index, middle, ring): L = 8,
-                     a~ = 2.
-    ``allegro-12``   three collinear contacts on each distal phalanx (a line contact along each
-                     fingertip pad, sampled at three points): L = 12, a~ = 2.
-    ``spatial-30x40`` a synthetic spatial hand of 6 fingers x 5 revolute joints (alternating axes)
-                     with 40 contacts on every link and the palm, for scaling (a~ = 0).
+The scenes (see :mod:`hybrid_grasp.problems` for the grasps)
+    ``paper``        the planar two-finger hand of the paper's Sec. VIII, with its scenario's
+                     controller: M = 4, L = 3, a~ = 1, p = 2.
+    ``allegro-4``    Allegro right hand, palm + 3 distal phalanges: M = 16, L = 4, a~ = 3, p = 3.
+    ``allegro-8``    two contacts on each distal phalanx: L = 8, a~ = 2 (hyperstatic).
+    ``allegro-12``   three collinear contacts on each distal phalanx: L = 12, a~ = 2
+                     (hyperstatic).
+    ``spatial-30x40`` a synthetic spatial hand of 6 fingers x 5 joints with 40 contacts (a~ = 0).
 
-Why several contacts per link for L >= 8. A point contact removes 3 of the 22 degrees of freedom of
-hand (M = 16) and object (D = 6); two contacts on one link remove only 5 (the pair can still turn
-about the line through both), three collinear ones also 5. Eight or twelve contacts on distinct
-phalanges remove 24 or more, which leaves a~ = 0 (checked over all subsets of the 12 phalanges:
-every 8-subset gives a~ = 0), a power grasp that the controller has nothing to move in. With pairs
-or lines on the four distal phalanges the object keeps a~ = 2 active directions. And since
-Ld = 3 L > M + D = 22 for L >= 8, those grasps are necessarily hyperstatic
-(dim ker J^T ∩ ker G_O >= Ld - 22): their controller uses the explicit least-norm choice of
-contact forces (``HybridClosureController(least_norm=True)``).
-
-Contacts are declared in world coordinates at the link points that forward kinematics gives at q0
-(``Contact(link, point_world, normal_world, mu)``), each normal pointing from its contact to the
-contacts' centroid; the object is a box around the contacts, centred on their centroid.
+The hyperstatic grasps' controller uses the explicit least-norm choice of contact forces
+(``HybridClosureController(least_norm=True)``).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import functools
-import tempfile
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from hybrid_grasp import Contact, Grasp, HandModel, RigidObject, decompose, load_scenario
+from hybrid_grasp import Grasp, decompose, load_scenario
 from hybrid_grasp.closure import ClosureDecomposition
-from hybrid_grasp.controller import GraspState, HybridClosureController, evaluate_state
+from hybrid_grasp.controller import ControlState, HybridClosureController, evaluate_state
 from hybrid_grasp.exceptions import HyperstaticGraspError
 from hybrid_grasp.experiment import build_controller
 from hybrid_grasp.internal_forces import (
@@ -58,19 +42,9 @@ from hybrid_grasp.internal_forces import (
     InternalForceOptimizer,
     internal_force_map,
 )
-from hybrid_grasp.simulator import INTEGRATORS, SimState, Simulator
+from hybrid_grasp.problems import load_problem
+from hybrid_grasp.simulation import INTEGRATORS, SimState, Simulator
 from hybrid_grasp.trajectory import DesiredMotion, MotionSettings
-
-#: Friction coefficient of the Allegro and synthetic scenes' contacts.
-MU = 0.8
-#: Mass of the Allegro scenes' object [kg].
-ALLEGRO_OBJECT_MASS = 0.2
-#: A slightly closed Allegro posture [rad] (index, thumb, middle, ring; 4 joints each).
-ALLEGRO_Q0 = np.array([0.1, 0.6, 0.5, 0.4, 1.0, 0.4, 0.5, 0.6,
-                       0.0, 0.7, 0.6, 0.5, -0.1, 0.3, 0.3, 0.3])
-#: The distal phalanx of each Allegro finger (its tip link is merged into it by Pinocchio).
-ALLEGRO_DISTAL = {"index": "link_3.0", "thumb": "link_15.0", "middle": "link_7.0",
-                  "ring": "link_11.0"}
 
 
 # ---------------------------------------------------------------------- containers
@@ -151,7 +125,7 @@ class SceneSetup:
         }
 
     # ---------------------------------------------------------------- prepared inputs
-    def grasp_state(self) -> GraspState:
+    def control_state(self) -> ControlState:
         """Contact layer, decomposition, dynamics and bases at the state."""
         return evaluate_state(self.grasp, self.q, self.v, self.object_pose, self.v_O,
                               lambda_choice=self.lambda_choice)
@@ -161,7 +135,7 @@ class SceneSetup:
 
         Hyperstatic grasps take the least-norm contact forces (``least_norm=True``).
         """
-        s = self.grasp_state()
+        s = self.control_state()
         w_O = s.required_wrench(np.zeros(s.E_P2.shape[0]))
         return internal_force_map(s.dec, s.Lambda, w_O, least_norm=self.hyperstatic)
 
@@ -223,7 +197,7 @@ def assemble(grasp: Grasp, optimizer: InternalForceOptimizer,
     """Simulators, a consistent moving state, and the controller's status for a grasp."""
     simulators = {name: Simulator(grasp, integrator=name) for name in INTEGRATORS}
     sim = simulators["rk4"]
-    kin = grasp.kinematics(grasp.q0)
+    kin = grasp.initial_state()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a RankWarning here must not stop a benchmark
         dec0 = decompose(kin.J, kin.G_O)
@@ -234,7 +208,7 @@ def assemble(grasp: Grasp, optimizer: InternalForceOptimizer,
         state = sim.initial_state(hand_v=dec0.E_P11[0])  # a redundant finger motion
     else:
         state = sim.initial_state()
-    kin = grasp.kinematics(state.hand_q, state.object_pose)
+    kin = grasp.state(state.hand_q, state.object_pose)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         dec = decompose(kin.J, kin.G_O)
@@ -246,168 +220,37 @@ def assemble(grasp: Grasp, optimizer: InternalForceOptimizer,
                       controller if blocker is None else None, blocker)
 
 
-def _box_around(points: np.ndarray, mass: float, margin: float = 0.004) -> RigidObject:
-    """A uniform box, world-aligned, centred on the points' centroid, reaching every point."""
-    centre = points.mean(axis=0)
-    half = np.abs(points - centre).max(axis=0) + margin
-    return RigidObject.create(mass, center_of_gravity=centre, size=(2.0 * half).tolist())
-
-
-def _grasp_at_link_points(hand: HandModel, q0: np.ndarray, specs, mass: float,
-                          mu: float = MU) -> Grasp:
-    """Contacts at link points (link, point in the link frame [m]) read in the world at q0."""
-    points = np.array([hand.link_pose(q0, link).act(np.asarray(p, float)) for link, p in specs])
-    centre = points.mean(axis=0)
-    contacts = []
-    for i, ((link, _), p) in enumerate(zip(specs, points, strict=True)):
-        normal = (centre - p) / np.linalg.norm(centre - p)
-        contacts.append(Contact(link, p.tolist(), normal.tolist(), mu, name=f"C{i}:{link}"))
-    return Grasp(hand, _box_around(points, mass), contacts, q0)
-
-
 def _hold_still(grasp: Grasp, optimizer: InternalForceOptimizer) -> HybridClosureController:
     """The controller with default gains, holding the object at its initial pose.
 
     Hyperstatic grasps (every spatial grasp with Ld > M + D) get the controller's explicit
     least-norm choice of contact forces.
     """
-    motion = DesiredMotion(grasp.object.pose, MotionSettings(), grasp.mode)
-    kin = grasp.kinematics(grasp.q0)
+    motion = DesiredMotion(grasp.object_pose0, MotionSettings(), grasp.mode)
+    kin = grasp.initial_state()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         hyperstatic = decompose(kin.J, kin.G_O).classes.hyperstatic
     return HybridClosureController(grasp, motion, optimizer=optimizer, least_norm=hyperstatic)
 
 
-def _gravity(gravity: bool) -> np.ndarray | None:
-    """The hand's default gravity (None) or none at all."""
-    return None if gravity else np.zeros(3)
-
-
-# ---------------------------------------------------------------------- the paper's hand
+# ---------------------------------------------------------------------- the scenes
 def build_paper(*, gravity: bool = True) -> SceneSetup:
-    """The paper's Sec. VIII scenario (its controller settings; gravity optional)."""
+    """The paper's Sec. VIII grasp with its scenario's controller settings (gravity optional)."""
     scenario = load_scenario()
-    if not gravity:
-        hand = HandModel(scenario.hand.model, "planar", gravity=np.zeros(3),
-                         urdf_path=scenario.hand.urdf_path)
-        scenario = dataclasses.replace(scenario, hand=hand)
-    grasp = scenario.grasp()
-    return assemble(grasp, scenario.internal_forces, build_controller(scenario, grasp))
-
-
-# ---------------------------------------------------------------------- the Allegro hand
-@functools.cache
-def _allegro_hand(gravity: bool) -> HandModel:
-    return HandModel.from_urdf("allegro_right_hand", "spatial", gravity=_gravity(gravity))
-
-
-#: (link, point in the link frame [m]) of each Allegro scene's contacts.
-ALLEGRO_CONTACTS = {
-    4: (("palm_link", (0.01, 0.0, -0.03)),
-        (ALLEGRO_DISTAL["thumb"], (0.0, 0.0, 0.03)),
-        (ALLEGRO_DISTAL["index"], (0.0, 0.0, 0.02)),
-        (ALLEGRO_DISTAL["middle"], (0.0, 0.0, 0.02))),
-    8: tuple((link, (0.0, 0.0, z)) for link in ALLEGRO_DISTAL.values() for z in (0.01, 0.025)),
-    12: tuple((link, (0.0, 0.0, z)) for link in ALLEGRO_DISTAL.values()
-              for z in (0.005, 0.015, 0.025)),
-}
-
-
-def allegro_grasp(n_contacts: int, *, gravity: bool = True) -> Grasp:
-    """The Allegro grasp with 4, 8 or 12 contacts (see the module docstring)."""
-    return _grasp_at_link_points(_allegro_hand(gravity), ALLEGRO_Q0,
-                                 ALLEGRO_CONTACTS[n_contacts], ALLEGRO_OBJECT_MASS)
+    grasp = load_problem("paper", gravity=gravity)
+    return assemble(grasp, InternalForceOptimizer(scenario.internal_forces),
+                    build_controller(scenario, grasp))
 
 
 def build_allegro(n_contacts: int, *, gravity: bool = True) -> SceneSetup:
-    grasp = allegro_grasp(n_contacts, gravity=gravity)
+    grasp = load_problem(f"allegro-{n_contacts}", gravity=gravity)
     optimizer = InternalForceOptimizer(fallback=True)
     return assemble(grasp, optimizer, _hold_still(grasp, optimizer))
 
 
-# ---------------------------------------------------------------------- the synthetic hand
-SYNTHETIC_FINGERS = 6
-SYNTHETIC_JOINTS_PER_FINGER = 5
-SYNTHETIC_LINK_LENGTH = 0.03  # [m]
-SYNTHETIC_LINK_MASS = 0.02  # [kg]
-SYNTHETIC_PALM_RADIUS = 0.05  # [m]
-#: Palm contact points [m] (on the palm's top face, z = 0).
-SYNTHETIC_PALM_POINTS = ((0.015, 0.0, 0.0), (-0.015, 0.0, 0.0), (0.0, 0.015, 0.0),
-                         (0.0, -0.015, 0.0))
-
-
-def synthetic_hand_urdf(fingers: int = SYNTHETIC_FINGERS,
-                        joints_per_finger: int = SYNTHETIC_JOINTS_PER_FINGER) -> str:
-    """URDF text of a spatial hand: ``fingers`` chains of revolute joints on a circle of the palm.
-
-    Finger k is rooted at angle 2 pi k / fingers on a circle of radius 0.05 m, pointing up (+z);
-    its joint axes alternate between the finger's tangential (flexion, local y) and radial
-    (abduction, local x) directions; links are uniform rods of 0.03 m and 0.02 kg along local z.
-    """
-    length, mass, radius = SYNTHETIC_LINK_LENGTH, SYNTHETIC_LINK_MASS, 0.004
-    i_axial = 0.5 * mass * radius**2
-    i_transverse = mass * (3 * radius**2 + length**2) / 12.0
-    inertial = (
-        f'<inertial><origin xyz="0 0 {length / 2}" rpy="0 0 0"/><mass value="{mass}"/>'
-        f'<inertia ixx="{i_transverse}" ixy="0" ixz="0" iyy="{i_transverse}" iyz="0" '
-        f'izz="{i_axial}"/></inertial>'
-    )
-    lines = ['<?xml version="1.0"?>', '<robot name="synthetic_spatial_hand">',
-             '<link name="palm"/>']
-    for k in range(fingers):
-        angle = 2.0 * np.pi * k / fingers
-        parent = "palm"
-        for j in range(joints_per_finger):
-            link = f"finger{k}_link{j}"
-            if j == 0:
-                x, y = SYNTHETIC_PALM_RADIUS * np.cos(angle), SYNTHETIC_PALM_RADIUS * np.sin(angle)
-                origin = f'<origin xyz="{x} {y} 0" rpy="0 0 {angle}"/>'
-            else:
-                origin = f'<origin xyz="0 0 {length}" rpy="0 0 0"/>'
-            axis = "0 1 0" if j % 2 == 0 else "1 0 0"
-            lines.append(f'<link name="{link}">{inertial}</link>')
-            lines.append(
-                f'<joint name="finger{k}_joint{j}" type="revolute"><parent link="{parent}"/>'
-                f'<child link="{link}"/>{origin}<axis xyz="{axis}"/>'
-                '<limit lower="-3.14" upper="3.14" effort="10" velocity="10"/></joint>'
-            )
-            parent = link
-    lines.append("</robot>")
-    return "\n".join(lines)
-
-
-@functools.cache
-def _synthetic_hand(gravity: bool) -> HandModel:
-    folder = Path(tempfile.mkdtemp(prefix="hybrid_grasp_bench_"))
-    path = folder / "synthetic_spatial_hand.urdf"
-    path.write_text(synthetic_hand_urdf())
-    return HandModel.from_urdf(path, "spatial", gravity=_gravity(gravity))
-
-
-def synthetic_grasp(*, gravity: bool = True) -> Grasp:
-    """30 joints, 40 contacts: one on every link at 2/3 of its length, a second one on each
-    distal link at 1/3, and four on the palm; fingers flexed inward, a little alternating
-    abduction."""
-    hand = _synthetic_hand(gravity)
-    q0 = np.empty(hand.nq)
-    for k in range(SYNTHETIC_FINGERS):
-        for j in range(SYNTHETIC_JOINTS_PER_FINGER):
-            flexion = j % 2 == 0
-            q0[k * SYNTHETIC_JOINTS_PER_FINGER + j] = (
-                -0.35 if flexion else 0.05 * (-1) ** (k + j))
-    L = SYNTHETIC_LINK_LENGTH
-    specs = []
-    for k in range(SYNTHETIC_FINGERS):
-        for j in range(SYNTHETIC_JOINTS_PER_FINGER):
-            specs.append((f"finger{k}_link{j}", (0.0, 0.0, 2.0 * L / 3.0)))
-        specs.append((f"finger{k}_link{SYNTHETIC_JOINTS_PER_FINGER - 1}", (0.0, 0.0, L / 3.0)))
-    specs += [("palm", p) for p in SYNTHETIC_PALM_POINTS]
-    return _grasp_at_link_points(hand, q0, specs, mass=0.3)
-
-
 def build_synthetic(*, gravity: bool = True) -> SceneSetup:
-    grasp = synthetic_grasp(gravity=gravity)
+    grasp = load_problem("spatial-30x40", gravity=gravity)
     return assemble(grasp, InternalForceOptimizer(fallback=True), None,
                     no_controller="a~ = 0 (purely passive): the law has no active direction")
 
@@ -432,3 +275,13 @@ SCENES: dict[str, Scene] = {
 def setup(key: str, gravity: bool = True) -> SceneSetup:
     """The built scene ``key`` (built once per process)."""
     return SCENES[key].build(gravity=gravity)
+
+
+def unit_constraint_dynamics():
+    """A function running one ``pinocchio.constraintDynamics`` on the paper's closed chain at a
+    consistent moving state (the simulator's own call): the unit in which figures are reported."""
+    s = setup("paper")
+    sim = s.simulators["rk4"]
+    q, v, tau = s.state.q, s.state.v, np.zeros(sim.nv)
+    accelerations = sim.contacts.accelerations
+    return lambda: accelerations(q, v, tau)

@@ -4,7 +4,9 @@ Problem: how long does each layer of a control loop take, and how does it grow w
 the contact set? Strategy: for each scene of :mod:`scenes` (the paper's planar hand, the Allegro
 hand with 4, 8 and 12 contacts, a synthetic 30-joint / 40-contact hand), time
 
-* ``contact-layer``: ``grasp.kinematics(q, object_pose)`` (J, G_O, contact frames; eqs. (2)-(4));
+* ``unit``: one ``pinocchio.constraintDynamics`` call on the paper's closed chain (hand + planar
+  object, three point constraints), the unit every other figure is reported in;
+* ``contact-layer``: ``grasp.state(q, object_pose)`` (J, G_O, contact frames; eqs. (2)-(4));
 * ``decompose``: ``decompose(J, G_O)`` (the subspaces of Sec. IV-VI);
 * ``internal-force-qp``: ``optimizer.solve`` on a prepared force map (eq. (51));
 * ``control-step``: ``controller.step`` (kinematics, assembly, decomposition, law (36), online QP;
@@ -23,12 +25,12 @@ import time
 
 import numpy as np
 import pytest
-from scenes import SCENES, setup
+from scenes import SCENES, setup, unit_constraint_dynamics
 from timing import pedantic
 
 from hybrid_grasp import decompose, load_scenario
 from hybrid_grasp.experiment import run_scenario
-from hybrid_grasp.simulator import INTEGRATORS
+from hybrid_grasp.simulation import INTEGRATORS
 
 KEYS = tuple(SCENES)
 
@@ -40,12 +42,19 @@ SLOW = {"rounds": 30, "warmup_rounds": 3}
 SLOW_CALL_S = 0.02
 
 
+@pytest.mark.benchmark(group="unit")
+def test_unit_constraint_dynamics(benchmark):
+    """One constraintDynamics call of the paper's closed chain: the unit of every ratio."""
+    step = unit_constraint_dynamics()
+    pedantic(benchmark, step, rounds=2000, warmup_rounds=200)
+
+
 @pytest.mark.benchmark(group="contact-layer")
 @pytest.mark.parametrize("key", KEYS)
 def test_contact_layer(benchmark, key):
     s = setup(key)
     grasp, q, pose = s.grasp, s.q, s.object_pose
-    kin = pedantic(benchmark, lambda: grasp.kinematics(q, pose), **FAST, **s.sizes())
+    kin = pedantic(benchmark, lambda: grasp.state(q, pose), **FAST, **s.sizes())
     assert kin.J.shape == (grasp.Ld, grasp.M)
 
 
@@ -53,7 +62,7 @@ def test_contact_layer(benchmark, key):
 @pytest.mark.parametrize("key", KEYS)
 def test_decompose(benchmark, key):
     s = setup(key)
-    kin = s.grasp.kinematics(s.q, s.object_pose)
+    kin = s.grasp.state(s.q, s.object_pose)
     J, G_O = kin.J, kin.G_O
     dec = pedantic(benchmark, lambda: decompose(J, G_O), **FAST, **s.sizes())
     assert dec.dims["a_tilde"] == s.sizes()["a_tilde"]
@@ -63,7 +72,7 @@ def test_decompose(benchmark, key):
 @pytest.mark.parametrize("key", KEYS)
 def test_internal_force_qp(benchmark, key):
     s = setup(key)
-    kin = s.grasp.kinematics(s.q, s.object_pose)
+    kin = s.grasp.state(s.q, s.object_pose)
     force_map = s.force_map()
     optimizer, mu = s.optimizer, s.grasp.mu
     started = time.perf_counter()

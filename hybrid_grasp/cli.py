@@ -24,7 +24,7 @@ def analysis_report(source: str | None) -> dict:
     decomposition."""
     scenario = load_scenario(source)
     grasp = scenario.grasp()
-    kin = grasp.kinematics(scenario.q0)
+    kin = grasp.initial_state()
     dec = decompose(kin.J, kin.G_O)
     report = {
         "scenario": scenario.name,
@@ -46,7 +46,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         return 0
     scenario = load_scenario(args.scenario)
     grasp = scenario.grasp()
-    kin = grasp.kinematics(scenario.q0)
+    kin = grasp.initial_state()
     print(f"Scenario {scenario.name}: {scenario.description}")
     print(f"hand {scenario.hand.urdf_path.name if scenario.hand.urdf_path else '?'} "
           f"({grasp.mode}, D = {grasp.D}, d = {grasp.d}, M = {grasp.M}), {grasp.L} contacts:")

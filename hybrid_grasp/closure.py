@@ -17,7 +17,7 @@ Given the hand Jacobian J (Ld x M) and the grasp matrix G_O (D x Ld) of
   Lambda_ext, a basis of Im J^T ∩ ker(E~_P2 G_OJ)
   (b' >= b; b' - b = dim(Im G_OJ ∩ Im Xi)): the torque
   directions that change the contact forces without moving the object, including those that push
-  against the passive structure. See the README's notes on the paper.
+  against the passive structure. See the docs' notes on the paper (docs/paper-notes.md).
 
 Bases are not unique; compare them through projectors (:func:`hybrid_grasp.subspaces.projector`).
 """
@@ -25,13 +25,14 @@ Bases are not unique; compare them through projectors (:func:`hybrid_grasp.subsp
 from __future__ import annotations
 
 import functools
-import numbers
+import math
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from .exceptions import ConfigurationError, DecompositionError, RankWarning, ShapeError
+from . import validation
+from .exceptions import DecompositionError, RankWarning, ShapeError
 from .subspaces import RankDecision, canonical_signs, intersect_with_null, svd_subspaces
 
 #: Default relative tolerance of every rank decision (relative to the norm of J, G_O or G_OJ).
@@ -40,6 +41,12 @@ DEFAULT_RTOL = 1e-9
 
 def _identity(basis: np.ndarray) -> np.ndarray:
     return basis
+
+
+def _frobenius(A: np.ndarray) -> float:
+    """||A||_F."""
+    flat = A.ravel()
+    return math.sqrt(float(flat @ flat))
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -100,7 +107,7 @@ class ClosureDecomposition:
         # Xi = range(G_O N_JT); its left null space is the SAFC (v_O with G_O^T v_O ⊥ ker J^T, i.e.
         # in Im J); its null space gives the hyperstatic forces ker J^T ∩ ker G_O. The scale of the
         # rank decision is ||G_O||_F (not the product's norm, so that a zero product has rank 0).
-        norm_G = float(np.sqrt(np.sum(G_O * G_O)))
+        norm_G = _frobenius(G_O)
         passive = svd_subspaces(G_O @ N_JT, "G_O (ker J^T)", rtol, norm_G)
         E_P2_tilde = sign(passive.left_null).T  # (a~, D)
         self._set(
@@ -115,7 +122,7 @@ class ClosureDecomposition:
             ker_J_T=_readonly(sign(N_JT)),
             hyperstatic_forces=_readonly(sign(N_JT @ passive.null)),
             _norm_G=norm_G,
-            _norm_GOJ=float(np.sqrt(np.sum(G_OJ * G_OJ))),  # the scale of G_OJ's rank decisions
+            _norm_GOJ=_frobenius(G_OJ),  # the scale of G_OJ's rank decisions
         )
 
     def _set(self, **values) -> None:
@@ -245,6 +252,12 @@ class ClosureDecomposition:
         D = self.G_O.shape[0]
         top = np.hstack([self.E_P11, np.zeros((self.E_P11.shape[0], D))])
         return np.vstack([top, np.hstack([self.E_P1_tilde, self.E_P2_tilde])])
+
+    @property
+    def safc_fully_driven(self) -> bool:
+        """Whether E~_P2 G_OJ has full row rank a~ (eq. (39)): every SAFC direction is driven by
+        some joint torque. False exactly for indeterminate grasps."""
+        return self._K_on_image.rank == self.E_P2_tilde.shape[0]
 
     @property
     def E_P2_G_OJ(self) -> np.ndarray:
@@ -388,7 +401,7 @@ def _check_inputs(J, G_O) -> tuple[np.ndarray, np.ndarray]:
 
 
 def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
-              canonical: bool = True) -> ClosureDecomposition:
+              canonical: bool = True, checked: bool = False) -> ClosureDecomposition:
     """Canonical decomposition of a grasp from its matrices alone (planar or spatial).
 
     Args:
@@ -399,14 +412,16 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
         canonical: make every basis's signs deterministic
             (:func:`~hybrid_grasp.subspaces.canonical_signs`);
             a controller that aligns bases to the previous step's skips it.
+        checked: J and G_O come from a :class:`~hybrid_grasp.grasp.GraspState` (finite float
+            arrays of consistent shapes, read-only), so their checks and copies are skipped.
 
     Returns:
         An immutable :class:`ClosureDecomposition` (with ``warn=False`` its secondary subspaces are
         computed on first use).
     """
-    J, G_O = _check_inputs(J, G_O)
-    if isinstance(rtol, bool) or not isinstance(rtol, numbers.Real) or not 0.0 < rtol < 1.0:
-        raise ConfigurationError("rtol", rtol, "a number in (0, 1)")
+    if not checked:
+        J, G_O = _check_inputs(J, G_O)
+        rtol = validation.real(rtol, "rtol", low=0.0, high=1.0, low_open=True, high_open=True)
     dec = ClosureDecomposition(J, G_O, rtol, canonical)
     if warn:
         for r in dec.rank_decisions:

@@ -16,7 +16,7 @@ which holds only for Lambda ⊂ ker G_OJ (eq. (33)).
 
 Coordinates: zeta~' = E~_P2 v_O; zeta~'' = E~_P2 v_O' (:mod:`hybrid_grasp.dynamics`). The position
 error is e_p = E~_P2 (pose error of Sigma_O),
-see :func:`hybrid_grasp.trajectory.pose_error`, and the
+see :func:`hybrid_grasp.spatial.pose_error`, and the
 reported zeta~ = E~_P2 (pose coordinates), so zeta~_d - zeta~ = e_p. Bases are recomputed at every
 control step and aligned to the previous step's (:func:`hybrid_grasp.subspaces.align_basis`) so that
 zeta~ and f~ are continuous. The integral of (46) is kept as a joint-torque vector Lambda int(.)
@@ -33,23 +33,22 @@ proportional to the rate of f~_d.
 
 from __future__ import annotations
 
-import numbers
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
+from . import validation
 from .closure import DEFAULT_RTOL, ClosureDecomposition, decompose
-from .contacts import ContactKinematics, Grasp
-from .dynamics import GraspDynamics, grasp_dynamics
+from .dynamics import ReducedDynamics, reduced_dynamics
 from .exceptions import (
     ConfigurationError,
     DecompositionError,
     HyperstaticGraspError,
-    ShapeError,
     UnreachableMotionWarning,
 )
+from .grasp import Grasp, GraspState
 from .internal_forces import (
     InternalForceOptimizer,
     InternalForceSolution,
@@ -57,41 +56,93 @@ from .internal_forces import (
     controlled_torque,
     internal_force_map,
 )
+from .inverse_kinematics import solve_hand_configuration
+from .spatial import pose_coordinates, pose_error
 from .subspaces import align_basis
-from .trajectory import Motion, pose_coordinates, pose_error, solve_hand_configuration
+from .trajectory import Motion
 
 #: A desired motion component outside the SAFC above this (relative) triggers a warning.
 UNREACHABLE_TOL = 1e-6
-
-
-def gain_matrix(value, n: int, name: str) -> np.ndarray:
-    """A gain (n, n) from a scalar, a diagonal (n,) or a matrix (n, n)."""
-    array = np.asarray(value, float)
-    if array.ndim == 0:
-        return float(array) * np.eye(n)
-    if array.shape == (n,):
-        return np.diag(array)
-    if array.shape == (n, n):
-        return array.copy()
-    raise ShapeError(
-        f"{name} must be a scalar, a {n}-vector or a {n}x{n} matrix, got shape {array.shape}"
-    )
+LAMBDA_CHOICES = ("ext", "paper")
+DESIGN_MODES = ("online", "offline")
 
 
 @dataclass(frozen=True)
-class GraspState:
-    """Everything the law needs at one state: contact layer, decomposition, dynamics, aligned bases.
+class ControllerSettings:
+    """Gains and options of the hybrid closure controller (validated on construction).
 
     Attributes:
-        kin, dec, dyn: contact layer, decomposition and dynamics terms at the state.
+        K_P: position gain of the motion servo (45) [1/s^2]: a number, a diagonal (a~,) or a
+            matrix (a~, a~); finite, non-negative diagonal.
+        K_V: velocity gain of the motion servo (45) [1/s], of the same forms.
+        K_I: gain of the internal-force servo (46) [1/s]: number, diagonal (b,) or (b, b), b the
+            number of columns of the chosen Lambda (b' for ``"ext"``).
+        period: control period [s] (zero-order hold between samples).
+        lambda_choice: ``"ext"`` (Lambda_ext, default) or ``"paper"`` (eq. (33)).
+        design_mode: ``"online"`` (optimise the internal forces at every step at the measured state
+            with the commanded u_p) or ``"offline"`` (along the desired trajectory, before the run).
+        external_wrench: (D,) expected external wrench on the object [N, N m] that the design must
+            resist (not compensated), or ``None``.
+        posture_stiffness: stiffness K [1/s^2] of the posture task
+            d_zeta_d = E_P11 (K (q0 - q) - D q') for redundant hands (0: d_zeta_d = 0).
+        posture_damping: its damping D [1/s].
+        least_norm: for hyperstatic grasps (ker J^T ∩ ker G_O != 0) predict and design with the
+            least-norm contact forces; the law itself does not depend on this choice. Without it
+            a hyperstatic grasp raises HyperstaticGraspError.
+        rtol: rank tolerance of the decompositions.
+
+    The gains' sizes are checked against the grasp when the controller is reset (where the
+    decomposition that defines a~ and b is computed).
+    """
+
+    K_P: float | np.ndarray = 1e4
+    K_V: float | np.ndarray = 100.0
+    K_I: float | np.ndarray = 100.0
+    period: float = 1e-3
+    lambda_choice: str = "ext"
+    design_mode: str = "online"
+    external_wrench: tuple[float, ...] | None = None
+    posture_stiffness: float = 0.0
+    posture_damping: float = 0.0
+    least_norm: bool = False
+    rtol: float = DEFAULT_RTOL
+
+    def __post_init__(self):
+        values = {name: validation.gain(getattr(self, name), name) for name in ("K_P", "K_V",
+                                                                                "K_I")}
+        values["period"] = validation.duration(self.period, "period")
+        validation.choice(self.lambda_choice, "lambda_choice", LAMBDA_CHOICES)
+        validation.choice(self.design_mode, "design_mode", DESIGN_MODES)
+        if self.external_wrench is not None:
+            wrench = validation.vector(self.external_wrench, "external_wrench", (3, 6),
+                                       what="a finite D-vector [N, N m] (D = 3 or 6)")
+            values["external_wrench"] = tuple(wrench.tolist())
+        for name in ("posture_stiffness", "posture_damping"):
+            values[name] = validation.real(getattr(self, name), name, nonnegative=True)
+        values["least_norm"] = validation.boolean(self.least_norm, "least_norm")
+        values["rtol"] = validation.real(self.rtol, "rtol", low=0.0, high=1.0, low_open=True,
+                                         high_open=True)
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+
+@dataclass(frozen=True)
+class ControlState:
+    """Everything the law needs at one state: the grasp's state, its decomposition, the reduced
+    dynamics and the aligned bases.
+
+    Attributes:
+        grasp_state: J, G_O, contact frames, M_q, h_q, M_Or, h_Or, c at the state.
+        dec: the decomposition of (J, G_O).
+        dyn: h~_q, h~_Or (eqs. (29), (34)).
         E_P2: (a~, D) aligned SAFC basis (rows); E_P1 = E_P2 G_OJ (a~, M).
-        E_P11: (a - a~, M) aligned basis of ker J (rows).
+        E_P11: (a - a~, M) basis of ker J (rows).
         Lambda: (M, b) aligned internal-force basis.
     """
 
-    kin: ContactKinematics
+    grasp_state: GraspState
     dec: ClosureDecomposition
-    dyn: GraspDynamics
+    dyn: ReducedDynamics
     E_P2: np.ndarray
     E_P1: np.ndarray
     E_P11: np.ndarray
@@ -100,8 +151,8 @@ class GraspState:
     @property
     def M_W(self) -> np.ndarray:
         """M_W (M, a~) of eq. (36): M_q E~_P1^T + (E~_P2 G_OJ)^+ E~_P2 M_Or E~_P2^T."""
-        dyn = self.dyn
-        return dyn.M_q @ self.E_P1.T + self.dec.motion_torque_map @ (dyn.M_Or @ self.E_P2.T)
+        s = self.grasp_state
+        return s.M_q @ self.E_P1.T + self.dec.motion_torque_map @ (s.M_Or @ self.E_P2.T)
 
     @property
     def Q(self) -> np.ndarray:
@@ -110,14 +161,17 @@ class GraspState:
 
     def required_wrench(self, u_p: np.ndarray) -> np.ndarray:
         """w_O = M_Or E~_P2^T u_p + h~_Or (D,): the finger wrench when zeta~'' = u_p [N, N m]."""
-        return self.dyn.M_Or @ (self.E_P2.T @ u_p) + self.dyn.h_tilde_Or
+        return self.grasp_state.M_Or @ (self.E_P2.T @ u_p) + self.dyn.h_tilde_Or
 
 
 def evaluate_state(grasp: Grasp, q, v, object_pose: pin.SE3, v_O, *, lambda_choice: str = "ext",
-                   previous: GraspState | None = None, rtol: float = DEFAULT_RTOL) -> GraspState:
-    """Contact layer, decomposition, dynamics and bases (aligned to ``previous``) at one state."""
-    kin = grasp.kinematics(q, object_pose)
-    dec = decompose(kin.J, kin.G_O, rtol=rtol, warn=previous is None, canonical=previous is None)
+                   previous: ControlState | None = None,
+                   rtol: float = DEFAULT_RTOL) -> ControlState:
+    """The grasp's state, its decomposition, the reduced dynamics and the bases (aligned to
+    ``previous``) at one state: one update of the grasp's data, one decomposition."""
+    s = grasp.state(q, object_pose, v, v_O)
+    dec = decompose(s.J, s.G_O, rtol=rtol, warn=previous is None, canonical=previous is None,
+                    checked=True)
     E2 = dec.E_P2_tilde
     Lambda = dec.lambda_basis(lambda_choice)
     E11 = dec.E_P11
@@ -131,23 +185,23 @@ def evaluate_state(grasp: Grasp, q, v, object_pose: pin.SE3, v_O, *, lambda_choi
         Lambda = align_basis(Lambda, previous.Lambda)
         # E_P11 enters the law only through E_P11^T d_zeta_d with d_zeta_d = E_P11 (...): a
         # projector, so its basis needs no alignment.
-    dyn = grasp_dynamics(grasp, kin, dec, q, v, object_pose, v_O)
-    return GraspState(kin, dec, dyn, E2, E2 @ dec.G_OJ, E11, Lambda)
+    return ControlState(s, dec, reduced_dynamics(s, dec), E2, E2 @ dec.G_OJ, E11, Lambda)
 
 
 @dataclass(frozen=True)
 class ControlStep:
     """What one control step computed (all at the sampling instant t).
 
-    t [s]; state: the grasp state the law used; zeta, zeta_d [rad or m], zeta_dot, zeta_dot_d
+    t [s]; state: the control state the law used; zeta, zeta_d [rad or m], zeta_dot, zeta_dot_d
     (a~,); u_p (a~,) [rad/s^2 or m/s^2]; f_tilde_measured (the sensor reading at t, before the new
     torque), f_tilde_d, u_I (b,) [N m]; d_zeta_d (dim ker J,); tau (M,) [N m]; f_predicted (Ld,)
     the contact forces the new torque produces if the model is exact [N]; design: the optimiser's
-    solution (online mode).
+    solution (online mode); motion_outside_safc: the desired twist's and acceleration's largest
+    component outside the SAFC at this state, relative to max(1, |vector|).
     """
 
     t: float
-    state: GraspState
+    state: ControlState
     zeta: np.ndarray
     zeta_d: np.ndarray
     zeta_dot: np.ndarray
@@ -160,6 +214,7 @@ class ControlStep:
     tau: np.ndarray
     f_predicted: np.ndarray
     design: InternalForceSolution | None = field(default=None)
+    motion_outside_safc: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -188,8 +243,9 @@ def design_offline(grasp: Grasp, motion: Motion, optimizer: InternalForceOptimiz
                    least_norm: bool = False) -> OfflineDesign:
     """Solve (51) along the desired trajectory, assuming the object follows it exactly.
 
-    The hand follows the object through :func:`~hybrid_grasp.trajectory.solve_hand_configuration`
-    with least-norm joint velocities J^+ G_O^T v_d; u_p is the feedforward zeta~_d''.
+    The hand follows the object through
+    :func:`~hybrid_grasp.inverse_kinematics.solve_hand_configuration` with least-norm joint
+    velocities J^+ G_O^T v_d; u_p is the feedforward zeta~_d''.
     Raises InfeasibleInternalForces (with the instant) when a sample has no feasible f~.
     """
     if times is None:
@@ -201,17 +257,15 @@ def design_offline(grasp: Grasp, motion: Motion, optimizer: InternalForceOptimiz
     for t in times:
         desired = motion.at(float(t))
         q = solve_hand_configuration(grasp, q, desired.pose)
-        kin = grasp.kinematics(q, desired.pose)
-        v = np.linalg.lstsq(kin.J, kin.G_O.T @ desired.twist, rcond=None)[0]
+        kinematic = grasp.state(q, desired.pose)
+        v = np.linalg.lstsq(kinematic.J, kinematic.G_O.T @ desired.twist, rcond=None)[0]
         state = evaluate_state(grasp, q, v, desired.pose, desired.twist,
                                lambda_choice=lambda_choice, previous=previous)
         u_p = state.E_P2 @ desired.acceleration
         force_map = internal_force_map(state.dec, state.Lambda, state.required_wrench(u_p) - w_ext,
                                        least_norm=least_norm)
-        previous_qp = solutions[-1].qp if solutions and not solutions[-1].fallback else None
-        solution = optimizer.solve(
-            state.kin, grasp.mu, force_map, time=float(t), torque_offset=state.M_W @ u_p + state.Q,
-            active_set=previous_qp.active_set if previous_qp is not None else None)
+        solution = optimizer.solve(state.grasp_state, grasp.mu, force_map, time=float(t),
+                                   torque_offset=state.M_W @ u_p + state.Q, names=grasp.names)
         torques.append(state.Lambda @ solution.f_tilde)
         solutions.append(solution)
         previous = state
@@ -222,100 +276,95 @@ class HybridClosureController:
     """The law (36) with servos (45)-(46) and the internal-force design of Sec. VII.
 
     Args:
-        grasp: the grasp (hand, object, contacts at q0).
+        grasp: the grasp (hand, object, contacts at q0): the controller's own model of it.
         motion: the desired motion of Sigma_O: a :class:`~hybrid_grasp.trajectory.DesiredMotion`
             or any :class:`~hybrid_grasp.trajectory.Motion` (``at(t)`` and ``duration``).
-        K_P, K_V: (a~ x a~) gains [1/s^2], [1/s] (scalar, diagonal or matrix).
-        K_I: (b x b) integral gain [1/s].
-        period: control period [s] (zero-order hold between samples).
-        lambda_choice: ``"ext"`` (Lambda_ext, default) or ``"paper"`` (eq. (33)).
+        settings: the :class:`ControllerSettings` (gains, period, Lambda, design mode, ...).
         optimizer: the internal-force optimiser (default: contact-force norm, safety 0.8,
             minimum normal force 0.5 N).
-        design_mode: ``"online"`` (optimise at every step at the measured state with the commanded
-            u_p) or ``"offline"`` (along the desired trajectory, before the run).
-        external_wrench: (D,) expected external wrench on the object [N, N m], designed for, not
-            compensated.
-        posture_stiffness, posture_damping: gains [1/s^2], [1/s] of the posture task
-            d_zeta_d = E_P11 (K (q0 - q) - D q') for redundant hands (0: d_zeta_d = 0).
-        least_norm: for hyperstatic grasps (ker J^T ∩ ker G_O != 0, e.g. more than M + D contact
-            rows) predict and design with the least-norm contact forces; the law itself does not
-            depend on this choice. Without it a hyperstatic grasp raises HyperstaticGraspError.
-        rtol: rank tolerance of the decompositions.
+        **options: fields of :class:`ControllerSettings` overriding ``settings``
+            (``K_P=..., period=...``).
 
     Call it as ``tau = controller(t, state, f_measured)`` with ``state`` exposing ``hand_q``,
     ``hand_v``, ``object_pose`` and ``object_twist`` (as the simulator's states do), and
-    ``f_measured`` (Ld,) the contact forces at the sampling instant [N].
+    ``f_measured`` (Ld,) the contact forces at the sampling instant [N]; or use :meth:`step`.
     """
 
-    def __init__(self, grasp: Grasp, motion: Motion, *, K_P=1e4, K_V=100.0, K_I=100.0,
-                 period: float = 1e-3, lambda_choice: str = "ext",
-                 optimizer: InternalForceOptimizer | None = None, design_mode: str = "online",
-                 external_wrench=None, posture_stiffness: float = 0.0,
-                 posture_damping: float = 0.0, least_norm: bool = False,
-                 rtol: float = DEFAULT_RTOL):
-        if design_mode not in ("online", "offline"):
-            raise ConfigurationError("design_mode", design_mode, "'online' or 'offline'")
-        if lambda_choice not in ("ext", "paper"):
-            raise ConfigurationError("lambda_choice", lambda_choice, "'ext' or 'paper'")
-        if isinstance(period, bool) or not isinstance(period, numbers.Real) \
-                or not np.isfinite(period) or period <= 0:
-            raise ConfigurationError("period", period, "a finite number > 0 [s]")
-        for name, gain in (("K_P", K_P), ("K_V", K_V), ("K_I", K_I)):
-            array = np.asarray(gain, float)
-            diagonal = array if array.ndim < 2 else np.diag(array) if array.ndim == 2 else None
-            if diagonal is None or not np.all(np.isfinite(array)) or np.any(diagonal < 0):
-                raise ConfigurationError(name, gain, "a number, vector or matrix, finite, with a "
-                                         "non-negative diagonal")
-        wrench = (np.zeros(grasp.D) if external_wrench is None
-                  else np.asarray(external_wrench, float))
-        if wrench.shape != (grasp.D,) or not np.all(np.isfinite(wrench)):
-            raise ConfigurationError("external_wrench", external_wrench,
-                                     f"a finite {grasp.D}-vector [N, N m]")
+    def __init__(self, grasp: Grasp, motion: Motion, settings: ControllerSettings | None = None,
+                 *, optimizer: InternalForceOptimizer | None = None, **options):
+        if not isinstance(grasp, Grasp):
+            raise ConfigurationError("grasp", grasp, "a Grasp")
+        base = ControllerSettings() if settings is None else settings
+        if not isinstance(base, ControllerSettings):
+            raise ConfigurationError("settings", settings, "a ControllerSettings")
+        self.settings = validation.replace_fields(base, options)
+        wrench = self.settings.external_wrench
+        if wrench is not None and len(wrench) != grasp.D:
+            raise ConfigurationError("external_wrench", wrench,
+                                     f"a finite {grasp.D}-vector [N, N m] for this grasp")
+        if optimizer is not None and not isinstance(optimizer, InternalForceOptimizer):
+            raise ConfigurationError("optimizer", optimizer, "an InternalForceOptimizer")
         self.grasp = grasp
         self.motion = motion
-        self.period = float(period)
-        self.lambda_choice = lambda_choice
         self.optimizer = optimizer or InternalForceOptimizer()
-        self.design_mode = design_mode
-        self.external_wrench = wrench
-        self.posture_stiffness = float(posture_stiffness)
-        self.posture_damping = float(posture_damping)
-        self.least_norm = bool(least_norm)
-        self.rtol = rtol
-        self._gains = (K_P, K_V, K_I)
+        self.external_wrench = np.zeros(grasp.D) if wrench is None else np.array(wrench)
         self.offline: OfflineDesign | None = None
         self.last: ControlStep | None = None
-        self._previous: GraspState | None = None
+        self._previous: ControlState | None = None
         self._integral_torque = np.zeros(grasp.M)
         self._held_internal_torque: np.ndarray | None = None
         self._warned_unreachable = False
         self.motion_outside_safc = 0.0
         self.K_P = self.K_V = self.K_I = None
 
+    @property
+    def period(self) -> float:
+        """The control period [s]."""
+        return self.settings.period
+
+    @property
+    def lambda_choice(self) -> str:
+        return self.settings.lambda_choice
+
+    @property
+    def design_mode(self) -> str:
+        return self.settings.design_mode
+
     def reset(self, state=None) -> None:
-        """Clear the integral and the basis history; size the gains; run the offline design."""
+        """Clear the integral and the basis history; check the grasp and size the gains at
+        ``state`` (anything with ``hand_q`` and ``object_pose``; default q0 and the initial
+        pose); run the offline design.
+
+        Raises:
+            DecompositionError: the paper's full-rank assumption fails at the state.
+            HyperstaticGraspError: a hyperstatic grasp without ``least_norm``.
+            ConfigurationError: a gain's size does not fit the grasp.
+        """
+        st, grasp = self.settings, self.grasp
         self._previous = None
-        self._integral_torque = np.zeros(self.grasp.M)
+        self._integral_torque = np.zeros(grasp.M)
         self._held_internal_torque = None
         self._warned_unreachable = False
         self.last = None
-        kin = self.grasp.kinematics(self.grasp.q0)
-        dec = decompose(kin.J, kin.G_O, rtol=self.rtol)
+        if state is None:
+            s = grasp.initial_state()
+        else:
+            s = grasp.state(state.hand_q, state.object_pose)
+        dec = decompose(s.J, s.G_O, rtol=st.rtol)
         if dec.dims["rank_E_P2_G_OJ"] < dec.dims["a_tilde"]:
             raise DecompositionError("; ".join(dec.failed_assumptions))
-        if dec.classes.hyperstatic and not self.least_norm:
+        if dec.classes.hyperstatic and not st.least_norm:
             raise HyperstaticGraspError(dec.dims["dim_hyperstatic"])
-        a_tilde, b = dec.dims["a_tilde"], dec.lambda_basis(self.lambda_choice).shape[1]
-        K_P, K_V, K_I = self._gains
-        self.K_P = gain_matrix(K_P, a_tilde, "K_P")
-        self.K_V = gain_matrix(K_V, a_tilde, "K_V")
-        self.K_I = gain_matrix(K_I, b, "K_I")
+        a_tilde, b = dec.dims["a_tilde"], dec.lambda_basis(st.lambda_choice).shape[1]
+        self.K_P = validation.gain_matrix(st.K_P, a_tilde, "K_P")
+        self.K_V = validation.gain_matrix(st.K_V, a_tilde, "K_V")
+        self.K_I = validation.gain_matrix(st.K_I, b, "K_I")
         self.motion_outside_safc = self._check_trajectory(dec.E_P2_tilde)
-        if self.design_mode == "offline" and self.offline is None:
-            self.offline = design_offline(self.grasp, self.motion, self.optimizer,
-                                          lambda_choice=self.lambda_choice,
+        if st.design_mode == "offline" and self.offline is None:
+            self.offline = design_offline(grasp, self.motion, self.optimizer,
+                                          lambda_choice=st.lambda_choice,
                                           external_wrench=self.external_wrench,
-                                          least_norm=self.least_norm)
+                                          least_norm=st.least_norm)
 
     def __call__(self, t: float, state, f_measured: np.ndarray) -> np.ndarray:
         step = self.step(t, state.hand_q, state.hand_v, state.object_pose, state.object_twist,
@@ -326,61 +375,57 @@ class HybridClosureController:
         """One control step at the sampling instant t [s]; returns everything it computed.
 
         Args:
-            q: (nq,) hand configuration; v: (M,) joint velocities [rad/s].
-            object_pose: world placement of Sigma_O; v_O: (D,) its twist, world-aligned.
+            t: the sampling instant [s].
+            q: (nq,) hand configuration.
+            v: (M,) joint velocities [rad/s].
+            object_pose: world placement of Sigma_O.
+            v_O: (D,) its twist, world-aligned.
             f_measured: (Ld,) contact forces by the fingers on the object at t, world axes [N].
         """
         if self.K_P is None:
             self.reset()
-        grasp, mode = self.grasp, self.grasp.mode
-        v_O = np.asarray(v_O, float).reshape(-1)
-        f_measured = np.asarray(f_measured, float).reshape(-1)
-        if v_O.shape != (grasp.D,) or f_measured.shape != (grasp.Ld,):
-            raise ShapeError(f"v_O must have {grasp.D} entries and f_measured {grasp.Ld}, got "
-                             f"{v_O.shape} and {f_measured.shape}")
-        s = evaluate_state(grasp, q, v, object_pose, v_O, lambda_choice=self.lambda_choice,
-                           previous=self._previous, rtol=self.rtol)
+        st, grasp, mode = self.settings, self.grasp, self.grasp.mode
+        f_measured = validation.vector(f_measured, "f_measured", grasp.Ld)
+        s = evaluate_state(grasp, q, v, object_pose, v_O, lambda_choice=st.lambda_choice,
+                           previous=self._previous, rtol=st.rtol)
+        gs = s.grasp_state
         E2, Lam = s.E_P2, s.Lambda
         desired = self.motion.at(t)
-        e_pose = pose_error(desired.pose, object_pose, mode)
-        self._check_reachable(E2, desired, t)
+        e_pose = pose_error(desired.pose, gs.object_pose, mode)
+        outside = self._check_reachable(E2, desired, t)
         e_p = E2 @ e_pose
-        zeta_dot = E2 @ v_O
+        zeta_dot = E2 @ gs.object_twist
         zeta_dot_d = E2 @ desired.twist
         u_p = E2 @ desired.acceleration + self.K_V @ (zeta_dot_d - zeta_dot) + self.K_P @ e_p
         w_O = s.required_wrench(u_p)
-        d_zeta_d = self._posture(s, q, v)
-        tau_motion = s.M_W @ u_p + s.Q + s.dyn.M_q @ (s.E_P11.T @ d_zeta_d)
+        d_zeta_d = self._posture(s)
+        tau_motion = s.M_W @ u_p + s.Q + gs.M_q @ (s.E_P11.T @ d_zeta_d)
         design = None
-        if self.design_mode == "online":
+        if st.design_mode == "online":
             force_map = internal_force_map(s.dec, Lam, w_O - self.external_wrench,
-                                           least_norm=self.least_norm)
-            previous = self.last.design if self.last is not None else None
-            guess = None
-            if previous is not None and previous.qp is not None and not previous.fallback:
-                guess = previous.qp.active_set
-            design = self.optimizer.solve(s.kin, grasp.mu, force_map, time=t,
-                                          torque_offset=tau_motion, active_set=guess)
+                                           least_norm=st.least_norm)
+            design = self.optimizer.solve(gs, grasp.mu, force_map, time=t,
+                                          torque_offset=tau_motion, names=grasp.names)
             f_tilde_d = design.f_tilde
         else:
             f_tilde_d = Lam.T @ self.offline.internal_torque(t)
-        f_tilde = Lam.T @ (s.kin.J.T @ f_measured)
+        f_tilde = Lam.T @ (gs.J.T @ f_measured)
         # The reading at t_k is the response to the command of the period that just ended, so the
         # integral accumulates that period's error, f~_d(t_k-1) - f~(t_k): the left Riemann sum of
         # (46), zero at t_0. Both are kept as joint-torque vectors (basis-free).
         integral = Lam.T @ self._integral_torque
         if self._held_internal_torque is not None:  # at t_0 no period has ended: nothing to add
-            integral = integral + (Lam.T @ self._held_internal_torque - f_tilde) * self.period
+            integral = integral + (Lam.T @ self._held_internal_torque - f_tilde) * st.period
         self._integral_torque = Lam @ integral
         self._held_internal_torque = Lam @ f_tilde_d
         u_I = f_tilde_d + self.K_I @ integral
         tau = tau_motion + Lam @ u_I
         tau_c = controlled_torque(s.dec, Lam, w_O, u_I)
-        f_predicted = contact_forces(s.dec, tau_c, w_O, least_norm=self.least_norm)
-        zeta = E2 @ pose_coordinates(object_pose, mode)
+        f_predicted = contact_forces(s.dec, tau_c, w_O, least_norm=st.least_norm)
+        zeta = E2 @ pose_coordinates(gs.object_pose, mode)
         self._previous = s
         self.last = ControlStep(t, s, zeta, zeta + e_p, zeta_dot, zeta_dot_d, u_p, f_tilde,
-                                f_tilde_d, u_I, d_zeta_d, tau, f_predicted, design)
+                                f_tilde_d, u_I, d_zeta_d, tau, f_predicted, design, outside)
         return self.last
 
     def report(self) -> dict[str, np.ndarray]:
@@ -397,28 +442,28 @@ class HybridClosureController:
             "f_tilde_measured": last.f_tilde_measured,
             "f_tilde_d": last.f_tilde_d,
             "u_I": last.u_I,
+            "motion_outside_safc": np.array([last.motion_outside_safc]),
             **({} if last.design is None else {
                 "design_fallback": np.array([float(last.design.fallback)]),
                 "design_margin": np.array([float(np.min(last.design.design_margins))]),
             }),
         }
 
-    def _posture(self, s: GraspState, q, v) -> np.ndarray:
+    def _posture(self, s: ControlState) -> np.ndarray:
+        st = self.settings
         k = s.E_P11.shape[0]
-        if k == 0 or (self.posture_stiffness == 0.0 and self.posture_damping == 0.0):
+        if k == 0 or (st.posture_stiffness == 0.0 and st.posture_damping == 0.0):
             return np.zeros(k)
-        model = self.grasp.hand.model
-        error = pin.difference(model, q, self.grasp.q0)
-        return s.E_P11 @ (self.posture_stiffness * error - self.posture_damping * np.asarray(v))
+        gs = s.grasp_state
+        error = pin.difference(self.grasp.hand.model, gs.q, self.grasp.q0)
+        return s.E_P11 @ (st.posture_stiffness * error - st.posture_damping * gs.v)
 
     def _check_trajectory(self, E2: np.ndarray, samples: int = 51) -> float:
         """Largest component of the desired twist outside the SAFC at q0 along the whole motion,
         relative to max(1, |twist|); warns once, before the run, when it exceeds UNREACHABLE_TOL."""
         worst, when = 0.0, 0.0
         for t in np.linspace(0.0, self.motion.duration, samples):
-            twist = self.motion.at(float(t)).twist
-            outside = np.linalg.norm(twist - E2.T @ (E2 @ twist))
-            relative = float(outside / max(1.0, float(np.linalg.norm(twist))))
+            relative = _outside(E2, self.motion.at(float(t)).twist)
             if relative > worst:
                 worst, when = relative, float(t)
         if worst > UNREACHABLE_TOL:
@@ -432,19 +477,26 @@ class HybridClosureController:
             self._warned_unreachable = True
         return worst
 
-    def _check_reachable(self, E2: np.ndarray, desired, t: float) -> None:
-        if self._warned_unreachable:
-            return
-        for label, vector in (("velocity", desired.twist), ("acceleration", desired.acceleration)):
-            outside = vector - E2.T @ (E2 @ vector)
-            scale = max(1.0, float(np.linalg.norm(vector)))
-            if np.linalg.norm(outside) > UNREACHABLE_TOL * scale:
-                warnings.warn(
-                    f"at t = {t:.4f} s the desired {label} has a component of norm "
-                    f"{np.linalg.norm(outside):.3e} outside the SAFC; it is not achievable and is "
-                    "ignored",
-                    UnreachableMotionWarning,
-                    stacklevel=3,
-                )
-                self._warned_unreachable = True
-                return
+    def _check_reachable(self, E2: np.ndarray, desired, t: float) -> float:
+        """The desired twist's and acceleration's relative component outside the SAFC now;
+        warns (once per run) when it exceeds UNREACHABLE_TOL."""
+        vectors = np.column_stack([desired.twist, desired.acceleration])  # (D, 2)
+        outside = np.sqrt(((vectors - E2.T @ (E2 @ vectors)) ** 2).sum(axis=0))
+        relative = outside / np.maximum(1.0, np.sqrt((vectors**2).sum(axis=0)))
+        worst = float(relative.max())
+        if worst > UNREACHABLE_TOL and not self._warned_unreachable:
+            label = "velocity" if relative[0] >= relative[1] else "acceleration"
+            warnings.warn(
+                f"at t = {t:.4f} s the desired {label} has a relative component {worst:.3e} "
+                "outside the SAFC; it is not achievable and is ignored",
+                UnreachableMotionWarning,
+                stacklevel=3,
+            )
+            self._warned_unreachable = True
+        return worst
+
+
+def _outside(E2: np.ndarray, vector: np.ndarray) -> float:
+    """|component of a twist-like vector (D,) outside the SAFC| / max(1, |vector|)."""
+    outside = vector - E2.T @ (E2 @ vector)
+    return float(np.linalg.norm(outside) / max(1.0, float(np.linalg.norm(vector))))

@@ -16,7 +16,7 @@ from pathlib import Path
 from .exceptions import RobotNotFound
 
 #: The project's own hand models, shipped in ``urdf/``.
-PROJECT_HANDS = ("two_finger_planar",)
+PROJECT_HANDS = ("two_finger_planar", "three_link_planar")
 
 
 def project_urdf(name: str) -> Path:

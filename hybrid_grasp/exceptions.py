@@ -45,27 +45,57 @@ class RobotNotFound(HybridGraspError):
 
 
 class ContactError(HybridGraspError):
-    """A contact declaration is invalid (normal, friction coefficient, point, frame)."""
+    """A contact declaration is invalid (link, point, normal, friction coefficient, frame).
 
-    def __init__(self, message: str, *, index: int | None = None, field: str | None = None):
-        prefix = f"contact {index}: " if index is not None else ""
-        super().__init__(prefix + (f"{field} " if field else "") + message)
+    Attributes:
+        index: the contact's position in the grasp (``None`` while it is being constructed).
+        name: the contact's name, when known.
+        field: the offending field (``point``, ``normal``, ``mu``, ...).
+        detail: the message without the contact and field (a scenario error names its key).
+    """
+
+    def __init__(self, message: str, *, index: int | None = None, field: str | None = None,
+                 name: str | None = None):
+        where = ""
+        if index is not None:
+            where = f"contact {name} (index {index}): " if name else f"contact {index}: "
+        super().__init__(where + (f"{field} " if field else "") + message)
         self.index = index
+        self.name = name
         self.field = field
-        self.detail = message  # without the field's name (a scenario error names its key)
+        self.detail = message
 
 
 class ShapeError(HybridGraspError):
     """An array has the wrong shape or holds non-finite values."""
 
 
+def shown(value, limit: int = 120) -> str:
+    """``repr(value)``, shortened to about ``limit`` characters for messages."""
+    try:
+        text = repr(value)
+    except Exception:  # a broken __repr__ must not hide the real error
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 15] + " ... " + text[-10:]
+
+
 class ConfigurationError(HybridGraspError):
-    """An option has an invalid value; names the option, the value and what is allowed."""
+    """An option or argument has an invalid value; names it, shows the value and says what is
+    allowed.
+
+    Attributes:
+        name: the option's name (a key path in scenario files, e.g. ``controller.period``).
+        value: the value found.
+        allowed: what is allowed, in words.
+        detail: the message without the name (``must be ..., got ...``).
+    """
 
     def __init__(self, name: str, value, allowed: str):
         self.name = name
         self.value = value
-        super().__init__(f"{name} must be {allowed}, got {value!r}")
+        self.allowed = allowed
+        self.detail = f"must be {allowed}, got {shown(value)}"
+        super().__init__(f"{name} {self.detail}")
 
 
 class UnreachablePose(HybridGraspError):
@@ -100,16 +130,21 @@ class InfeasibleInternalForces(HybridGraspError):
 
     Attributes:
         contacts: indices of the contacts that cannot be kept inside their cones.
+        names: their names (when the caller gave the contacts' names), else ``None``.
         time: the instant of the desired trajectory [s], or ``None`` for a single solve.
         margins: friction margins [N] of the best (maximum-margin) internal force, per contact.
     """
 
-    def __init__(self, contacts: Sequence[int], time: float | None, margins: Sequence[float]):
+    def __init__(self, contacts: Sequence[int], time: float | None, margins: Sequence[float],
+                 names: Sequence[str] | None = None):
         self.contacts = list(contacts)
+        self.names = None if names is None else [names[i] for i in self.contacts]
         self.time = time
         self.margins = list(margins)
         when = f" at t = {time:.4f} s" if time is not None else ""
-        worst = ", ".join(f"contact {i}: {margins[i]:+.4g} N" for i in self.contacts)
+        label = (lambda i: f"contact {i}") if names is None else (
+            lambda i: f"contact {names[i]} (index {i})")
+        worst = ", ".join(f"{label(i)}: {margins[i]:+.4g} N" for i in self.contacts)
         super().__init__(
             f"no internal force satisfies the friction constraints{when}; best achievable "
             f"margins of the failing contacts: {worst}"

@@ -15,24 +15,25 @@ resulting zeta~'' and f~ are compared with the commanded u_p and u_I.
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
-import json
 import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from .closure import ClosureDecomposition, decompose
 from .controller import HybridClosureController
 from .exceptions import ConfigurationError
-from .plots import figure3, hand_skeleton, object_outline
-from .results import SLIP, SimulationResult, atomic_write
-from .scenario import Scenario
-from .simulator import SimState, Simulator
-from .trajectory import DesiredMotion, planar_angle
+from .files import write_csv, write_json
+from .internal_forces import InternalForceOptimizer
+from .plots import figure3, friction_figure, hand_skeleton, object_outline
+from .scenario import Scenario, check_timing
+from .simulation import SLIP, SimState, SimulationResult, Simulator
+from .spatial import planar_angle
+from .trajectory import DesiredMotion
 
 
 class DecouplingMonitor:
@@ -64,7 +65,7 @@ class DecouplingMonitor:
         s = step.state
         self._extra = {
             "zeta_ddot": s.E_P2 @ v_dot,
-            "f_tilde": s.Lambda.T @ (s.kin.J.T @ f),
+            "f_tilde": s.Lambda.T @ (s.grasp_state.J.T @ f),
             "force_prediction_error": np.array([np.max(np.abs(f - step.f_predicted))]),
             "orthogonality_residual": np.array([s.dec.orthogonality_residual]),
         }
@@ -88,16 +89,12 @@ class RunOutput:
 def build_controller(scenario: Scenario, grasp, *, lambda_choice: str | None = None,
                      period: float | None = None) -> HybridClosureController:
     """The scenario's controller (its settings, optionally overridden)."""
-    c = scenario.controller
-    motion = DesiredMotion(grasp.object.pose, scenario.motion, grasp.mode)
+    overrides = {name: value for name, value in (("lambda_choice", lambda_choice),
+                                                 ("period", period)) if value is not None}
+    motion = DesiredMotion(grasp.object_pose0, scenario.motion, grasp.mode)
     return HybridClosureController(
-        grasp, motion, K_P=c.K_P, K_V=c.K_V, K_I=c.K_I,
-        period=c.period if period is None else period,
-        lambda_choice=c.lambda_choice if lambda_choice is None else lambda_choice,
-        optimizer=scenario.internal_forces, design_mode=c.design_mode,
-        external_wrench=c.external_wrench, posture_stiffness=c.posture_stiffness,
-        posture_damping=c.posture_damping, least_norm=c.least_norm,
-    )
+        grasp, motion, scenario.controller,
+        optimizer=InternalForceOptimizer(scenario.internal_forces), **overrides)
 
 
 def analytic_error(e0: np.ndarray, de0: np.ndarray, K_P: np.ndarray, K_V: np.ndarray,
@@ -194,7 +191,7 @@ def trajectory_columns(scenario: Scenario,
 
 def summarise(scenario: Scenario, result: SimulationResult, controller: HybridClosureController,
               decomposition: ClosureDecomposition, wall_time: float) -> dict:
-    """The figures of summary.json (see the README, "The main job", for each key)."""
+    """The figures of summary.json (each key is described in docs/main-job.md)."""
     duration = float(result.t[-1] - result.t[0])
     margins = result.friction_margins
     # Rows where the controller was sampled (a run stopped early ends with a row without it).
@@ -268,8 +265,11 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
 
     Args:
         scenario: a loaded scenario.
-        out_dir: folder for the files (default ``runs/<date>-<name>``); created if needed.
-        duration, lambda_choice, control_period: override the scenario's values.
+        out_dir: folder for the files (default ``runs/<date>-<time>-<name>``); created if needed.
+        duration: overrides ``simulation.duration`` [s].
+        lambda_choice: overrides ``controller.lambda``.
+        control_period: overrides ``controller.period`` [s] (checked by the same rules as the
+            scenario file's).
         html: also export the meshcat scene (``scene.html``).
         progress: progress bar (None: automatic).
         write: write the files (False: only compute the summary).
@@ -277,17 +277,20 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
     out = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
     if write and out.exists() and not out.is_dir():
         raise ConfigurationError("out_dir", str(out), "a folder (it is a file)")
-    grasp = scenario.grasp()
-    kin = grasp.kinematics(scenario.q0)
-    decomposition = decompose(kin.J, kin.G_O)
     sim_settings = scenario.simulation
+    if duration is not None:
+        sim_settings = dataclasses.replace(sim_settings, duration=duration)
+    grasp = scenario.grasp()
     controller = build_controller(scenario, grasp, lambda_choice=lambda_choice,
                                   period=control_period)
+    check_timing(controller.settings, sim_settings)
+    initial = grasp.initial_state()
+    decomposition = decompose(initial.J, initial.G_O)
     simulator = Simulator(grasp, dt=sim_settings.dt, integrator=sim_settings.integrator)
     monitor = DecouplingMonitor(controller, simulator)
     started = time.perf_counter()
-    result = simulator.run(monitor, sim_settings.duration if duration is None else duration,
-                           stop_on_slip=sim_settings.stop_on_slip, progress=progress)
+    result = simulator.run(monitor, sim_settings.duration, stop_on_slip=sim_settings.stop_on_slip,
+                           progress=progress)
     wall = time.perf_counter() - started
     summary = summarise(scenario, result, controller, decomposition, wall)
     files: dict[str, Path] = {}
@@ -304,25 +307,14 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
     (and scene.html)."""
     files = {}
     cols = trajectory_columns(scenario, result)
-    header = ",".join(name for name, _ in cols)
-    table = np.column_stack([values for _, values in cols])
-
-    def write_csv(fh) -> None:
-        fh.write(header + "\n")
-        for row in table:
-            fh.write(",".join(repr(float(x)) for x in row) + "\n")
-
-    files["trajectory"] = atomic_write(out / "trajectory.csv", write_csv)
-    text = json.dumps(summary, indent=2, allow_nan=False)  # strict JSON: no NaN or Infinity
-    files["summary"] = atomic_write(out / "summary.json", lambda fh: fh.write(text))
+    files["trajectory"] = write_csv(out / "trajectory.csv", cols)
+    files["summary"] = write_json(out / "summary.json", summary)  # strict: no NaN or Infinity
     files["result"] = result.to_npz(out / "result.npz")
     c = result.controller
     hand_nq = grasp.hand.nq
     picks = np.unique(np.linspace(0, result.t.size - 1, 5).round().astype(int))
-    snapshots = []
-    for k in picks:
-        pose = _pose_at(result, k)
-        snapshots.append((hand_skeleton(grasp, result.q[k, :hand_nq]), object_outline(grasp, pose)))
+    snapshots = [(hand_skeleton(grasp, result.q[k, :hand_nq]),
+                  object_outline(grasp, result.pose_at(k))) for k in picks]
     planar = result.mode == "planar"
     if planar and _is_pure_rotation(decomposition.E_P2_tilde, "planar"):
         named = dict(cols)
@@ -336,21 +328,13 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
         title=f"{scenario.name}: Lambda = {summary['lambda']}", planar=planar,
         f_tilde_before=c["f_tilde_measured"][0],
     )
-    files["friction"] = result.plot(out / "friction.png",
-                                    title=f"{scenario.name}, Lambda = {summary['lambda']}")
+    files["friction"] = friction_figure(result, out / "friction.png",
+                                        title=f"{scenario.name}, Lambda = {summary['lambda']}")
     if html:
         from .visualization import export_scene_html
 
         files["scene"] = export_scene_html(
-            grasp, result.q[0, :hand_nq], _pose_at(result, 0), out / "scene.html",
+            grasp, result.q[0, :hand_nq], result.pose_at(0), out / "scene.html",
             decomposition=decomposition, animation=result,
         )
     return files
-
-
-def _pose_at(result: SimulationResult, k: int) -> pin.SE3:
-    p = result.object_pose[k]
-    if result.mode == "planar":
-        return pin.SE3(pin.utils.rotate("z", float(p[2])), np.array([p[0], p[1], 0.0]))
-    return pin.XYZQUATToSE3(p)
-

@@ -1,4 +1,4 @@
-"""The hand: a fixed-base URDF loaded into Pinocchio, in planar or spatial mode (eq. (12)).
+"""The hand: a fixed-base URDF loaded into Pinocchio, in planar or spatial mode.
 
 This is the one module that builds Pinocchio models from URDF files. After loading it checks the
 physics that Pinocchio accepts silently (mass, inertia, joint axes) and raises a
@@ -13,61 +13,22 @@ Modes:
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 import yourdfpy
 
+from . import validation
 from .descriptions import resolve_hand
 from .exceptions import LinkNotFound, ModelError, ShapeError
-
-Mode = Literal["planar", "spatial"]
+from .inertia import check_inertia
+from .spatial import Mode, twist_dimension
 
 #: Default gravity [m/s^2] in world axes: in-plane for planar hands, -z for spatial ones.
 DEFAULT_GRAVITY = {"planar": (0.0, -9.81, 0.0), "spatial": (0.0, 0.0, -9.81)}
 
 _AXIS_TOL = 1e-6
 _PLANE_TOL = 1e-10
-
-
-def check_inertia(
-    name: str, mass: float, inertia: np.ndarray, *, allow_massless: bool = False,
-    strict: bool = True,
-):
-    """Raise ModelError unless mass > 0 and the 3x3 rotational inertia [kg m^2] is physical.
-
-    Physical means symmetric, positive definite, and its principal moments satisfying the triangle
-    inequality (each at most the sum of the other two). With ``strict=False`` only the mass and the
-    symmetry are checked: for a URDF link that Pinocchio may merge with the links fixed to it, whose
-    merged body is checked strictly (example-robot-data's Allegro ``link_3.0`` violates the
-    triangle inequality and finger_edu's ``finger_lower_link`` has a zero moment; their merged
-    bodies do not).
-    """
-    if not np.isfinite(mass) or not np.all(np.isfinite(inertia)):
-        raise ModelError(f"link {name!r}: mass or inertia is not finite", element=name)
-    if mass <= 0.0:
-        if allow_massless and mass == 0.0 and not np.any(inertia):
-            return
-        raise ModelError(f"link {name!r}: mass must be > 0 kg, got {mass}", element=name)
-    if not np.allclose(inertia, inertia.T, rtol=0.0, atol=1e-12 * max(1.0, np.abs(inertia).max())):
-        raise ModelError(f"link {name!r}: inertia is not symmetric:\n{inertia}", element=name)
-    if not strict:
-        return
-    moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
-    if moments[0] <= 0.0:
-        raise ModelError(
-            f"link {name!r}: inertia is not positive definite (principal moments "
-            f"{np.array2string(moments, precision=4)} kg m^2)",
-            element=name,
-        )
-    slack = 1e-9 * moments[-1]
-    if moments[2] > moments[0] + moments[1] + slack:
-        raise ModelError(
-            f"link {name!r}: principal moments {np.array2string(moments, precision=4)} kg m^2 "
-            "violate the triangle inequality (I3 <= I1 + I2)",
-            element=name,
-        )
 
 
 def validate_urdf(path: Path) -> None:
@@ -133,8 +94,6 @@ class HandModel:
             raise ModelError(f"planar hands need gravity in the x-y plane, got {g.tolist()}")
         self.gravity = g
         self.model.gravity.linear = g
-        self.data = self.model.createData()
-        self._lower_indices = np.tril_indices(self.model.nv, -1)
         self._check_inertias()
         if mode == "planar":
             self._check_planar()
@@ -161,7 +120,7 @@ class HandModel:
     @property
     def D(self) -> int:
         """Dimension of an object twist or wrench: 3 (planar) or 6 (spatial)."""
-        return 3 if self.mode == "planar" else 6
+        return twist_dimension(self.mode)
 
     @property
     def d(self) -> int:
@@ -204,33 +163,17 @@ class HandModel:
         """The neutral configuration (nq,)."""
         return pin.neutral(self.model)
 
-    def configuration(self, joint_values: np.ndarray) -> np.ndarray:
+    def configuration(self, joint_values) -> np.ndarray:
         """Validate a configuration vector q (nq,) and return a float copy."""
-        q = np.asarray(joint_values, dtype=float).reshape(-1)
-        if q.shape != (self.nq,) or not np.all(np.isfinite(q)):
-            raise ShapeError(f"q must be a finite vector of {self.nq} joint values, got {q}")
-        return q
+        return validation.vector(joint_values, "q", self.nq,
+                                 what=f"a finite vector of {self.nq} joint values")
 
-    # ------------------------------------------------------------------ kinematics and dynamics
-    def link_pose(self, q: np.ndarray, link: str) -> pin.SE3:
-        """World placement of a link's frame at configuration q."""
-        pin.framesForwardKinematics(self.model, self.data, self.configuration(q))
-        return self.data.oMf[self.link_frame_id(link)].copy()
-
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """M_q(q) of eq. (12): the joint-space inertia matrix (M, M), symmetric positive
-        definite."""
-        M = pin.crba(self.model, self.data, self.configuration(q))  # upper triangle filled
-        lower = self._lower_indices
-        M[lower] = M.T[lower]
-        return M
-
-    def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """h_q(q, v) of eq. (12): Coriolis, centrifugal and gravity torques (M,) [N m or N]."""
-        v = np.asarray(v, float).reshape(-1)
-        if v.shape != (self.nv,):
-            raise ShapeError(f"v must have {self.nv} entries, got shape {v.shape}")
-        return pin.nonLinearEffects(self.model, self.data, self.configuration(q), v).copy()
+    def link_pose(self, q, link: str) -> pin.SE3:
+        """World placement of a link's frame at configuration q (nq,) (forward kinematics on a
+        new data: for setting up grasps, not for loops; a grasp's state reads its frames)."""
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, self.configuration(q))
+        return data.oMf[self.link_frame_id(link)].copy()
 
     # ------------------------------------------------------------------ checks
     def _check_inertias(self) -> None:

@@ -1,36 +1,44 @@
-"""Pictures of a run: panels like the paper's Fig. 3 (matplotlib, PNG).
+"""Pictures of a run (matplotlib, object-oriented API, PNG files written atomically).
 
-The friction margins, constraint violation and energy are drawn by
-:meth:`hybrid_grasp.results.SimulationResult.plot`. Files are written atomically.
+* :func:`figure3` - panels like the paper's Fig. 3: (a) outlines of hand and object at a few
+  instants, (b) the active coordinate(s) against their desired values, (c)... one panel per
+  internal-force component f~_i against f~_d,i;
+* :func:`friction_figure` - friction margins per contact, constraint violation and energy.
+
+Figures are built on :class:`matplotlib.figure.Figure` with an Agg canvas: nothing here touches
+pyplot's global state or switches the backend of a user's session.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pinocchio as pin
+from matplotlib import colormaps
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pinocchio as pin  # noqa: E402
-
-from .contacts import Grasp  # noqa: E402
-from .results import atomic_write  # noqa: E402
+from .files import atomic_write
+from .grasp import Grasp
+from .simulation.results import SimulationResult
 
 
 def hand_skeleton(grasp: Grasp, q: np.ndarray) -> list[np.ndarray]:
-    """Segments (2, 3) [m] from each joint to its children and to the link frames below it."""
-    model = grasp.hand.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, q)
+    """Segments (2, 3) [m] from each hand joint to its children and to the link frames below it,
+    at hand configuration q (nq_hand,)."""
+    model, data = grasp.model, grasp.data
+    pin.framesForwardKinematics(model, data, grasp.configuration(q, grasp.object_pose0))
     segments = []
     for j in range(1, model.njoints):
+        if j == grasp.object_joint:
+            continue
         parent = model.parents[j]
         segments.append(np.array([data.oMi[parent].translation, data.oMi[j].translation]))
     for frame in model.frames:
-        if frame.type == pin.FrameType.BODY and frame.parentJoint > 0:
+        if frame.type == pin.FrameType.BODY and 0 < frame.parentJoint != grasp.object_joint:
             start = data.oMi[frame.parentJoint].translation
             end = data.oMf[model.getFrameId(frame.name)].translation
             if np.linalg.norm(end - start) > 1e-9:
@@ -49,6 +57,18 @@ def object_outline(grasp: Grasp, pose: pin.SE3) -> np.ndarray | None:
     return local @ pose.rotation.T + pose.translation
 
 
+def new_figure(width: float, height: float) -> Figure:
+    """A matplotlib Figure of width x height inches on its own Agg canvas (no pyplot)."""
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save_png(fig: Figure, path: str | os.PathLike, dpi: int = 110) -> Path:
+    """Write a figure as PNG, atomically."""
+    return atomic_write(path, lambda fh: fig.savefig(fh, dpi=dpi, format="png"), binary=True)
+
+
 def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d: np.ndarray,
             f_tilde: np.ndarray, f_tilde_d: np.ndarray, active_label: str,
             snapshots: Sequence[tuple[list[np.ndarray], np.ndarray | None]] = (),
@@ -58,19 +78,27 @@ def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d
     desired values, (c)... one panel per internal-force component f~_i with f~_d,i.
 
     Args:
-        times: (N,) [s]; active, active_d: (N, k) active coordinates (e.g. phi [deg]);
-        f_tilde, f_tilde_d: (N, b); snapshots: (hand segments, object outline) at a few instants,
-        drawn in the x-y plane (a projection when ``planar`` is False); f_tilde_before: (b,) the
-        reading at t_0 before any command, drawn as a marker.
+        path: the PNG file to write.
+        times: (N,) [s].
+        active: (N, k) active coordinates (e.g. phi [deg]).
+        active_d: (N, k) their desired values.
+        f_tilde: (N, b) internal-force components.
+        f_tilde_d: (N, b) their desired values.
+        active_label: the title of panel (b).
+        snapshots: (hand segments, object outline) at a few instants, drawn in the x-y plane (a
+            projection when ``planar`` is False).
+        title: the figure's title.
+        planar: whether the grasp is planar.
+        f_tilde_before: (b,) the reading at t_0 before any command, drawn as a marker.
     """
     b = f_tilde.shape[1]
     n_panels = 2 + b
     cols = 3 if n_panels > 4 else 2
     rows = int(np.ceil(n_panels / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
-    axes = axes.ravel()
+    fig = new_figure(4.2 * cols, 3.4 * rows)
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
     ax = axes[0]
-    colours = plt.cm.viridis(np.linspace(0.0, 0.9, max(len(snapshots), 1)))
+    colours = colormaps["viridis"](np.linspace(0.0, 0.9, max(len(snapshots), 1)))
     for (segments, outline), colour in zip(snapshots, colours, strict=False):
         for seg in segments:
             ax.plot(seg[:, 0], seg[:, 1], "-o", color=colour, lw=2, ms=3)
@@ -105,11 +133,34 @@ def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d
         ax.axis("off")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
-def _save(fig, path: str | Path) -> Path:
-    target = atomic_write(path, lambda fh: fig.savefig(fh, dpi=110, format="png"), binary=True)
-    plt.close(fig)
-    return target
+def friction_figure(result: SimulationResult, path: str | os.PathLike, title: str = "") -> Path:
+    """A PNG of three panels: friction margins, constraint violation, energy.
+
+    ``title`` is prefixed to the figure's title (e.g. the scenario's name)."""
+    fig = new_figure(8.0, 9.0)
+    ax_margin, ax_violation, ax_energy = fig.subplots(3, 1, sharex=True)
+    for i, name in enumerate(result.contact_names):
+        ax_margin.plot(result.t, result.friction_margins[:, i],
+                       label=f"{name} (mu = {result.mu[i]:g})")
+    ax_margin.axhline(0.0, color="k", lw=0.8)
+    for e in result.slip_events:
+        ax_margin.axvline(e.t, color="r", lw=0.8, ls=":")
+    ax_margin.set_ylabel("friction margin\nmu f_n - |f_t| [N]")
+    if result.contact_names:
+        ax_margin.legend(loc="best", fontsize="small")
+    floor = 1e-18
+    ax_violation.semilogy(result.t, np.maximum(result.position_violation, floor),
+                          label="position [m]")
+    ax_violation.semilogy(result.t, np.maximum(result.velocity_violation, floor),
+                          label="velocity [m/s]")
+    ax_violation.set_ylabel("constraint violation")
+    ax_violation.legend(loc="best", fontsize="small")
+    ax_energy.plot(result.t, result.energy - (result.energy[0] if result.n_records else 0.0))
+    ax_energy.set_ylabel("E(t) - E(0) [J]")
+    ax_energy.set_xlabel("t [s]")
+    fig.suptitle((f"{title}: " if title else "")
+                 + f"{result.mode} simulation, {result.integrator}, dt = {result.dt:g} s")
+    return save_png(fig, path, dpi=100)

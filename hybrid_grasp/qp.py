@@ -1,23 +1,26 @@
-"""The one boundary to ProxSuite: dense convex QPs solved with ProxQP.
+"""The one boundary to ProxSuite: dense convex QPs solved with ProxQP, persistently.
 
 Problem solved:  min_x 1/2 x^T H x + g^T x   subject to   A x = b,   l <= C x <= u.
+
+A control loop solves one QP of the same sizes per step, each close to the previous one. A
+:class:`QPSolver` keeps one ``proxqp.dense.QP`` for its sizes: the first solve initialises it, the
+following ones ``update()`` its data and warm-start from the previous primal-dual result
+(``WARM_START_WITH_PREVIOUS_RESULT``). ProxQP stops on its residuals (``eps_abs = 1e-8``; at 1e-10
+warm starts on these friction-cone sequences end in MAX_ITER or a false infeasibility, a
+tolerance effect), which can leave x up to 1e-4 from the optimum of a well-conditioned QP (its
+duality gap still open); each solution is therefore polished: the KKT system of the rows ProxQP
+holds active is solved exactly and its solution kept when it is optimal (checked). A warm solve
+that fails is repeated cold at once, and after a failed solve the next one starts cold.
 
 ProxQP returns a finite but meaningless x when a problem is infeasible, and often reports
 ``MAX_ITER_REACHED`` rather than ``PRIMAL_INFEASIBLE``: a solution is therefore accepted only if
 the status is ``PROXQP_SOLVED`` *and* the constraint violation measured here is below
-``feasibility_tol``. Each ProxQP solve builds a fresh problem (cold start): warm starts with the
-previous result were measured to report false infeasibility on sequences of similar
-friction-cone QPs.
-
-A sequence of similar QPs (one per control step) usually keeps its active set. Given the previous
-active set, :func:`solve_qp` first solves the equality-constrained KKT system
-of that set and accepts
-the result only if it satisfies every optimality condition (primal feasibility, non-negative
-multipliers): then it *is* the optimum, found without an iterative solve. Otherwise ProxQP runs.
+``feasibility_tol``. ProxQP is not used for linear programs (see :mod:`hybrid_grasp.conic`).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -26,21 +29,24 @@ from proxsuite import proxqp
 
 from .exceptions import SolverError
 
+#: ProxSuite's own infinity for bounds is sqrt(DBL_MAX); a smaller value keeps the scaling sane.
 _INFINITY = 1e20
 
 
 @dataclass(frozen=True)
 class QPSolution:
-    """Result of :func:`solve_qp`.
+    """Result of one QP solve.
 
     Attributes:
         x: (n,) the solution (meaningful only when ``found``).
         found: the solver converged and the constraints hold to ``feasibility_tol``.
-        status: ProxQP's status name.
-        iterations: ProxQP iterations.
+        status: the solver's status name.
+        iterations: solver iterations.
         constraint_violation: max violation of A x = b and l <= C x <= u.
         solve_time: wall time of setup and solve [s].
-        active_set: indices of the inequality rows at their lower bound (C_i x = l_i).
+        warm: the solve started from the previous result.
+        polished: x is the exact optimum on ProxQP's active set (:func:`_polish`), not ProxQP's
+            approximate one.
     """
 
     x: np.ndarray
@@ -49,124 +55,174 @@ class QPSolution:
     iterations: int
     constraint_violation: float
     solve_time: float
-    active_set: tuple[int, ...] = ()
+    warm: bool = False
+    polished: bool = False
 
 
-def solve_qp(
-    H: np.ndarray,
-    g: np.ndarray,
-    *,
-    A: np.ndarray | None = None,
-    b: np.ndarray | None = None,
-    C: np.ndarray | None = None,
-    l: np.ndarray | None = None,
-    u: np.ndarray | None = None,
-    eps_abs: float = 1e-10,
-    max_iter: int = 200,
-    max_iter_in: int = 50,
-    feasibility_tol: float = 1e-7,
-    active_set: tuple[int, ...] | None = None,
-) -> QPSolution:
-    """Solve a dense convex QP with ProxQP (see the module docstring for the problem).
+class QPSolver:
+    """A persistent ProxQP problem of fixed sizes, warm-started from solve to solve.
 
     Args:
-        H: (n, n) symmetric positive semi-definite; g: (n,).
-        A, b: equality constraints (m_eq, n), (m_eq,), optional.
-        C, l, u: inequality constraints (m_in, n), (m_in,), (m_in,); ``u`` defaults to +inf.
-        eps_abs: ProxQP's absolute accuracy.
-        max_iter, max_iter_in: ProxQP's outer iterations and inner iterations per outer one.
+        n: number of variables.
+        n_eq: number of equality rows.
+        n_in: number of inequality rows.
+        eps_abs: ProxQP's absolute accuracy on the primal and dual residuals.
+        max_iter: ProxQP's outer iterations.
+        max_iter_in: its inner iterations per outer one.
             ProxQP's default caps (10^4 outer, 1500 inner) let an infeasible friction-cone QP run
             about 10^6 iterations (seconds) before MAX_ITER_REACHED; feasible ones here need fewer
             than 30 outer and 80 iterations in all.
-        feasibility_tol: constraint violation above which the solution is rejected.
-        active_set: a guess of the inequality rows active at the optimum (e.g. the previous
-            solution's ``active_set``); used only for problems without equalities and with
-            ``u = +inf``, and only if its KKT point is optimal.
+        feasibility_tol: constraint violation above which a solution is rejected.
     """
-    H = np.asarray(H, float)
-    g = np.asarray(g, float)
-    n = g.size
-    n_eq = 0 if A is None else A.shape[0]
-    n_in = 0 if C is None else C.shape[0]
-    if C is not None:
-        l = np.full(n_in, -_INFINITY) if l is None else np.asarray(l, float)
-        u = np.full(n_in, _INFINITY) if u is None else np.asarray(u, float)
-    for array in (H, g, A, b, C, l, u):
-        if array is not None and not np.isfinite(array).all():
-            raise SolverError("QP data contain non-finite values")
-    shapes_ok = H.shape == (n, n) and (A is None) == (b is None) and (
-        A is None or (A.shape == (n_eq, n) and np.shape(b) == (n_eq,))) and (
-        C is None or (C.shape == (n_in, n) and l.shape == (n_in,) and u.shape == (n_in,)))
-    if not shapes_ok:
-        raise SolverError(
-            f"QP data have inconsistent shapes: H {H.shape}, g {g.shape}, "
-            f"A {None if A is None else A.shape}, b {None if b is None else np.shape(b)}, "
-            f"C {None if C is None else C.shape}, l {None if l is None else l.shape}")
-    start = time.perf_counter()
-    if active_set is not None and n_eq == 0 and C is not None and np.all(u >= _INFINITY):
-        warm = _solve_on_active_set(H, g, C, l, active_set, feasibility_tol)
-        if warm is not None:
-            x, violation, active = warm
-            return QPSolution(x, True, "ACTIVE_SET", 0, violation, time.perf_counter() - start,
-                              active)
-    qp = proxqp.dense.QP(n, n_eq, n_in)
-    qp.settings.eps_abs = eps_abs
-    qp.settings.eps_rel = 0.0
-    qp.settings.max_iter = max_iter
-    qp.settings.max_iter_in = max_iter_in
-    qp.settings.verbose = False
-    try:
-        qp.init(H, g, A, b, C, l, u)
-        qp.solve()
-    except (RuntimeError, ValueError, TypeError) as exc:  # ProxQP's own argument checks
-        raise SolverError(f"ProxQP rejected the problem: {exc}") from exc
-    elapsed = time.perf_counter() - start
-    x = np.array(qp.results.x, dtype=float)
-    status = qp.results.info.status
-    violation = 0.0
-    if A is not None and n_eq:
-        violation = max(violation, float(np.max(np.abs(A @ x - b))))
-    if C is not None and n_in:
-        Cx = C @ x
-        violation = max(violation, float(np.max(np.maximum(l - Cx, 0.0))),
-                        float(np.max(np.maximum(Cx - u, 0.0))))
-    found = (
-        status == proxqp.QPSolverOutput.PROXQP_SOLVED
-        and bool(np.all(np.isfinite(x)))
-        and violation <= feasibility_tol
-    )
-    # Rows at their lower bound carry negative multipliers in ProxQP's convention.
-    active = tuple(int(i) for i in np.nonzero(np.asarray(qp.results.z) < -1e-10)[0]) if n_in else ()
-    return QPSolution(x, found, status.name, int(qp.results.info.iter), violation, elapsed, active)
+
+    def __init__(self, n: int, n_eq: int = 0, n_in: int = 0, *, eps_abs: float = 1e-8,
+                 max_iter: int = 200, max_iter_in: int = 50, feasibility_tol: float = 1e-7):
+        self.n, self.n_eq, self.n_in = int(n), int(n_eq), int(n_in)
+        self.feasibility_tol = float(feasibility_tol)
+        qp = proxqp.dense.QP(self.n, self.n_eq, self.n_in)
+        qp.settings.eps_abs = float(eps_abs)
+        qp.settings.eps_rel = 0.0
+        qp.settings.max_iter = int(max_iter)
+        qp.settings.max_iter_in = int(max_iter_in)
+        qp.settings.verbose = False
+        self._qp = qp
+        self._ready = False  # initialised, and its last result is a good warm start
+
+    def solve(self, H: np.ndarray, g: np.ndarray, *, A: np.ndarray | None = None,
+              b: np.ndarray | None = None, C: np.ndarray | None = None,
+              l: np.ndarray | None = None, u: np.ndarray | None = None) -> QPSolution:
+        """Solve the QP with these data (see the module docstring).
+
+        Args:
+            H: (n, n) symmetric positive semi-definite.
+            g: (n,).
+            A: (n_eq, n) equality rows.
+            b: (n_eq,) their right-hand side.
+            C: (n_in, n) inequality rows.
+            l: (n_in,) lower bounds (missing: -inf).
+            u: (n_in,) upper bounds (missing: +inf).
+        Raises:
+            SolverError: inconsistently shaped or non-finite data, or data ProxQP rejects.
+        """
+        H, g, A, b, C, l, u = self._checked(H, g, A, b, C, l, u)
+        start = time.perf_counter()
+        solution = self._run(H, g, A, b, C, l, u, warm=self._ready, start=start)
+        if solution.warm and not solution.found:  # a warm start that failed: retry cold once
+            solution = self._run(H, g, A, b, C, l, u, warm=False, start=start)
+        self._ready = solution.found
+        return solution
+
+    def _run(self, H, g, A, b, C, l, u, *, warm: bool, start: float) -> QPSolution:
+        qp = self._qp
+        try:
+            if warm:
+                qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+                qp.update(H, g, A, b, C, l, u)
+            else:
+                qp.settings.initial_guess = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+                qp.init(H, g, A, b, C, l, u)
+            qp.solve()
+        except (RuntimeError, ValueError, TypeError) as exc:  # ProxQP's own argument checks
+            self._ready = False
+            raise SolverError(f"ProxQP rejected the problem: {exc}") from exc
+        results = qp.results
+        x = np.array(results.x, dtype=float)
+        status = results.info.status
+        violation = _violation(x, A, b, C, l, u)  # NaN in x makes it NaN: not found
+        found = status == proxqp.QPSolverOutput.PROXQP_SOLVED and violation <= self.feasibility_tol
+        polished = False
+        if found:
+            exact = _polish(H, g, A, b, C, l, u, x, np.asarray(results.z), self.feasibility_tol)
+            if exact is not None:
+                x, violation, polished = exact[0], exact[1], True
+        return QPSolution(x, found, status.name, int(results.info.iter), violation,
+                          time.perf_counter() - start, warm, polished)
+
+    def _checked(self, H, g, A, b, C, l, u):
+        n, n_eq, n_in = self.n, self.n_eq, self.n_in
+        H = np.asarray(H, float)
+        g = np.asarray(g, float)
+        if n_in:
+            l = np.full(n_in, -_INFINITY) if l is None else np.asarray(l, float)
+            u = np.full(n_in, _INFINITY) if u is None else np.asarray(u, float)
+        shapes_ok = (H.shape == (n, n) and g.shape == (n,)
+                     and (n_eq == 0 or (np.shape(A) == (n_eq, n) and np.shape(b) == (n_eq,)))
+                     and (n_in == 0 or (np.shape(C) == (n_in, n) and l.shape == (n_in,)
+                                        and u.shape == (n_in,))))
+        if not shapes_ok:
+            raise SolverError(
+                f"QP data have inconsistent shapes for (n, n_eq, n_in) = {(n, n_eq, n_in)}: "
+                f"H {H.shape}, g {g.shape}, A {np.shape(A)}, b {np.shape(b)}, C {np.shape(C)}, "
+                f"l {np.shape(l)}, u {np.shape(u)}")
+        arrays = (H, g, A, b, C, l, u)
+        # one sum per array: finite data have a finite sum (bounds are at most 1e20 in size)
+        if not math.isfinite(sum(float(a.sum()) for a in arrays if a is not None)):
+            bad = [name for name, a in zip("HgAbClu", arrays, strict=True)
+                   if a is not None and not np.isfinite(a).all()]
+            raise SolverError(f"QP data contain non-finite values (in {', '.join(bad)}; "
+                              f"infinite bounds are written as +-{_INFINITY:g})")
+        return H, g, A, b, C, l, u
 
 
-def _solve_on_active_set(H, g, C, l, active, feasibility_tol):
-    """The KKT point of min 1/2 x^T H x + g^T x s.t. C_A x = l_A, if it is optimal for C x >= l.
+def _polish(H, g, A, b, C, l, u, x, z, feasibility_tol):
+    """The exact optimum on the active set ProxQP found, if it is optimal (else None).
 
-    Optimal means C x >= l (to ``feasibility_tol``) and multipliers lambda >= 0 in
-    H x + g = C_A^T lambda. Returns (x, violation, rows with lambda > 0) or None.
+    ProxQP stops on its residuals (1e-8), which can leave x 1e-4 from the optimum when the
+    duality gap is still open. The rows it holds active (multiplier z_i != 0: z_i < 0 at the lower
+    bound, > 0 at the upper) define one symmetric linear system, the KKT conditions with those rows
+    as equalities: H x + g + A^T y + C_A^T z_A = 0, A x = b, C_A x = bound_A. Its solution is
+    the QP's optimum if it satisfies every other row (to ``feasibility_tol``) and keeps the
+    multipliers' signs; this is checked, so a wrong guess of the active set costs one small solve
+    and changes nothing. Returns (x, violation) or None.
     """
-    idx = np.asarray(active, dtype=int)
-    if idx.size and (idx.min() < 0 or idx.max() >= C.shape[0]):
-        return None  # a guess from another problem
     n = H.shape[0]
-    k = idx.size
-    CA = C[idx]
-    K = np.zeros((n + k, n + k))
-    K[:n, :n] = H
-    K[:n, n:] = -CA.T
-    K[n:, :n] = CA
-    rhs = np.concatenate([-g, l[idx]])
+    scale = max(1.0, float(np.abs(z).max(initial=0.0)))
+    active = np.flatnonzero(np.abs(z) > 1e-9 * scale) if C is not None and C.size else \
+        np.zeros(0, dtype=int)
+    rows = [A] if A is not None and A.size else []
+    rhs = [b] if rows else []
+    if active.size:
+        rows.append(C[active])
+        rhs.append(np.where(z[active] < 0.0, l[active], u[active]))
+    if not rows:
+        return None
+    K_rows = np.vstack(rows)
+    m = K_rows.shape[0]
+    K = np.zeros((n + m, n + m))
+    K[:n, :n], K[:n, n:], K[n:, :n] = H, K_rows.T, K_rows
     try:
-        sol = np.linalg.solve(K, rhs)
-    except np.linalg.LinAlgError:
+        solution = np.linalg.solve(K, np.concatenate([-g, *rhs]))
+    except np.linalg.LinAlgError:  # a degenerate active set: keep ProxQP's answer
         return None
-    x, lam = sol[:n], sol[n:]
-    if not np.all(np.isfinite(sol)):
+    x_exact, multipliers = solution[:n], solution[n:]
+    z_active = multipliers[m - active.size:]
+    if active.size and np.any(z_active * np.sign(z[active]) < -1e-9 * scale):
         return None
-    residual = np.abs(K @ sol - rhs).max(initial=0.0)
-    violation = float(np.max(np.maximum(l - C @ x, 0.0), initial=0.0))
-    scale = max(1.0, float(np.abs(rhs).max(initial=0.0)))
-    if residual > 1e-9 * scale or violation > feasibility_tol or np.any(lam < -1e-9 * scale):
+    violation = _violation(x_exact, A, b, C, l, u)
+    if not violation <= feasibility_tol:
         return None
-    return x, violation, tuple(int(i) for i in idx[lam > 1e-12])
+    return x_exact, violation
+
+
+def _violation(x, A, b, C, l, u) -> float:
+    """Largest violation of A x = b and l <= C x <= u (NaN when anything involved is NaN)."""
+    parts = [0.0 if math.isfinite(x.dot(x)) else math.nan]
+    if A is not None and A.size:
+        parts.append(float(np.abs(A @ x - b).max()))
+    if C is not None and C.size:
+        Cx = C @ x
+        parts += [float((l - Cx).max()), float((Cx - u).max())]
+    return math.nan if any(map(math.isnan, parts)) else max(parts)
+
+
+def solve_qp(H: np.ndarray, g: np.ndarray, *, A: np.ndarray | None = None,
+             b: np.ndarray | None = None, C: np.ndarray | None = None,
+             l: np.ndarray | None = None, u: np.ndarray | None = None,
+             **settings) -> QPSolution:
+    """Solve one QP cold (a fresh :class:`QPSolver`; ``settings`` are its keyword arguments)."""
+    n = np.shape(g)[0] if np.ndim(g) == 1 else -1
+    if n < 0:
+        raise SolverError(f"g must be a vector, got shape {np.shape(g)}")
+    solver = QPSolver(n, 0 if A is None else np.shape(A)[0], 0 if C is None else np.shape(C)[0],
+                      **settings)
+    return solver.solve(H, g, A=A, b=b, C=C, l=l, u=u)

@@ -15,51 +15,32 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ModelError, ShapeError
-from .hand import Mode, check_inertia
+from . import validation
+from .exceptions import ConfigurationError, ModelError
+from .inertia import box_inertia, check_inertia
+from .spatial import Mode, cross, rotation_about_z, skew
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for 3-vectors or stacks of them (..., 3); several times faster than np.cross here."""
-    a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2]
-    b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1], axis=-1)
-
-
-def skew(a: np.ndarray) -> np.ndarray:
-    """[a x] (3, 3): the matrix with [a x] b = a x b."""
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
-def _vec3(value, name: str) -> np.ndarray:
-    v = np.asarray(value, float).reshape(-1)
-    if v.shape == (2,):
-        v = np.append(v, 0.0)
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise ShapeError(f"{name} must be a finite 2- or 3-vector [m], got {value!r}")
-    return v
+def _point(value, name: str) -> np.ndarray:
+    """A 2- or 3-vector [m] as (3,) (a 2-vector lies in the x-y plane)."""
+    v = validation.vector(value, name, (2, 3), what="a finite 2- or 3-vector [m]")
+    return np.append(v, 0.0) if v.size == 2 else v
 
 
 def _rotation(value) -> np.ndarray:
+    """An angle about z [rad] or a 3x3 rotation matrix, as (3, 3)."""
     if value is None:
         return np.eye(3)
-    R = np.asarray(value, float)
-    if R.shape == () or R.shape == (1,):
-        return pin.utils.rotate("z", float(R.reshape(-1)[0]))
-    if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
-        raise ShapeError(f"rotation must be an angle [rad] or a 3x3 rotation matrix, got {value!r}")
+    if validation.is_real(value):
+        return rotation_about_z(validation.real(value, "rotation", unit="[rad]"))
+    R = validation.array(value, "rotation", shapes=[(3, 3), (1,)],
+                         what="an angle [rad] or a 3x3 rotation matrix")
+    if R.shape == (1,):
+        return rotation_about_z(float(R[0]))
+    if not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
+        raise ConfigurationError("rotation", value, "an angle [rad] or a 3x3 rotation matrix "
+                                 "(orthonormal, determinant +1)")
     return R
-
-
-def box_inertia(mass: float, size) -> np.ndarray:
-    """Rotational inertia (3, 3) [kg m^2] of a uniform box of sides ``size`` [m] about its centre.
-
-    A 2-vector ``(width, height)`` is a thin plate in the x-y plane.
-    """
-    a, b, c = _vec3(size, "size")
-    if min(a, b) <= 0 or c < 0:
-        raise ModelError(f"box sides must be positive, got {size!r}")
-    return mass / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
 
 
 @dataclass(frozen=True)
@@ -102,23 +83,23 @@ class RigidObject:
             rotation: body axes in the world: an angle about z [rad] or a 3x3 rotation matrix.
             frame_origin: world position of Sigma_O's origin [m]; defaults to G.
         """
-        mass = float(mass)
-        p_G = _vec3(center_of_gravity, "center_of_gravity")
-        p_O = p_G if frame_origin is None else _vec3(frame_origin, "frame_origin")
+        mass = validation.real(mass, "mass", positive=True, unit="[kg]")
+        p_G = _point(center_of_gravity, "center_of_gravity")
+        p_O = p_G if frame_origin is None else _point(frame_origin, "frame_origin")
         R = _rotation(rotation)
         if (inertia is None) == (size is None):
             raise ModelError("give exactly one of inertia and size for the object")
-        if not np.isfinite(mass) or mass <= 0.0:
-            raise ModelError(f"object: mass must be > 0 kg, got {mass}", element="object")
-        I = box_inertia(mass, size) if inertia is None else np.asarray(inertia, float)
-        if I.shape != (3, 3):
-            raise ShapeError(f"object inertia must be 3x3, got shape {I.shape}")
+        box = None if size is None else _point(size, "size")
+        if box is not None and (min(box[0], box[1]) <= 0 or box[2] < 0):
+            raise ConfigurationError("size", size, "positive box sides [m] (the third may be 0: "
+                                     "a thin plate)")
+        I = box_inertia(mass, box) if inertia is None else validation.array(
+            inertia, "inertia", shape=(3, 3), what="a 3x3 matrix [kg m^2]")
         check_inertia("object", mass, I)
         I = 0.5 * (I + I.T)
         I.setflags(write=False)
         com = R.T @ (p_G - p_O)
         com.setflags(write=False)
-        box = None if size is None else _vec3(size, "size")
         if box is not None:
             box.setflags(write=False)
         return cls(mass, I, com, pin.SE3(R, p_O), box)
@@ -161,23 +142,42 @@ class RigidObject:
         return np.concatenate([-self.mass * gravity, cross(omega, I_world @ omega)])
 
     def M_Or(self, pose: pin.SE3, mode: Mode) -> np.ndarray:
-        """M_Or = D_GO^T M_r D_GO (D, D) of eq. (13): the inertia about Sigma_O's origin."""
-        D = self.D_GO(pose, mode)
-        return D.T @ self.M_r(pose, mode) @ D
+        """M_Or = D_GO^T M_r D_GO (D, D) of eq. (13): the inertia about Sigma_O's origin.
+
+        In closed form, with r = p_G - p_O: [[m I, -m [r x]], [m [r x], I_G - m [r x]^2]]
+        (planar: [[m, 0, -m r_y], [0, m, m r_x], [-m r_y, m r_x, I_zz + m |r|^2]]).
+        """
+        m, R = self.mass, pose.rotation
+        r = R @ self.com
+        if mode == "planar":  # a rotation about z keeps I_zz
+            I_zz = self.inertia[2, 2]
+            return np.array([[m, 0.0, -m * r[1]], [0.0, m, m * r[0]],
+                             [-m * r[1], m * r[0], I_zz + m * (r[0] ** 2 + r[1] ** 2)]])
+        I_world = R @ self.inertia @ R.T
+        S = skew(r)
+        M = np.empty((6, 6))
+        M[:3, :3] = m * np.eye(3)
+        M[:3, 3:] = -m * S
+        M[3:, :3] = m * S
+        M[3:, 3:] = I_world - m * (S @ S)
+        return M
 
     def h_Or(self, pose: pin.SE3, v_O: np.ndarray, gravity: np.ndarray, mode: Mode) -> np.ndarray:
         """h_Or = D_GO^T (M_r D_GO' v_O + h_r) (D,) of eq. (13) [N, N m].
 
         D_GO' v_O is the centripetal acceleration of G relative to Sigma_O's origin,
-        omega x (omega x r_G) (planar: -omega^2 r_G), padded with zeros for the angular rows.
+        omega x (omega x r_G) (planar: -omega^2 r_G), padded with zeros for the angular rows. In
+        closed form: the force f = m (omega x (omega x r) - g) and the moment r x f +
+        omega x I_G omega about Sigma_O's origin (planar: no gyroscopic term).
         """
-        r = self.com_offset(pose)
-        D = self.D_GO(pose, mode)
+        m, R = self.mass, pose.rotation
+        r = R @ self.com
         if mode == "planar":
-            w = v_O[2]
-            centripetal = np.array([-w * w * r[0], -w * w * r[1], 0.0])
-            omega = np.array([0.0, 0.0, w])
-        else:
-            omega = v_O[3:]
-            centripetal = np.concatenate([cross(omega, cross(omega, r)), np.zeros(3)])
-        return D.T @ (self.M_r(pose, mode) @ centripetal + self.h_r(pose, omega, gravity, mode))
+            w2 = v_O[2] * v_O[2]
+            fx = m * (-w2 * r[0] - gravity[0])
+            fy = m * (-w2 * r[1] - gravity[1])
+            return np.array([fx, fy, r[0] * fy - r[1] * fx])
+        omega = v_O[3:]
+        force = m * (cross(omega, cross(omega, r)) - gravity)
+        I_world = R @ self.inertia @ R.T
+        return np.concatenate([force, cross(r, force) + cross(omega, I_world @ omega)])

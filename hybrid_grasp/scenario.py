@@ -1,17 +1,24 @@
 """Scenario files (TOML): a hand, an object, contacts, and the settings of a controlled run.
 
-Every key is documented in the README ("Scenario files"). Validation names the key path and the bad
-value (``contacts[2].normal: must be a non-zero 2-vector, got [0, 0]``); unknown keys are errors.
-The built-in scenarios are the TOML files shipped in ``scenarios/``; :func:`load_scenario` accepts
-their names (``paper-sec8``) or a path.
+The loader only maps TOML keys to the fields of the library's own settings dataclasses
+(:class:`~hybrid_grasp.controller.ControllerSettings`,
+:class:`~hybrid_grasp.internal_forces.InternalForceSettings`,
+:class:`~hybrid_grasp.trajectory.MotionSettings`,
+:class:`~hybrid_grasp.simulation.SimulationSettings`, :class:`~hybrid_grasp.contacts.Contact`),
+which validate themselves; an error names the key path and the bad value
+(``contacts[2].normal: must be a unit vector ...``). Unknown keys are errors, with the closest
+known key suggested. Every key is documented in the docs ("Scenario files"). The built-in
+scenarios are the TOML files shipped in ``scenarios/``; :func:`load_scenario` accepts their names
+(``paper-sec8``) or a path.
 """
 
 from __future__ import annotations
 
+import difflib
 import importlib.resources
 import math
 import tomllib
-import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,26 +26,49 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .closure import decompose
-from .contacts import Contact, Grasp
-from .exceptions import ContactError, HybridGraspError, ScenarioError
+from . import validation
+from .contacts import Contact
+from .controller import ControllerSettings
+from .exceptions import (
+    ConfigurationError,
+    ContactError,
+    HybridGraspError,
+    ScenarioError,
+    shown,
+)
+from .grasp import Grasp
 from .hand import HandModel
-from .internal_forces import InternalForceOptimizer
+from .internal_forces import InternalForceSettings
 from .rigid_object import RigidObject
+from .simulation.settings import SimulationSettings
 from .trajectory import MotionSettings
 
 DEFAULT_SCENARIO = "paper-sec8"
+#: The value of a key the file does not give (the settings' default applies).
+ABSENT = object()
+#: Relative tolerance on "the control period is a whole multiple of dt".
+_MULTIPLE_RTOL = 1e-9
 
 
-# ---------------------------------------------------------------------- typed reading of tables
+# ---------------------------------------------------------------------- reading tables
 class _Table:
-    """A TOML table being read: every key must be taken, the rest are reported as unknown."""
+    """A TOML table being read: every key must be taken; the rest are reported as unknown."""
 
-    def __init__(self, path: str, data: Any):
+    def __init__(self, path: str, data: Any, known: tuple[str, ...]):
         if not isinstance(data, dict):
-            raise ScenarioError(path, f"must be a table, got {data!r}")
+            raise ScenarioError(path, f"must be a table, got {shown(data)}")
         self.path = path
         self.data = dict(data)
+        self.known = known
+        unknown = sorted(set(self.data) - set(known))
+        if unknown:
+            hints = []
+            for key in unknown:
+                close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+                hints.append(f"unknown key {key!r}" + (f"; did you mean {close[0]!r}?"
+                                                      if close else ""))
+            raise ScenarioError(self.path or "<top level>",
+                                "; ".join(hints) + f" (known keys: {', '.join(known)})")
 
     def key(self, name: str) -> str:
         return f"{self.path}.{name}" if self.path else name
@@ -46,109 +76,27 @@ class _Table:
     def has(self, name: str) -> bool:
         return name in self.data
 
-    def raw(self, name: str, default: Any = ...) -> Any:
+    def get(self, name: str, default: Any = ...) -> Any:
         if name not in self.data:
             if default is ...:
                 raise ScenarioError(self.key(name), "is required")
             return default
-        return self.data.pop(name)
+        return self.data[name]
 
-    def number(self, name: str, default: Any = ..., *, positive: bool = False,
-               nonnegative: bool = False) -> float:
-        value = self.raw(name, default)
-        if (isinstance(value, bool) or not isinstance(value, int | float)
-                or not math.isfinite(value)):
-            raise ScenarioError(self.key(name), f"must be a finite number, got {value!r}")
-        if positive and value <= 0:
-            raise ScenarioError(self.key(name), f"must be > 0, got {value!r}")
-        if nonnegative and value < 0:
-            raise ScenarioError(self.key(name), f"must be >= 0, got {value!r}")
-        return float(value)
-
-    def string(self, name: str, default: Any = ..., choices: tuple[str, ...] | None = None) -> str:
-        value = self.raw(name, default)
-        if not isinstance(value, str):
-            raise ScenarioError(self.key(name), f"must be a string, got {value!r}")
-        if choices is not None and value not in choices:
-            raise ScenarioError(self.key(name),
-                                f"must be one of {', '.join(choices)}; got {value!r}")
-        return value
-
-    def boolean(self, name: str, default: Any = ...) -> bool:
-        value = self.raw(name, default)
-        if not isinstance(value, bool):
-            raise ScenarioError(self.key(name), f"must be true or false, got {value!r}")
-        return value
-
-    def vector(self, name: str, sizes: tuple[int, ...], default: Any = ..., *,
-               nonzero: bool = False, what: str | None = None) -> np.ndarray:
-        value = self.raw(name, default)
-        size_text = " or ".join(str(s) for s in sizes)
-        kind = what or f"{'non-zero ' if nonzero else ''}{size_text}-vector"
-        ok = isinstance(value, list) and all(
-            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
-            for x in value
-        )
-        if not ok or len(value) not in sizes or (nonzero and not any(value)):
-            raise ScenarioError(self.key(name), f"must be a {kind}, got {value!r}")
-        return np.array(value, float)
-
-    def table(self, name: str, required: bool = False) -> _Table:
-        if name not in self.data:
-            if required:
-                raise ScenarioError(self.key(name), "is required")
-            return _Table(self.key(name), {})
-        return _Table(self.key(name), self.data.pop(name))
-
-    def done(self) -> None:
-        if self.data:
-            unknown = ", ".join(sorted(self.data))
-            raise ScenarioError(self.path or "<top level>", f"unknown key(s): {unknown}")
+    def table(self, name: str, known: tuple[str, ...]) -> _Table:
+        return _Table(self.key(name), self.data.get(name, {}), known)
 
 
-def _gain(table: _Table, name: str, default: float, size_hint: str) -> float | np.ndarray:
-    value = table.raw(name, default)
-    if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
-        if value < 0:
-            raise ScenarioError(table.key(name), f"must be >= 0, got {value!r}")
-        return float(value)
-    array = np.array(value, dtype=float) if isinstance(value, list) else None
-    if array is None or array.ndim not in (1, 2) or not np.all(np.isfinite(array)):
-        raise ScenarioError(
-            table.key(name),
-            f"must be a number, a list (diagonal) or a matrix {size_hint}, got {value!r}"
-        )
-    return array
+def _build(path_of: Callable[[str], str], cls, **values):
+    """``cls(**values)`` without the absent keys (the dataclass's defaults apply), its
+    ConfigurationError re-raised as a ScenarioError at the key path."""
+    try:
+        return cls(**{k: v for k, v in values.items() if v is not ABSENT})
+    except ConfigurationError as exc:
+        raise ScenarioError(path_of(exc.name), exc.detail) from exc
 
 
-# ---------------------------------------------------------------------- settings
-@dataclass(frozen=True)
-class ControllerSettings:
-    """Gains and options of the hybrid closure controller (Sec. VI, eqs. (36), (45), (46))."""
-
-    K_P: float | np.ndarray = 1e4
-    K_V: float | np.ndarray = 100.0
-    K_I: float | np.ndarray = 100.0
-    period: float = 1e-3
-    lambda_choice: str = "ext"
-    posture_stiffness: float = 0.0
-    posture_damping: float = 0.0
-    design_mode: str = "online"
-    external_wrench: tuple[float, ...] | None = None
-    least_norm: bool = False
-
-
-@dataclass(frozen=True)
-class SimulationSettings:
-    """Options of the simulator (:mod:`hybrid_grasp.simulator`)."""
-
-    dt: float = 1e-4
-    duration: float = 1.0
-    integrator: str = "rk4"
-    gravity: bool = True
-    stop_on_slip: bool = False
-
-
+# ---------------------------------------------------------------------- the scenario
 @dataclass(frozen=True)
 class Scenario:
     """A loaded, validated scenario."""
@@ -160,13 +108,13 @@ class Scenario:
     contacts: tuple[Contact, ...]
     q0: np.ndarray
     controller: ControllerSettings = field(default_factory=ControllerSettings)
-    internal_forces: InternalForceOptimizer = field(default_factory=InternalForceOptimizer)
+    internal_forces: InternalForceSettings = field(default_factory=InternalForceSettings)
     motion: MotionSettings = field(default_factory=MotionSettings)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     source: str = ""
 
     def grasp(self) -> Grasp:
-        """The grasp at the initial configuration."""
+        """A new grasp at the initial configuration (contact errors named by key path)."""
         try:
             return Grasp(self.hand, self.object, self.contacts, self.q0)
         except ContactError as exc:
@@ -174,6 +122,18 @@ class Scenario:
             if exc.field:
                 path += f".{exc.field}"
             raise ScenarioError(path, exc.detail) from exc
+
+
+def check_timing(controller: ControllerSettings, simulation: SimulationSettings) -> None:
+    """The rules that tie the control period to the simulation: a whole multiple of dt, and not
+    longer than the run. Raises ScenarioError naming ``controller.period``."""
+    ratio = controller.period / simulation.dt
+    if ratio < 1 - _MULTIPLE_RTOL or abs(ratio - round(ratio)) > _MULTIPLE_RTOL * ratio:
+        raise ScenarioError("controller.period", f"must be a whole multiple of simulation.dt = "
+                            f"{simulation.dt}, got {controller.period}")
+    if controller.period > simulation.duration * (1 + _MULTIPLE_RTOL):
+        raise ScenarioError("controller.period", f"must not exceed simulation.duration = "
+                            f"{simulation.duration}, got {controller.period}")
 
 
 # ---------------------------------------------------------------------- loading
@@ -190,211 +150,205 @@ def builtin_scenarios() -> dict[str, Path]:
 def load_scenario(source: str | Path | None = None) -> Scenario:
     """Load a scenario by built-in name (default ``paper-sec8``) or from a TOML file path."""
     source = DEFAULT_SCENARIO if source is None else source
+    if not isinstance(source, str | Path):
+        raise ScenarioError("", f"a scenario is a built-in name or a file path, got "
+                            f"{shown(source)}")
     builtins = builtin_scenarios()
     path = builtins.get(str(source), Path(source))
     if not path.is_file():
+        close = difflib.get_close_matches(str(source), list(builtins), n=3, cutoff=0.5)
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
         raise ScenarioError(
             "", f"no scenario {str(source)!r}: not a file, and the built-in ones are "
-            f"{', '.join(builtins)}"
-        )
+            f"{', '.join(builtins)}{hint}")
     try:
-        data = tomllib.loads(path.read_text())
+        text = path.read_bytes().decode("utf-8")
+        data = tomllib.loads(text)
+    except UnicodeDecodeError as exc:
+        raise ScenarioError("", f"{path}: not UTF-8 text (byte {exc.start}: "
+                            f"{exc.object[exc.start:exc.start + 1]!r})") from exc
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError("", f"{path}: invalid TOML: {exc}") from exc
+    except OSError as exc:
+        raise ScenarioError("", f"{path}: cannot be read: {exc}") from exc
     return parse_scenario(data, source=str(path))
 
 
-def _angles(table: _Table, name_rad: str, name_deg: str, sizes: tuple[int, ...]) -> np.ndarray:
-    if table.has(name_rad) == table.has(name_deg):
-        raise ScenarioError(table.key(name_rad), f"give exactly one of {name_rad} and {name_deg}")
-    if table.has(name_deg):
-        return np.radians(table.vector(name_deg, sizes))
-    return table.vector(name_rad, sizes)
+_TOP = ("name", "description", "hand", "object", "contacts", "controller", "internal_forces",
+        "motion", "simulation")
+_HAND = ("urdf", "mode", "gravity", "q0", "q0_deg")
+_OBJECT = ("mass", "size", "inertia", "center_of_gravity", "rotation_deg", "frame_origin")
+_CONTACT = ("name", "link", "point", "normal", "mu", "frame")
+_CONTROLLER = ("K_P", "K_V", "K_I", "period", "lambda", "posture_stiffness", "posture_damping",
+               "least_norm")
+_INTERNAL = ("mode", "criterion", "safety", "min_normal_force", "max_normal_force", "facets",
+             "cones", "fallback", "external_wrench")
+_MOTION = ("duration", "axis", "start", "end")
+_DISPLACEMENT = ("rotation_deg", "translation")
+_SIMULATION = ("dt", "duration", "integrator", "gravity", "stop_on_slip")
 
 
-def _check_gain_sizes(grasp: Grasp, controller: ControllerSettings) -> None:
-    """Gains must fit the grasp: K_P, K_V a~ x a~; K_I b x b (b: columns of the chosen Lambda)."""
-    kin = grasp.kinematics(grasp.q0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # rank warnings are for analyze and run to report
-        dec = decompose(kin.J, kin.G_O)
-    a_tilde = dec.dims["a_tilde"]
-    b = dec.lambda_basis(controller.lambda_choice).shape[1]
-    for name, value, n in (("K_P", controller.K_P, a_tilde), ("K_V", controller.K_V, a_tilde),
-                           ("K_I", controller.K_I, b)):
-        shape = np.shape(value)
-        if shape not in ((), (n,), (n, n)):
-            raise ScenarioError(f"controller.{name}", f"must be a number, a {n}-vector or a "
-                                f"{n}x{n} matrix for this grasp, got shape {shape}")
+def _string(table: _Table, name: str, default: Any = ...) -> str:
+    value = table.get(name, default)
+    if not isinstance(value, str):
+        raise ScenarioError(table.key(name), f"must be a string, got {shown(value)}")
+    return value
 
 
 def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     """Validate a scenario given as a dict (the parsed TOML) and build its models."""
-    top = _Table("", data)
-    name = top.string("name", Path(source).stem)
-    description = top.string("description", "")
+    top = _Table("", data, _TOP)
+    name = _string(top, "name", Path(source).stem)
+    description = _string(top, "description", "")
+    hand, q0 = _hand(top.table("hand", _HAND), source, required=top.has("hand"))
+    obj = _object(top.table("object", _OBJECT), hand.mode, required=top.has("object"))
+    contacts = _contacts(top.get("contacts"))
 
-    hand_t = top.table("hand", required=True)
-    urdf = hand_t.string("urdf")
-    mode = hand_t.string("mode", "spatial", ("planar", "spatial"))
-    gravity = hand_t.vector("gravity", (3,), None) if hand_t.has("gravity") else None
-    if gravity is not None and mode == "planar" and gravity[2] != 0.0:
-        raise ScenarioError(hand_t.key("gravity"),
-                            f"a planar hand needs gravity in the x-y plane, got {gravity.tolist()}")
+    ctrl_t = top.table("controller", _CONTROLLER)
+    if_t = top.table("internal_forces", _INTERNAL)
+    controller_keys = {"lambda_choice": ctrl_t.key("lambda"), "design_mode": if_t.key("mode"),
+                       "external_wrench": if_t.key("external_wrench")}
+    controller = _build(lambda f: controller_keys.get(f, ctrl_t.key(f)), ControllerSettings,
+                        K_P=ctrl_t.get("K_P", ABSENT), K_V=ctrl_t.get("K_V", ABSENT),
+                        K_I=ctrl_t.get("K_I", ABSENT), period=ctrl_t.get("period", ABSENT),
+                        lambda_choice=ctrl_t.get("lambda", ABSENT),
+                        posture_stiffness=ctrl_t.get("posture_stiffness", ABSENT),
+                        posture_damping=ctrl_t.get("posture_damping", ABSENT),
+                        least_norm=ctrl_t.get("least_norm", ABSENT),
+                        design_mode=if_t.get("mode", ABSENT),
+                        external_wrench=if_t.get("external_wrench", ABSENT))
+    if controller.external_wrench is not None and len(controller.external_wrench) != hand.D:
+        raise ScenarioError(if_t.key("external_wrench"),
+                            f"must have D = {hand.D} values for a {hand.mode} hand, got "
+                            f"{list(controller.external_wrench)}")
+    forces = _build(if_t.key, InternalForceSettings,
+                    **{k: if_t.get(k, ABSENT) for k in ("criterion", "safety", "min_normal_force",
+                                                     "max_normal_force", "facets", "cones",
+                                                     "fallback")})
+    motion = _motion(top.table("motion", _MOTION), hand.mode)
+    sim_t = top.table("simulation", _SIMULATION)
+    simulation = _build(sim_t.key, SimulationSettings, **{k: sim_t.get(k, ABSENT)
+                                                          for k in _SIMULATION})
+    check_timing(controller, simulation)
+    if not simulation.gravity:
+        hand = HandModel(hand.model, hand.mode, gravity=np.zeros(3), urdf_path=hand.urdf_path)
+    scenario = Scenario(name, description, hand, obj, contacts, q0, controller, forces, motion,
+                        simulation, source)
+    scenario.grasp()  # surfaces contact errors with their key path now
+    return scenario
+
+
+def _hand(t: _Table, source: str, required: bool) -> tuple[HandModel, np.ndarray]:
+    if not required:
+        raise ScenarioError("hand", "is required")
+    urdf = _string(t, "urdf")
+    mode = t.get("mode", "spatial")
+    if mode not in ("planar", "spatial"):
+        raise ScenarioError(t.key("mode"), f"must be 'planar' or 'spatial', got "
+                            f"{shown(mode)}")
+    gravity = None
+    if t.has("gravity"):
+        try:
+            gravity = validation.vector(t.get("gravity"), "gravity", 3,
+                                        what="a finite 3-vector [m/s^2]")
+        except ConfigurationError as exc:
+            raise ScenarioError(t.key("gravity"), exc.detail) from exc
+        if mode == "planar" and gravity[2] != 0.0:
+            raise ScenarioError(t.key("gravity"), f"a planar hand needs gravity in the x-y "
+                                f"plane, got {gravity.tolist()}")
     if urdf.endswith(".urdf") and not Path(urdf).is_absolute() and source not in ("<dict>", ""):
         urdf = str(Path(source).parent / urdf)  # relative to the scenario file
     try:
         hand = HandModel.from_urdf(urdf, mode, gravity=gravity)
     except HybridGraspError as exc:
-        raise ScenarioError(hand_t.key("urdf"), str(exc)) from exc
-    q0 = _angles(hand_t, "q0", "q0_deg", (hand.nq,))
-    hand_t.done()
-
-    dim = (2,) if mode == "planar" else (3,)
-    obj_t = top.table("object", required=True)
-    mass = obj_t.number("mass", positive=True)
-    inertia = None
-    size = None
-    if obj_t.has("inertia"):
-        value = obj_t.raw("inertia")
-        ok = isinstance(value, list) and len(value) == 3 and all(
-            isinstance(row, list) and len(row) == 3 and all(
-                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
-                for x in row)
-            for row in value
-        )
-        if not ok:
-            raise ScenarioError(obj_t.key("inertia"),
-                                f"must be a 3x3 matrix [kg m^2], got {value!r}")
-        inertia = np.array(value, float)
-    if obj_t.has("size"):
-        size = obj_t.vector("size", dim)
-        if np.any(size <= 0):
-            raise ScenarioError(obj_t.key("size"), f"must have positive sides, got {size.tolist()}")
-    if (inertia is None) == (size is None):
-        raise ScenarioError(obj_t.path, "give exactly one of size and inertia")
-    cog = obj_t.vector("center_of_gravity", dim)
-    rotation = None
-    if obj_t.has("rotation_deg"):
-        value = obj_t.raw("rotation_deg")
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            rotation = math.radians(value)
-        elif mode == "spatial" and isinstance(value, list) and len(value) == 3:
-            rotation = pin.rpy.rpyToMatrix(*np.radians(np.array(value, float)))
-        else:
-            raise ScenarioError(obj_t.key("rotation_deg"),
-                                f"must be an angle about z or [roll, pitch, yaw], got {value!r}")
-    origin = obj_t.vector("frame_origin", dim) if obj_t.has("frame_origin") else None
-    obj_t.done()
+        raise ScenarioError(t.key("urdf"), str(exc)) from exc
+    if t.has("q0") == t.has("q0_deg"):
+        raise ScenarioError(t.key("q0"), "give exactly one of q0 and q0_deg")
+    key = "q0_deg" if t.has("q0_deg") else "q0"
     try:
-        obj = RigidObject.create(mass, center_of_gravity=cog, inertia=inertia, size=size,
-                                 rotation=rotation, frame_origin=origin)
-    except HybridGraspError as exc:
-        raise ScenarioError("object", str(exc)) from exc
+        q0 = validation.vector(t.get(key), key, hand.nq,
+                               what=f"a finite vector of the hand's {hand.nq} joint values")
+    except ConfigurationError as exc:
+        raise ScenarioError(t.key(key), exc.detail) from exc
+    return hand, np.radians(q0) if key == "q0_deg" else q0
 
-    raw_contacts = top.raw("contacts")
-    if not isinstance(raw_contacts, list) or not raw_contacts:
+
+def _object(t: _Table, mode: str, required: bool) -> RigidObject:
+    if not required:
+        raise ScenarioError("object", "is required")
+    rotation = None
+    if t.has("rotation_deg"):
+        value = t.get("rotation_deg")
+        try:
+            if validation.is_real(value):
+                rotation = math.radians(validation.real(value, "rotation_deg", unit="[deg]"))
+            elif mode == "spatial":
+                rpy = validation.vector(value, "rotation_deg", 3,
+                                        what="an angle about z or [roll, pitch, yaw] [deg]")
+                rotation = pin.rpy.rpyToMatrix(*np.radians(rpy))
+            else:
+                raise ConfigurationError("rotation_deg", value, "an angle about z [deg]")
+        except ConfigurationError as exc:
+            raise ScenarioError(t.key("rotation_deg"), exc.detail) from exc
+    values = {k: t.get(k, None) for k in ("size", "inertia", "frame_origin")}
+    if values["size"] is None and values["inertia"] is None:
+        raise ScenarioError(t.path, "give exactly one of size and inertia")
+    mass, center = t.get("mass"), t.get("center_of_gravity")
+    try:
+        return RigidObject.create(mass, center_of_gravity=center, rotation=rotation, **values)
+    except ConfigurationError as exc:
+        raise ScenarioError(t.key(exc.name), exc.detail) from exc
+    except HybridGraspError as exc:
+        raise ScenarioError(t.path, str(exc)) from exc
+
+
+def _contacts(raw) -> tuple[Contact, ...]:
+    if not isinstance(raw, list) or not raw:
         raise ScenarioError("contacts", "must be a non-empty array of tables ([[contacts]])")
     contacts = []
-    for i, entry in enumerate(raw_contacts):
-        c = _Table(f"contacts[{i}]", entry)
-        link = c.string("link")
-        if link not in hand.link_names:
-            raise ScenarioError(c.key("link"), f"no link {link!r}; the links are: "
-                                f"{', '.join(hand.link_names)}")
-        point = c.vector("point", dim)
-        normal = c.vector("normal", dim, nonzero=True)
-        mu = c.number("mu", positive=True)
-        frame = c.string("frame", "world", ("world", "link"))
-        label = c.string("name", f"C{i}")
-        if any(existing.name == label for existing in contacts):
-            raise ScenarioError(c.key("name"), f"must be unique, {label!r} is used twice")
-        c.done()
-        contacts.append(Contact(link, point.tolist(), normal.tolist(), mu, frame, label))
+    for i, entry in enumerate(raw):
+        t = _Table(f"contacts[{i}]", entry, _CONTACT)
+        try:
+            contacts.append(Contact(t.get("link"), t.get("point"), t.get("normal"), t.get("mu"),
+                                    t.get("frame", "world"), t.get("name", f"C{i}")))
+        except ContactError as exc:
+            raise ScenarioError(t.key(exc.field) if exc.field else t.path, exc.detail) from exc
+    return tuple(contacts)
 
-    ctrl_t = top.table("controller")
-    if_t = top.table("internal_forces")
-    external = if_t.vector("external_wrench", (hand.D,)) if if_t.has("external_wrench") else None
-    controller = ControllerSettings(
-        K_P=_gain(ctrl_t, "K_P", 1e4, "(a~ x a~)"),
-        K_V=_gain(ctrl_t, "K_V", 100.0, "(a~ x a~)"),
-        K_I=_gain(ctrl_t, "K_I", 100.0, "(b x b)"),
-        period=ctrl_t.number("period", 1e-3, positive=True),
-        lambda_choice=ctrl_t.string("lambda", "ext", ("ext", "paper")),
-        posture_stiffness=ctrl_t.number("posture_stiffness", 0.0, nonnegative=True),
-        posture_damping=ctrl_t.number("posture_damping", 0.0, nonnegative=True),
-        least_norm=ctrl_t.boolean("least_norm", False),
-        design_mode=if_t.string("mode", "online", ("online", "offline")),
-        external_wrench=None if external is None else tuple(external.tolist()),
-    )
-    ctrl_t.done()
-    safety = if_t.number("safety", 0.8, positive=True)
-    if safety > 1.0:
-        raise ScenarioError(if_t.key("safety"), f"must be in (0, 1], got {safety}")
-    facets = if_t.number("facets", 8, positive=True)
-    if facets != int(facets) or facets < 3:
-        raise ScenarioError(if_t.key("facets"), f"must be an integer >= 3, got {facets}")
-    min_normal = if_t.number("min_normal_force", 0.5, nonnegative=True)
-    max_normal = if_t.number("max_normal_force", 50.0, positive=True)
-    if max_normal <= min_normal:
-        raise ScenarioError(if_t.key("max_normal_force"),
-                            f"must exceed min_normal_force = {min_normal}, got {max_normal}")
-    forces = InternalForceOptimizer(
-        criterion=if_t.string("criterion", "force", ("force", "torque", "margin")),
-        safety=safety,
-        min_normal_force=min_normal,
-        max_normal_force=max_normal,
-        facets=int(facets),
-        fallback=if_t.boolean("fallback", False),
-    )
-    if_t.done()
 
-    mo_t = top.table("motion")
-    start = mo_t.table("start")
-    end = mo_t.table("end")
-    axis = mo_t.vector("axis", (3,), [0.0, 0.0, 1.0], nonzero=True)
+def _motion(t: _Table, mode: str) -> MotionSettings:
+    start = t.table("start", _DISPLACEMENT)
+    end = t.table("end", _DISPLACEMENT)
+    keys = {"start_angle_deg": start.key("rotation_deg"), "end_angle_deg": end.key("rotation_deg"),
+            "start_translation": start.key("translation"),
+            "end_translation": end.key("translation")}
 
-    def _translation(t: _Table) -> tuple[float, float, float]:
-        v = t.vector("translation", dim, [0.0] * dim[-1])
-        return tuple(np.append(v, 0.0).tolist()) if v.size == 2 else tuple(v.tolist())
+    def translation(table: _Table, field_name: str):
+        value = table.get("translation", ABSENT)
+        if value is ABSENT or mode == "spatial":
+            return value
+        try:  # planar translations are 2-vectors in the plane
+            return tuple(np.append(validation.vector(value, field_name, 2,
+                                                     what="a finite 2-vector [m]"), 0.0))
+        except ConfigurationError as exc:
+            raise ScenarioError(table.key("translation"), exc.detail) from exc
 
-    motion = MotionSettings(
-        duration=mo_t.number("duration", 1.0, positive=True),
-        axis=tuple((axis / np.linalg.norm(axis)).tolist()),
-        start_angle_deg=start.number("rotation_deg", 0.0),
-        end_angle_deg=end.number("rotation_deg", 0.0),
-        start_translation=_translation(start),
-        end_translation=_translation(end),
-    )
-    start.done()
-    end.done()
+    axis = t.get("axis", ABSENT)
+    if axis is not ABSENT:  # any non-zero direction: the file gives an axis, not a unit vector
+        try:
+            axis = validation.vector(axis, "axis", 3, what="a non-zero 3-vector")
+        except ConfigurationError as exc:
+            raise ScenarioError(t.key("axis"), exc.detail) from exc
+        if not np.any(axis):
+            raise ScenarioError(t.key("axis"), f"must be a non-zero 3-vector, got {axis.tolist()}")
+        axis = tuple((axis / np.linalg.norm(axis)).tolist())
+    motion = _build(lambda f: keys.get(f, t.key(f)), MotionSettings,
+                    duration=t.get("duration", ABSENT), axis=axis,
+                    start_angle_deg=start.get("rotation_deg", ABSENT),
+                    end_angle_deg=end.get("rotation_deg", ABSENT),
+                    start_translation=translation(start, "start_translation"),
+                    end_translation=translation(end, "end_translation"))
     if mode == "planar" and abs(abs(motion.axis[2]) - 1.0) > 1e-12:
-        raise ScenarioError(mo_t.key("axis"),
-                            f"must be [0, 0, 1] or [0, 0, -1] in planar mode, got {axis.tolist()}")
-    mo_t.done()
-
-    sim_t = top.table("simulation")
-    simulation = SimulationSettings(
-        dt=sim_t.number("dt", 1e-4, positive=True),
-        duration=sim_t.number("duration", 1.0, positive=True),
-        integrator=sim_t.string("integrator", "rk4", ("rk4", "euler")),
-        gravity=sim_t.boolean("gravity", True),
-        stop_on_slip=sim_t.boolean("stop_on_slip", False),
-    )
-    sim_t.done()
-    top.done()
-    ratio = controller.period / simulation.dt
-    if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise ScenarioError("controller.period", f"must be a whole multiple of simulation.dt = "
-                            f"{simulation.dt}, got {controller.period}")
-    if controller.period > simulation.duration * (1 + 1e-9):
-        raise ScenarioError("controller.period", f"must not exceed simulation.duration = "
-                            f"{simulation.duration}, got {controller.period}")
-
-    if not simulation.gravity:
-        hand = HandModel(hand.model, mode, gravity=np.zeros(3), urdf_path=hand.urdf_path)
-    scenario = Scenario(name, description, hand, obj, tuple(contacts), q0, controller, forces,
-                        motion, simulation, source)
-    grasp = scenario.grasp()  # surfaces contact errors with their key path now
-    _check_gain_sizes(grasp, controller)
-    return scenario
+        raise ScenarioError(t.key("axis"), f"must be [0, 0, 1] or [0, 0, -1] in planar mode, "
+                            f"got {list(motion.axis)}")
+    return motion

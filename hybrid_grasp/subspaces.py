@@ -20,6 +20,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
+
+from .exceptions import DecompositionError
 
 #: A rank decision is "unclear" when a kept or a dropped singular value is within this factor of
 #: the threshold ``rtol * scale``.
@@ -65,6 +68,21 @@ class RankDecision:
             "largest_dropped": self.largest_dropped,
             "clear_cut": self.clear_cut,
         }
+
+
+def svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Full SVD A = U diag(s) Vt of a small dense matrix (m, n): U (m, m), s (min(m, n),)
+    descending, Vt (n, n).
+
+    LAPACK's divide-and-conquer ``dgesdd`` called directly: the same routine as
+    ``numpy.linalg.svd``, without its wrapper's overhead (2-3x on the few-by-few matrices of a
+    grasp). Raises DecompositionError if it does not converge.
+    """
+    U, s, Vt, info = lapack.dgesdd(A, compute_uv=1, full_matrices=1)
+    if info != 0:
+        raise DecompositionError(f"the SVD of a {A.shape[0]}x{A.shape[1]} matrix did not converge "
+                                 f"(LAPACK dgesdd info = {info})")
+    return U, s, Vt
 
 
 def canonical_signs(basis: np.ndarray) -> np.ndarray:
@@ -127,7 +145,7 @@ def svd_subspaces(A: np.ndarray, name: str, rtol: float,
         return SVDSubspaces(
             np.zeros((m, 0)), np.zeros((n, 0)), np.eye(n), np.eye(m), np.zeros(0), decision
         )
-    U, s, Vt = np.linalg.svd(A, full_matrices=True)
+    U, s, Vt = svd(A)
     if scale is None:
         scale = float(s[0]) if s.size else 0.0
     threshold = rtol * scale if scale > 0 else np.finfo(float).tiny
@@ -195,5 +213,5 @@ def align_basis(basis: np.ndarray, reference: np.ndarray) -> np.ndarray:
         return basis
     if basis.shape[1] == 1:  # the orthogonal 1x1 matrices are +-1
         return basis if float(basis[:, 0] @ reference[:, 0]) >= 0.0 else -basis
-    U, _, Vt = np.linalg.svd(basis.T @ reference)
+    U, _, Vt = svd(basis.T @ reference)
     return basis @ (U @ Vt)

@@ -45,10 +45,11 @@ import pinocchio as pin
 import zmq
 
 from .closure import ClosureDecomposition, decompose
-from .contacts import Grasp
 from .descriptions import package_dirs_for
 from .exceptions import ShapeError, VisualizationError
-from .results import atomic_write
+from .files import atomic_write
+from .grasp import Grasp
+from .spatial import cross, planar_pose
 
 with warnings.catch_warnings():  # meshcat's server module imports zmq.eventloop (deprecated)
     warnings.simplefilter("ignore", DeprecationWarning)
@@ -134,9 +135,10 @@ class AnimationFrames:
 
     @classmethod
     def from_result(cls, result) -> AnimationFrames:
-        """From a :class:`hybrid_grasp.results.SimulationResult` (its ``t``, ``q``, ``object_pose``
-        and ``forces``)."""
-        return cls.from_arrays(result.t, result.q, result.object_pose, result.forces)
+        """From a :class:`hybrid_grasp.simulation.SimulationResult` (its ``t``, ``q``, poses of
+        Sigma_O and ``forces``)."""
+        poses = [result.pose_at(k) for k in range(result.n_records)]
+        return cls.from_arrays(result.t, result.q, poses, result.forces)
 
     def __len__(self) -> int:
         return self.times.size
@@ -153,8 +155,7 @@ def _poses(object_poses, n: int) -> tuple[pin.SE3, ...]:
         if a.shape == (n, 7):
             return tuple(pin.XYZQUATToSE3(row) for row in a)
         if a.shape[0] == n and a.shape[1] in (3, 4):  # planar (x, y, theta[, unwrapped theta])
-            return tuple(pin.SE3(pin.utils.rotate("z", row[2]), np.array([row[0], row[1], 0.0]))
-                         for row in a)
+            return tuple(planar_pose(row[0], row[1], row[2]) for row in a)
         raise ShapeError(f"object poses must be {n} pin.SE3, an ({n}, 7) XYZQUAT array or an "
                          f"({n}, 3) planar (x, y, theta) array, got shape {a.shape}")
     poses = tuple(object_poses)
@@ -178,9 +179,9 @@ def _rotation_to(direction: np.ndarray) -> np.ndarray:
     """A rotation (3, 3) whose z axis is ``direction`` (unit)."""
     z = direction / np.linalg.norm(direction)
     helper = np.eye(3)[int(np.argmin(np.abs(z)))]
-    x = np.cross(helper, z)
+    x = cross(helper, z)
     x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
+    return np.column_stack([x, cross(z, x), z])
 
 
 def _homogeneous(rotation: np.ndarray, translation, scale=(1.0, 1.0, 1.0)) -> np.ndarray:
@@ -431,8 +432,8 @@ class GraspScene:
         """
         grasp = self.grasp
         q = grasp.q0 if q is None else grasp.hand.configuration(q)
-        pose = grasp.object.pose if object_pose is None else object_pose
-        kin = grasp.kinematics(q, pose)
+        pose = grasp.object_pose0 if object_pose is None else object_pose
+        kin = grasp.state(q, pose)
         self._hand.display(q)
         self._place_object(pose, self._node(""))
         f = None if forces is None else _stack_forces(forces, grasp.L, grasp.d)
@@ -459,7 +460,7 @@ class GraspScene:
             target[f"{base}/point"].set_transform(_homogeneous(np.eye(3), point))
             if planar:  # local x = in-plane tangent, y = world z, z = normal: the wedge lies in x-y
                 t = kin.tangents[i, 0]
-                R = np.column_stack([t, np.cross(normal, t), normal])
+                R = np.column_stack([t, cross(normal, t), normal])
             else:
                 R = _rotation_to(normal)
             target[f"{base}/cone"].set_transform(_homogeneous(R, point))
@@ -531,7 +532,7 @@ class GraspScene:
             radii.append(float(shape.aabb_radius) * float(np.max(np.abs(scale))))
         centres.append((self._shown_pose * self._object_local).translation)
         radii.append(self._object_extent)
-        kin = self.grasp.kinematics(self._shown_q, self._shown_pose)
+        kin = self.grasp.state(self._shown_q, self._shown_pose)
         centres += list(kin.points)
         radii += [self.cone_height] * self.grasp.L
         return np.array(centres), np.array(radii)
@@ -545,11 +546,12 @@ class GraspScene:
             frames: an :class:`AnimationFrames`; a mapping with keys ``times``, ``q``,
                 ``object_poses`` and optionally ``forces`` (see
                 :meth:`AnimationFrames.from_arrays`); or a
-                :class:`~hybrid_grasp.results.SimulationResult` (anything with ``t``, ``q``,
+                :class:`~hybrid_grasp.simulation.SimulationResult` (anything with ``t``, ``q``,
                 ``object_pose`` and ``forces``; see :meth:`AnimationFrames.from_result`).
             fps: frames per second of the animation; the nearest samples are drawn (``None``: one
                 frame per sample).
-            play: start playing when the page opens; repetitions: how many times.
+            play: start playing when the page opens.
+            repetitions: how many times it plays.
 
         The hand, the object, the contact points and cones follow the frames; the force arrows
         too when ``frames.forces`` is given (they are hidden otherwise); the SAFC / SPFC
@@ -589,7 +591,7 @@ class GraspScene:
                     T = hand.visual_data.oMg[gid].homogeneous
                     frame[hand.getViewerNodeName(geom, pin.GeometryType.VISUAL)].set_transform(T)
                 self._place_object(pose, frame)
-                kin = grasp.kinematics(q, pose)
+                kin = grasp.state(q, pose)
                 forces = None
                 if frames.forces is not None:
                     forces = np.zeros((grasp.L, 3))

@@ -403,7 +403,7 @@ def pinocchio_kinematics(grasp: RandomGrasp, directory: Path):
         frame_origin=grasp.object_origin[:size],
     )
     hybrid = Grasp(hand, obj, contacts, np.zeros(hand.nq))
-    kin = hybrid.kinematics(np.zeros(hand.nq))
+    kin = hybrid.state(np.zeros(hand.nq), hybrid.object_pose0)
     names = [f"f{i}_j{k}" for i, n in enumerate(grasp.finger_sizes) for k in range(n)]
     columns = [hand.joint_names.index(name) for name in names]
     return kin.J[:, columns], kin.G_O

@@ -1,26 +1,25 @@
-"""Grasps and reference dynamics for the tests of dynamics, internal forces and control.
+"""Reference dynamics for the tests of dynamics, internal forces and control.
 
-Two kinds of helpers live here, shared by ``test_dynamics.py`` and ``test_controller.py``:
+The grasps come from the package's registry (:func:`hybrid_grasp.problems.load_problem`):
+``"paper"`` is the scenario of the paper's Sec. VIII (planar, two fingers, three contacts, a~ = 1,
+p = 2); ``"allegro-hybrid"`` puts contacts on two proximal phalanges of the Allegro hand (each moved
+by two joints) and two fingertips, so ker J^T != 0 and the grasp has passive directions (a~ = 4,
+p = 2, b = 4, b' = 6, dim ker J = 6); ``"allegro-active"`` uses three fingertips (a~ = 6, p = 0).
+Both Allegro grasps are redundant (ker J != 0) and not hyperstatic; their box has its frame Sigma_O
+rotated and offset from its centre of gravity.
 
-* **Grasps.** :func:`paper_grasp` loads the scenario of the paper's Sec. VIII (planar, two
-  fingers, three contacts, a~ = 1, p = 2). :func:`allegro_grasp` builds a spatial grasp on the
-  Allegro hand of ``example-robot-data``: contacts on phalanges (world coordinates of link points at
-  q0), a box whose frame Sigma_O is rotated and offset from its centre of gravity. Kind ``"hybrid"``
-  puts contacts on two proximal phalanges (each moved by two joints), so ker J^T != 0 and the
-  grasp has passive directions (a~ = 4, p = 2, b = 4, b' = 6, dim ker J = 6); kind ``"active"``
-  uses three fingertips (a~ = 6, p = 0). Both are redundant (ker J != 0) and not hyperstatic.
+What lives here is the **reference dynamics, written independently of the package's algebra.** The
+hand's M_q and h_q come straight from ``pinocchio.crba`` / ``pinocchio.nonLinearEffects`` on the
+hand's own model; the object's M_Or and h_Or from Newton-Euler equations about G moved to Sigma_O's
+origin; the constraint term c from Pinocchio's classical accelerations of the contact points (frames
+added here to a copy of the hand's model) at zero joint acceleration minus the centripetal
+accelerations of the object's material points. :func:`constrained_dynamics` solves the constrained
+forward dynamics (the KKT system)
 
-* **Reference dynamics, written independently of the package's algebra.** The hand's M_q and h_q
-  come straight from ``pinocchio.crba`` / ``pinocchio.nonLinearEffects``; the object's M_Or and h_Or
-  from Newton-Euler equations about G moved to Sigma_O's origin; the constraint term c from
-  Pinocchio's classical accelerations of the contact frames at zero joint acceleration minus the
-  centripetal accelerations of the object's material points. :func:`constrained_dynamics` solves the
-  constrained forward dynamics (the KKT system)
+    M_q q'' + J^T f = tau - h_q,     M_Or v_O' - G_O f = -h_Or,     J q'' - G_O^T v_O' = -c,
 
-      M_q q'' + J^T f = tau - h_q,     M_Or v_O' - G_O f = -h_Or,     J q'' - G_O^T v_O' = -c,
-
-  with f the forces applied by the fingers on the object (world axes). It is unique when the grasp
-  is not hyperstatic (A_O = [J, -G_O^T] has full row rank).
+with f the forces applied by the fingers on the object (world axes). It is unique when the grasp
+is not hyperstatic (A_O = [J, -G_O^T] has full row rank).
 """
 
 from __future__ import annotations
@@ -30,54 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from hybrid_grasp import Contact, Grasp, HandModel, RigidObject, load_scenario
+from hybrid_grasp import Grasp, RigidObject
 from hybrid_grasp.closure import decompose
-
-#: A slightly closed Allegro posture (index, thumb, middle, ring; 4 joints each, Pinocchio order).
-ALLEGRO_Q0 = np.array([0.1, 0.6, 0.5, 0.4, 1.0, 0.4, 0.5, 0.6,
-                       0.0, 0.7, 0.6, 0.5, -0.1, 0.3, 0.3, 0.3])
-
-#: (link, point in the link frame [m]) of the contacts of each Allegro grasp kind.
-ALLEGRO_CONTACTS = {
-    "hybrid": (("link_1.0", (0.0, 0.0, 0.03)), ("link_15.0_tip", (0.0, 0.0, 0.0)),
-               ("link_7.0_tip", (0.0, 0.0, 0.0)), ("link_9.0", (0.0, 0.0, 0.02))),
-    "active": (("link_3.0_tip", (0.0, 0.0, 0.0)), ("link_15.0_tip", (0.0, 0.0, 0.0)),
-               ("link_7.0_tip", (0.0, 0.0, 0.0))),
-}
-
-
-def paper_scenario():
-    """The scenario of the paper's Sec. VIII (``scenarios/paper-sec8.toml``)."""
-    return load_scenario("paper-sec8")
-
-
-def paper_grasp() -> Grasp:
-    """The grasp of the paper's Sec. VIII at its initial configuration."""
-    return paper_scenario().grasp()
-
-
-def allegro_grasp(kind: str = "hybrid", q0: np.ndarray | None = None, mu: float = 0.8) -> Grasp:
-    """A spatial grasp on the Allegro hand (see the module docstring), declared at ``q0``.
-
-    The contact points are the link points of :data:`ALLEGRO_CONTACTS` at q0 (world coordinates);
-    each normal points from the contact to the contacts' centroid. The object is a 0.2 kg box
-    centred on that centroid, rotated by rpy (0.3, -0.2, 0.5), with Sigma_O 2.7 cm from G.
-    """
-    hand = HandModel.from_urdf("allegro_right_hand")
-    q0 = ALLEGRO_Q0.copy() if q0 is None else np.asarray(q0, float)
-    specs = ALLEGRO_CONTACTS[kind]
-    points = np.array([hand.link_pose(q0, link).act(np.array(offset)) for link, offset in specs])
-    centre = points.mean(axis=0)
-    obj = RigidObject.create(
-        0.2, center_of_gravity=centre, size=[0.05, 0.06, 0.04],
-        rotation=pin.rpy.rpyToMatrix(0.3, -0.2, 0.5),
-        frame_origin=centre + np.array([0.01, -0.02, 0.015]),
-    )
-    contacts = [
-        Contact(link, p.tolist(), ((centre - p) / np.linalg.norm(centre - p)).tolist(), mu)
-        for (link, _), p in zip(specs, points, strict=True)
-    ]
-    return Grasp(hand, obj, contacts, q0)
+from hybrid_grasp.inverse_kinematics import solve_hand_configuration
+from hybrid_grasp.problems import ALLEGRO_Q0, load_problem
 
 
 # ---------------------------------------------------------------------- reference dynamics
@@ -125,9 +80,23 @@ def hand_inertia_terms(grasp: Grasp, q, v) -> tuple[np.ndarray, np.ndarray]:
     return M, np.array(h)
 
 
+def _contact_point_model(grasp: Grasp) -> tuple[pin.Model, list[int]]:
+    """A copy of the hand's own model with one frame per contact at its point on the link."""
+    hand = grasp.hand
+    model = hand.model.copy()
+    frame_ids = []
+    for i, (link, point) in enumerate(zip(grasp.links, grasp.points_in_link, strict=True)):
+        parent = model.frames[hand.link_frame_id(link)]
+        placement = parent.placement * pin.SE3(np.eye(3), np.asarray(point, float))
+        frame_ids.append(model.addFrame(pin.Frame(f"reference_contact_{i}", parent.parentJoint,
+                                                  hand.link_frame_id(link), placement,
+                                                  pin.FrameType.OP_FRAME)))
+    return model, frame_ids
+
+
 def constraint_term(grasp: Grasp, q, v, pose: pin.SE3, v_O) -> np.ndarray:
-    """c (Ld,): contact frames' classical accelerations at q'' = 0 minus omega x (omega x r)."""
-    model = grasp.model
+    """c (Ld,): contact points' classical accelerations at q'' = 0 minus omega x (omega x r)."""
+    model, frame_ids = _contact_point_model(grasp)
     data = model.createData()
     pin.forwardKinematics(model, data, np.asarray(q, float), np.asarray(v, float),
                           np.zeros(model.nv))
@@ -135,7 +104,7 @@ def constraint_term(grasp: Grasp, q, v, pose: pin.SE3, v_O) -> np.ndarray:
     d = grasp.d
     _, omega = _embed(v_O, grasp.mode)
     out = []
-    for frame_id in grasp.frame_ids:
+    for frame_id in frame_ids:
         a = pin.getFrameClassicalAcceleration(model, data, frame_id,
                                               pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear
         r = data.oMf[frame_id].translation - pose.translation
@@ -154,7 +123,7 @@ class ConstrainedMotion:
 
 def constrained_dynamics(grasp: Grasp, q, v, pose: pin.SE3, v_O, tau) -> ConstrainedMotion:
     """Forward dynamics of hand + object under the no-sliding constraint (module docstring)."""
-    kin = grasp.kinematics(q, pose)
+    kin = grasp.state(q, pose)
     J, G_O = kin.J, kin.G_O
     M_q, h_q = hand_inertia_terms(grasp, q, v)
     M_Or, h_Or = object_inertia_terms(grasp.object, pose, v_O, grasp.hand.gravity, grasp.mode)
@@ -179,7 +148,7 @@ def admissible_velocities(grasp: Grasp, q, pose: pin.SE3, rng: np.random.Generat
     v_O = E~_P2^T zeta~' with a random SAFC velocity zeta~'; v = J^+ G_O^T v_O plus a random
     component in ker J (redundant hands).
     """
-    kin = grasp.kinematics(q, pose)
+    kin = grasp.state(q, pose)
     dec = decompose(kin.J, kin.G_O, warn=False)
     v_O = dec.E_P2_tilde.T @ (scale * rng.normal(size=dec.E_P2_tilde.shape[0]))
     v = np.linalg.pinv(kin.J) @ (kin.G_O.T @ v_O)
@@ -206,23 +175,22 @@ def random_state(kind: str, seed: int) -> GraspStateSample:
     """A random admissible state of one of :data:`STATE_KINDS`.
 
     ``"paper"``: the Sec. VIII grasp with the object rotated by -3..12 deg about Sigma_O and the
-    hand following it (:func:`~hybrid_grasp.trajectory.solve_hand_configuration`).
-    ``"allegro_*"``: the Allegro grasp declared at q0 + U(-0.15, 0.15) rad. Velocities from
+    hand following it (:func:`~hybrid_grasp.inverse_kinematics.solve_hand_configuration`).
+    ``"allegro_*"``: the Allegro grasp (``load_problem("allegro-hybrid" / "allegro-active")``)
+    declared at ALLEGRO_Q0 + U(-0.15, 0.15) rad. Velocities from
     :func:`admissible_velocities` (scale 2 for the paper's grasp, whose only SAFC motion is a
     rotation; 0.5 for the Allegro ones).
     """
-    from hybrid_grasp.trajectory import solve_hand_configuration
-
     rng = np.random.default_rng(seed)
     if kind == "paper":
-        grasp = paper_grasp()
+        grasp = load_problem("paper")
         angle = np.radians(rng.uniform(-3.0, 12.0))
-        pose = pin.SE3(pin.utils.rotate("z", angle), np.zeros(3)) * grasp.object.pose
+        pose = pin.SE3(pin.utils.rotate("z", angle), np.zeros(3)) * grasp.object_pose0
         q = solve_hand_configuration(grasp, grasp.q0, pose)
     else:
         q0 = ALLEGRO_Q0 + rng.uniform(-0.15, 0.15, 16)
-        grasp = allegro_grasp(kind.removeprefix("allegro_"), q0)
-        pose, q = grasp.object.pose, grasp.q0
+        grasp = load_problem("allegro-" + kind.removeprefix("allegro_"), q0=q0)
+        pose, q = grasp.object_pose0, grasp.q0
     v, v_O = admissible_velocities(grasp, q, pose, rng, scale=2.0 if kind == "paper" else 0.5)
     return GraspStateSample(grasp, q, v, pose, v_O)
 

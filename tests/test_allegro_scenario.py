@@ -8,8 +8,10 @@ import pinocchio as pin
 import pytest
 
 from hybrid_grasp import decompose, load_scenario
-from hybrid_grasp.internal_forces import internal_force_map
-from hybrid_grasp.trajectory import DesiredMotion, solve_hand_configuration
+from hybrid_grasp.internal_forces import InternalForceOptimizer, internal_force_map
+from hybrid_grasp.inverse_kinematics import solve_hand_configuration
+from hybrid_grasp.problems import load_problem
+from hybrid_grasp.trajectory import DesiredMotion
 
 TOL = 1e-9
 
@@ -20,13 +22,13 @@ def scenario():
 
 
 @pytest.fixture(scope="module")
-def grasp(scenario):
-    return scenario.grasp()
+def grasp():
+    return load_problem("allegro-envelope")
 
 
 @pytest.fixture(scope="module")
 def kin(grasp, scenario):
-    return grasp.kinematics(scenario.q0)
+    return grasp.state(scenario.q0, scenario.object.pose)
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +98,7 @@ def test_thumb_contact_is_on_the_pad_side_of_its_fingertip_sphere(grasp):
 def test_weight_is_held_inside_the_friction_pyramids(scenario, grasp, kin, dec):
     w_O = scenario.object.h_Or(scenario.object.pose, np.zeros(6), scenario.hand.gravity, "spatial")
     force_map = internal_force_map(dec, dec.Lambda_ext, w_O)
-    solution = scenario.internal_forces.solve(kin, grasp.mu, force_map)
+    solution = InternalForceOptimizer(scenario.internal_forces).solve(kin, grasp.mu, force_map)
     assert not solution.fallback
     assert solution.design_margins.min() >= -1e-7
     np.testing.assert_allclose(kin.G_O @ solution.f, w_O, atol=1e-9)
@@ -112,7 +114,7 @@ def test_desired_rotation_stays_in_the_safc_and_can_be_followed(scenario, grasp,
     for t in np.linspace(0.0, scenario.motion.duration, 6):
         pose = motion.at(t).pose
         q = solve_hand_configuration(grasp, q, pose)  # raises if the pose is out of reach
-        kin = grasp.kinematics(q, pose)
+        kin = grasp.state(q, pose)
         E2 = decompose(kin.J, kin.G_O).E_P2_tilde
         assert np.linalg.norm(E2[:, 3:] @ axis) == pytest.approx(1.0, abs=1e-7)
     rotation = pin.log3(pose.rotation @ scenario.object.pose.rotation.T)

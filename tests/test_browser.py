@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 from hybrid_grasp import decompose, load_scenario
-from hybrid_grasp.internal_forces import internal_force_map
+from hybrid_grasp.internal_forces import InternalForceOptimizer, internal_force_map
+from hybrid_grasp.problems import load_problem
 from hybrid_grasp.visualization import COLORS, export_scene_html
 
 WIDTH, HEIGHT = 800, 600
@@ -65,12 +66,12 @@ def hex_rgb(color: int) -> np.ndarray:
 def test_exported_allegro_scene_renders_in_headless_chromium(tmp_path):
     browser = chromium()
     scenario = load_scenario("allegro-envelope")
-    grasp = scenario.grasp()
-    kin = grasp.kinematics(scenario.q0)
+    grasp = load_problem("allegro-envelope")
+    kin = grasp.state(scenario.q0, grasp.object_pose0)
     dec = decompose(kin.J, kin.G_O)
     w_O = scenario.object.h_Or(scenario.object.pose, np.zeros(6), scenario.hand.gravity, "spatial")
-    forces = scenario.internal_forces.solve(kin, grasp.mu,
-                                            internal_force_map(dec, dec.Lambda_ext, w_O)).f
+    forces = InternalForceOptimizer(scenario.internal_forces).solve(
+        kin, grasp.mu, internal_force_map(dec, dec.Lambda_ext, w_O)).f
     page = export_scene_html(grasp, scenario.q0, None, tmp_path / "scene.html",
                              decomposition=dec, forces=forces)
     for k, gl_flags in enumerate(GL_FLAGS):

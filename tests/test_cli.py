@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import reference_problems as rp
 
 from hybrid_grasp.cli import main
 from hybrid_grasp.scenario import builtin_scenarios
+from tests import reference_problems as rp
 
 EXACT = 1e-12
 
@@ -104,7 +104,8 @@ def test_invalid_scenario_value_exits_with_code_2(tmp_path, capsys):
     assert main(["analyze", "--json", str(path)]) == 2
     captured = capsys.readouterr()
     assert captured.out == ""
-    assert captured.err == "hybrid-grasp: error: contacts[0].mu: must be > 0, got 0.0\n"
+    assert captured.err == ("hybrid-grasp: error: contacts[0].mu: must be a finite number > 0, "
+                            "got 0.0\n")
 
 
 def test_missing_command_is_a_usage_error(capsys):

@@ -27,7 +27,12 @@ import pytest
 import scipy.linalg
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from random_grasps import (
+
+from hybrid_grasp.closure import DEFAULT_RTOL, ClosureDecomposition, decompose
+from hybrid_grasp.exceptions import DecompositionError, HybridGraspError, RankWarning, ShapeError
+from hybrid_grasp.problems import load_problem
+from hybrid_grasp.subspaces import projector
+from tests.random_grasps import (
     RANK_RTOL,
     build_grasp,
     grasp_matrix,
@@ -36,11 +41,6 @@ from random_grasps import (
     rotations,
     wrench_transform,
 )
-
-import hybrid_grasp
-from hybrid_grasp.closure import DEFAULT_RTOL, ClosureDecomposition, decompose
-from hybrid_grasp.exceptions import DecompositionError, HybridGraspError, RankWarning, ShapeError
-from hybrid_grasp.subspaces import projector
 
 SPAN_TOL = 1e-8
 RES_TOL = 1e-10
@@ -534,8 +534,7 @@ def paper_jacobian():
 
 @pytest.fixture(scope="module")
 def paper():
-    scenario = hybrid_grasp.load_scenario("paper-sec8")
-    kin = scenario.grasp().kinematics(scenario.q0)
+    kin = load_problem("paper").initial_state()
     return kin, decompose_strict(kin.J, kin.G_O)
 
 

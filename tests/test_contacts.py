@@ -1,4 +1,5 @@
-"""Tests of hybrid_grasp.contacts: J, J' q', G_O, contact frames and contact validation.
+"""Tests of hybrid_grasp.contacts and of the grasp's kinematic state (hybrid_grasp.grasp): J,
+J' q', G_O, contact frames and contact validation.
 
 J and J' q' are checked against central finite differences of the contact points' world positions
 computed independently (link placement from HandModel.link_pose times the point in the link frame),
@@ -14,28 +15,52 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-import reference_problems as rp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hybrid_grasp import Contact, Grasp, HybridGraspError, RigidObject, load_scenario
 from hybrid_grasp.contacts import grasp_matrix_block, tangent_basis
-from hybrid_grasp.exceptions import ContactError, ContactGeometryWarning, LinkNotFound, ShapeError
+from hybrid_grasp.exceptions import (
+    ConfigurationError,
+    ContactError,
+    ContactGeometryWarning,
+    LinkNotFound,
+)
+from hybrid_grasp.problems import load_problem, random_configuration
+from tests import reference_problems as rp
 
 FD_STEP = 1e-5  # [rad or m] central-difference step along the manifold
 J_RTOL = 1e-9  # FD error allowed, relative to max |J|
 JDOT_RTOL = 1e-8  # FD error allowed, relative to max |J| |v|^2
 EXACT = 1e-12  # hand-derived values (closed form, double precision)
 
+#: name -> (registry key, options) of :func:`hybrid_grasp.problems.load_problem`.
 PROBLEMS = {
-    "paper": rp.paper_grasp,
-    "allegro-5": lambda: rp.allegro_grasp(5),
-    "allegro-13": lambda: rp.allegro_grasp(13),
-    "mixed-joints": rp.mixed_joint_grasp,
-    "continuous-planar": rp.continuous_planar_grasp,
-    "single-joint-planar": lambda: rp.single_joint_grasp("planar"),
-    "single-joint-spatial": lambda: rp.single_joint_grasp("spatial"),
+    "paper": ("paper", {}),
+    "allegro-5": ("allegro-links", {"contacts": 5}),
+    "allegro-13": ("allegro-links", {"contacts": 13}),
+    "mixed-joints": ("mixed-joint", {}),
+    "continuous-planar": ("continuous-planar", {}),
+    "single-joint-planar": ("single-joint", {"mode": "planar"}),
+    "single-joint-spatial": ("single-joint", {"mode": "spatial"}),
 }
+
+
+def problem_grasp(name: str) -> tuple[Grasp, np.ndarray]:
+    """A new grasp of one of :data:`PROBLEMS` from the registry, and its q0."""
+    key, options = PROBLEMS[name]
+    grasp = load_problem(key, **options)
+    return grasp, grasp.q0.copy()
+
+
+def kinematics(grasp: Grasp, q, pose: pin.SE3 | None = None):
+    """The grasp's kinematic state at q and an object pose (default: the initial pose)."""
+    return grasp.state(q, grasp.object_pose0 if pose is None else pose)
+
+
+def state_Jdot_qdot(grasp: Grasp, q, v) -> np.ndarray:
+    """J' q' (Ld,) from the grasp's state at (q, v) (the object at its initial pose, at rest)."""
+    return grasp.state(q, grasp.object_pose0, v, np.zeros(grasp.D)).Jdot_qdot
 
 
 # ---------------------------------------------------------------------- independent references
@@ -65,8 +90,8 @@ def finite_difference_Jdot_qdot(grasp: Grasp, q: np.ndarray, v: np.ndarray,
                                 h: float = FD_STEP) -> np.ndarray:
     """(Ld,): d/dt [J(q(t)) v] at t = 0 along q(t) = integrate(q, t v), by central differences."""
     model = grasp.hand.model
-    plus = grasp.kinematics(pin.integrate(model, q, h * v)).J @ v
-    minus = grasp.kinematics(pin.integrate(model, q, -h * v)).J @ v
+    plus = kinematics(grasp, pin.integrate(model, q, h * v)).J @ v
+    minus = kinematics(grasp, pin.integrate(model, q, -h * v)).J @ v
     return (plus - minus) / (2.0 * h)
 
 
@@ -81,29 +106,29 @@ def material_point_velocities(points: np.ndarray, p_O: np.ndarray, v_O: np.ndarr
 
 
 def configuration(grasp: Grasp, q0: np.ndarray, seed: int | None) -> np.ndarray:
-    return q0 if seed is None else rp.random_configuration(grasp.hand, seed)
+    return q0 if seed is None else random_configuration(grasp.hand, seed)
 
 
 # ---------------------------------------------------------------------- the paper's grasp (VIII)
-def test_paper_J_matches_hand_derivation():
-    grasp, q0 = rp.paper_grasp()
+def test_paper_J_matches_hand_derivation(paper_grasp):
+    grasp, q0 = paper_grasp, paper_grasp.q0.copy()
     answers = rp.paper_known_answers()
-    J = grasp.kinematics(q0).J
+    J = kinematics(grasp, q0).J
     assert J.shape == (6, 4)
     np.testing.assert_allclose(J, answers.J, rtol=0.0, atol=EXACT)
 
 
-def test_paper_G_O_matches_hand_derivation():
-    grasp, q0 = rp.paper_grasp()
+def test_paper_G_O_matches_hand_derivation(paper_grasp):
+    grasp, q0 = paper_grasp, paper_grasp.q0.copy()
     answers = rp.paper_known_answers()
-    G_O = grasp.kinematics(q0).G_O
+    G_O = kinematics(grasp, q0).G_O
     assert G_O.shape == (3, 6)
     np.testing.assert_allclose(G_O, answers.G_O, rtol=0.0, atol=EXACT)
 
 
-def test_paper_ranks():
-    grasp, q0 = rp.paper_grasp()
-    kin = grasp.kinematics(q0)
+def test_paper_ranks(paper_grasp):
+    grasp, q0 = paper_grasp, paper_grasp.q0.copy()
+    kin = kinematics(grasp, q0)
     s_J = np.linalg.svd(kin.J, compute_uv=False)
     s_G = np.linalg.svd(kin.G_O, compute_uv=False)
     # rank J = 4 (= M), rank G_O = 3 (= D): every singular value is far from zero.
@@ -113,10 +138,10 @@ def test_paper_ranks():
     assert np.linalg.matrix_rank(kin.G_O, tol=1e-9) == 3
 
 
-def test_paper_contact_geometry_at_q0():
-    grasp, q0 = rp.paper_grasp()
+def test_paper_contact_geometry_at_q0(paper_grasp):
+    grasp, q0 = paper_grasp, paper_grasp.q0.copy()
     answers = rp.paper_known_answers()
-    kin = grasp.kinematics(q0)
+    kin = kinematics(grasp, q0)
     np.testing.assert_allclose(kin.points[:, :2], answers.points, rtol=0.0, atol=EXACT)
     np.testing.assert_allclose(kin.object_points[:, :2], answers.points, rtol=0.0, atol=EXACT)
     np.testing.assert_allclose(kin.normals[:, :2], answers.normals, rtol=0.0, atol=EXACT)
@@ -124,8 +149,8 @@ def test_paper_contact_geometry_at_q0():
     assert np.all(kin.separation() < EXACT)
 
 
-def test_paper_finger2_tip_on_C21_and_q0_is_elbow_out_ik():
-    grasp, q0 = rp.paper_grasp()
+def test_paper_finger2_tip_on_C21_and_q0_is_elbow_out_ik(paper_grasp):
+    grasp, q0 = paper_grasp, paper_grasp.q0.copy()
     c21 = rp.paper_known_answers().points[2]
     tip = grasp.hand.link_pose(q0, "finger2_tip").translation
     np.testing.assert_allclose(tip[:2], c21, rtol=0.0, atol=EXACT)
@@ -136,10 +161,10 @@ def test_paper_finger2_tip_on_C21_and_q0_is_elbow_out_ik():
     np.testing.assert_allclose(q0[:2], np.radians([135.0, -90.0]), rtol=0.0, atol=EXACT)
 
 
-def test_paper_contacts_declared_in_link_frames_give_the_same_grasp():
+def test_paper_contacts_declared_in_link_frames_give_the_same_grasp(paper_grasp):
     """C11 is 0.025 m and C12 0.075 m along their links' x axes, C21 at finger 2's tip frame; every
     normal is -y of its link, except C21's, at 180 deg - (q3 + q4) in the tip frame."""
-    grasp, q0 = rp.paper_grasp()
+    grasp, q0 = paper_grasp, paper_grasp.q0.copy()
     tip_angle = math.pi - (q0[2] + q0[3])
     contacts = [
         Contact("finger1_link1", [0.025, 0.0], [0.0, -1.0], 0.3, frame="link"),
@@ -153,13 +178,13 @@ def test_paper_contacts_declared_in_link_frames_give_the_same_grasp():
                                atol=EXACT)
     for seed in (None, 3):
         q = configuration(grasp, q0, seed)
-        a, b = in_links.kinematics(q), grasp.kinematics(q)
+        a, b = kinematics(in_links, q), kinematics(grasp, q)
         np.testing.assert_allclose(a.J, b.J, rtol=0.0, atol=EXACT)
         np.testing.assert_allclose(a.G_O, b.G_O, rtol=0.0, atol=EXACT)
 
 
-def test_paper_contact_table():
-    grasp, _ = rp.paper_grasp()
+def test_paper_contact_table(paper_grasp):
+    grasp = paper_grasp
     answers = rp.paper_known_answers()
     table = grasp.contact_table()
     assert [row["name"] for row in table] == ["C11", "C12", "C21"]
@@ -193,9 +218,9 @@ FD_CASES = [
 
 @pytest.mark.parametrize(("problem", "seed"), FD_CASES)
 def test_J_matches_finite_differences(problem, seed):
-    grasp, q0 = PROBLEMS[problem]()
+    grasp, q0 = problem_grasp(problem)
     q = configuration(grasp, q0, seed)
-    J = grasp.kinematics(q).J
+    J = kinematics(grasp, q).J
     assert J.shape == (grasp.Ld, grasp.M)
     scale = np.abs(J).max()
     assert scale > 1e-3  # the test would be vacuous with J = 0
@@ -204,33 +229,33 @@ def test_J_matches_finite_differences(problem, seed):
 
 @pytest.mark.parametrize(("problem", "seed"), FD_CASES)
 def test_Jdot_qdot_matches_finite_differences(problem, seed):
-    grasp, q0 = PROBLEMS[problem]()
+    grasp, q0 = problem_grasp(problem)
     q = configuration(grasp, q0, seed)
     v = np.random.default_rng(1000 if seed is None else seed).normal(size=grasp.M)
-    Jdot_qdot = grasp.Jdot_qdot(q, v)
+    Jdot_qdot = state_Jdot_qdot(grasp, q, v)
     assert Jdot_qdot.shape == (grasp.Ld,)
-    scale = np.abs(grasp.kinematics(q).J).max() * np.abs(v).max() ** 2
+    scale = np.abs(kinematics(grasp, q).J).max() * np.abs(v).max() ** 2
     fd = finite_difference_Jdot_qdot(grasp, q, v)
     assert np.abs(fd).max() > 1e-2 * scale  # a non-trivial acceleration
     np.testing.assert_allclose(Jdot_qdot, fd, rtol=0.0, atol=JDOT_RTOL * scale)
 
 
 def test_Jdot_qdot_is_zero_at_rest_and_quadratic_in_v():
-    grasp, q0 = rp.allegro_grasp(13)
+    grasp, q0 = problem_grasp("allegro-13")
     v = np.random.default_rng(5).normal(size=grasp.M)
-    assert np.all(grasp.Jdot_qdot(q0, np.zeros(grasp.M)) == 0.0)
-    np.testing.assert_allclose(grasp.Jdot_qdot(q0, -2.0 * v), 4.0 * grasp.Jdot_qdot(q0, v),
-                               rtol=1e-12, atol=1e-15)
+    assert np.all(state_Jdot_qdot(grasp, q0, np.zeros(grasp.M)) == 0.0)
+    np.testing.assert_allclose(state_Jdot_qdot(grasp, q0, -2.0 * v),
+                               4.0 * state_Jdot_qdot(grasp, q0, v), rtol=1e-12, atol=1e-15)
 
 
 # ---------------------------------------------------------------------- structure of J
 @pytest.mark.parametrize("seed", [None, 0, 1])
 def test_allegro_palm_rows_are_exactly_zero(seed):
-    grasp, q0 = rp.allegro_grasp(13)
+    grasp, q0 = problem_grasp("allegro-13")
     q = configuration(grasp, q0, seed)
-    J = grasp.kinematics(q).J
+    J = kinematics(grasp, q).J
     v = np.random.default_rng(2).normal(size=grasp.M)
-    Jdot_qdot = grasp.Jdot_qdot(q, v)
+    Jdot_qdot = state_Jdot_qdot(grasp, q, v)
     palm = [i for i, link in enumerate(grasp.links) if link == rp.ALLEGRO_PALM]
     assert palm == [3, 11]
     assert grasp.hand.is_base_link(rp.ALLEGRO_PALM)
@@ -254,9 +279,9 @@ def _supporting_velocity_indices(model: pin.Model, joint: int) -> set[int]:
 
 def test_allegro_contacts_move_only_with_their_finger_joints():
     """J is block structured (eq. (2)): a contact's rows vanish in the columns of other chains."""
-    grasp, q0 = rp.allegro_grasp(13)
+    grasp, q0 = problem_grasp("allegro-13")
     model = grasp.hand.model
-    J = grasp.kinematics(rp.random_configuration(grasp.hand, 4)).J
+    J = kinematics(grasp, random_configuration(grasp.hand, 4)).J
     for i, link in enumerate(grasp.links):
         joint = model.frames[grasp.hand.link_frame_id(link)].parentJoint
         others = sorted(set(range(grasp.M)) - _supporting_velocity_indices(model, joint))
@@ -290,10 +315,10 @@ def _random_pose(mode: str, seed: int | None) -> pin.SE3 | None:
 @pytest.mark.parametrize(("problem", "seed", "pose_seed"), GO_CASES)
 def test_G_O_satisfies_virtual_work(problem, seed, pose_seed):
     """f^T G_O^T v_O = sum_i f_i . (v + omega x (p_i - p_O)) for random forces and twists."""
-    grasp, q0 = PROBLEMS[problem]()
+    grasp, q0 = problem_grasp(problem)
     q = configuration(grasp, q0, seed)
     pose = _random_pose(grasp.mode, pose_seed)
-    kin = grasp.kinematics(q, pose)
+    kin = kinematics(grasp, q, pose)
     p_O = (grasp.object.pose if pose is None else pose).translation
     rng = np.random.default_rng(99)
     d, D = grasp.d, grasp.D
@@ -307,10 +332,10 @@ def test_G_O_satisfies_virtual_work(problem, seed, pose_seed):
 
 @pytest.mark.parametrize(("problem", "seed", "pose_seed"), GO_CASES)
 def test_G_O_f_is_the_resultant_wrench_about_O(problem, seed, pose_seed):
-    grasp, q0 = PROBLEMS[problem]()
+    grasp, q0 = problem_grasp(problem)
     q = configuration(grasp, q0, seed)
     pose = _random_pose(grasp.mode, pose_seed)
-    kin = grasp.kinematics(q, pose)
+    kin = kinematics(grasp, q, pose)
     p_O = (grasp.object.pose if pose is None else pose).translation
     d = grasp.d
     f = np.random.default_rng(98).normal(size=grasp.Ld)
@@ -338,10 +363,10 @@ def test_grasp_matrix_block_by_hand(r, d, block):
 def test_single_joint_spatial_grasp_by_hand():
     """Revolute z joint at (0.02, 0.01, 0); contact 0.05 m along the rod and 0.01 m up; Sigma_O at
     (0.03, 0, 0.12) (see reference_problems). J = z x (p_C - p_joint); G_O = [I; [r x]]."""
-    grasp, _ = rp.single_joint_grasp("spatial")
+    grasp, _ = problem_grasp("single-joint-spatial")
     joint = np.array([0.02, 0.01, 0.0])
     for angle in (0.0, math.pi / 2, 0.3):
-        kin = grasp.kinematics(np.array([angle]))
+        kin = kinematics(grasp, np.array([angle]))
         p = joint + np.array([0.05 * math.cos(angle), 0.05 * math.sin(angle), 0.01])
         np.testing.assert_allclose(kin.points[0], p, rtol=0.0, atol=1e-15)
         np.testing.assert_allclose(kin.J[:, 0], np.cross([0.0, 0.0, 1.0], p - joint), atol=1e-15)
@@ -353,8 +378,8 @@ def test_single_joint_spatial_grasp_by_hand():
 
 
 def test_A_O_is_J_beside_minus_G_O_transpose():
-    grasp, q0 = rp.paper_grasp()
-    kin = grasp.kinematics(q0)
+    grasp, q0 = problem_grasp("paper")
+    kin = kinematics(grasp, q0)
     assert kin.A_O.shape == (6, 4 + 3)
     np.testing.assert_array_equal(kin.A_O[:, :4], kin.J)
     np.testing.assert_array_equal(kin.A_O[:, 4:], -kin.G_O.T)
@@ -364,9 +389,9 @@ def test_A_O_is_J_beside_minus_G_O_transpose():
 @pytest.mark.parametrize(("problem", "seed"),
                          [("paper", 5), ("allegro-13", 5), ("mixed-joints", 5)])
 def test_normals_are_fixed_to_the_links_and_tangents_complete_a_frame(problem, seed):
-    grasp, q0 = PROBLEMS[problem]()
+    grasp, q0 = problem_grasp(problem)
     q = configuration(grasp, q0, seed)
-    kin = grasp.kinematics(q)
+    kin = kinematics(grasp, q)
     for i, link in enumerate(grasp.links):
         rotation = grasp.hand.link_pose(q, link).rotation
         n = kin.normals[i]
@@ -393,19 +418,19 @@ def test_tangent_basis_spatial_is_right_handed_orthonormal(normal):
 
 
 def test_object_points_follow_the_object_pose():
-    grasp, q0 = rp.allegro_grasp(13)
+    grasp, q0 = problem_grasp("allegro-13")
     displacement = pin.SE3(pin.utils.rotate("y", 0.7), np.array([0.01, -0.02, 0.03]))
     pose = grasp.object.pose * displacement
-    kin = grasp.kinematics(q0, pose)
+    kin = kinematics(grasp, q0, pose)
     expected = [pose.act(p) for p in grasp.points_in_object]
     np.testing.assert_allclose(kin.object_points, expected, rtol=0.0, atol=1e-15)
-    at_q0 = grasp.kinematics(q0)
+    at_q0 = kinematics(grasp, q0)
     np.testing.assert_allclose(at_q0.object_points, at_q0.points, rtol=0.0, atol=1e-15)
     assert np.all(at_q0.separation() < 1e-15)
 
 
 def test_world_declared_points_are_read_at_q0():
-    grasp, q0 = rp.paper_grasp()
+    grasp, q0 = problem_grasp("paper")
     for i, contact in enumerate(grasp.contacts):
         pose = grasp.hand.link_pose(q0, contact.link)
         np.testing.assert_allclose(pose.act(grasp.points_in_link[i])[:2], contact.point, atol=1e-15)
@@ -414,14 +439,14 @@ def test_world_declared_points_are_read_at_q0():
 
 
 def test_nearly_unit_normal_is_accepted_and_normalised():
-    grasp, q0 = rp.paper_grasp()
+    grasp, q0 = problem_grasp("paper")
     contact = Contact("finger1_link1", [-0.0177, 0.0177], [0.6, 0.8 + 5e-7], 0.3)
     g = Grasp(grasp.hand, grasp.object, [contact], q0)
     assert np.linalg.norm(g.normals_in_link[0]) == pytest.approx(1.0, abs=1e-15)
 
 
 def test_stored_arrays_are_read_only():
-    grasp, _ = rp.paper_grasp()
+    grasp, _ = problem_grasp("paper")
     for array in (grasp.mu, grasp.points_in_link, grasp.normals_in_link, grasp.points_in_object):
         with pytest.raises(ValueError, match="read-only"):
             array[0] = 1.0
@@ -432,96 +457,135 @@ PLANAR_OK = Contact("finger1_link1", [-0.0177, 0.0177], [1.0, 0.0], 0.3)
 SPATIAL_OK = Contact("link_3.0", [0.0, 0.0, 0.02], [1.0, 0.0, 0.0], 0.3, frame="link")
 
 
+# A Contact validates itself on construction (its index in a grasp is not known yet): the error
+# names the field. What depends on the grasp (the mode's sizes, z = 0 in planar mode, the link) is
+# checked by the grasp, whose errors name the contact and its index.
 @pytest.mark.parametrize(
-    ("mode", "link", "point", "normal", "mu", "frame", "fragment"),
+    ("mode", "link", "point", "normal", "mu", "frame", "field", "fragment"),
     [
-        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 0.0], 0.3, "world",
-         "normal must be non-zero"),
-        ("planar", "finger1_link1", [0.0, 0.1], [1.0, 1.0], 0.3, "world",
+        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 0.0], 0.3, "world", "normal",
+         "normal must be a non-zero"),
+        ("planar", "finger1_link1", [0.0, 0.1], [1.0, 1.0], 0.3, "world", "normal",
          "normal must be a unit vector (to 0.0001), got [1.0, 1.0] (norm 1.41421356)"),
-        ("planar", "finger1_link1", [0.0, 0.1], [0.6, 0.7], 0.3, "world", "normal must be a unit"),
-        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 1.0], 0.0, "world",
+        ("planar", "finger1_link1", [0.0, 0.1], [0.6, 0.7], 0.3, "world", "normal",
+         "normal must be a unit"),
+        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 1.0], 0.0, "world", "mu",
          "mu must be a finite number > 0, got 0.0"),
-        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 1.0], -0.3, "world",
+        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 1.0], -0.3, "world", "mu",
          "mu must be a finite number > 0, got -0.3"),
-        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 1.0], math.nan, "world",
+        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 1.0], math.nan, "world", "mu",
          "mu must be a finite number > 0, got nan"),
-        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 1.0], "0.3", "world",
+        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 1.0], "0.3", "world", "mu",
          "mu must be a finite number > 0, got '0.3'"),
-        ("planar", "finger1_link1", [1.0, 2.0, 0.0, 3.0], [0.0, 1.0], 0.3, "world",
-         "point must be a finite 2- or 3-vector, got [1.0, 2.0, 0.0, 3.0]"),
-        ("planar", "finger1_link1", [1.0], [0.0, 1.0], 0.3, "world",
-         "point must be a finite 2- or 3-vector, got [1.0]"),
-        ("planar", "finger1_link1", [math.inf, 0.0], [0.0, 1.0], 0.3, "world",
+        ("planar", "finger1_link1", [1.0, 2.0, 0.0, 3.0], [0.0, 1.0], 0.3, "world", "point",
+         "point must be a finite 2- or 3-vector [m], got [1.0, 2.0, 0.0, 3.0]"),
+        ("planar", "finger1_link1", [1.0], [0.0, 1.0], 0.3, "world", "point",
+         "point must be a finite 2- or 3-vector [m], got [1.0]"),
+        ("planar", "finger1_link1", [math.inf, 0.0], [0.0, 1.0], 0.3, "world", "point",
          "point must be a finite 2- or 3-vector"),
-        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 1.0, 0.0, 0.0], 0.3, "world",
-         "normal must be a finite 2- or 3-vector"),
-        ("planar", "finger1_link1", [0.0, 0.1, 0.01], [0.0, 1.0], 0.3, "world",
-         "point and normal need z = 0 in planar mode"),
-        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 0.6, 0.8], 0.3, "world",
-         "point and normal need z = 0 in planar mode"),
-        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 1.0], 0.3, "body",
-         "frame must be 'world' or 'link', got 'body'"),
-        ("spatial", "link_3.0", [0.01, 0.02], [1.0, 0.0, 0.0], 0.3, "link",
-         "point must be a finite 3-vector, got [0.01, 0.02]"),
-        ("spatial", "link_3.0", [0.01, 0.02, 0.0], [1.0, 0.0], 0.3, "link",
-         "normal must be a finite 3-vector, got [1.0, 0.0]"),
-        ("spatial", "link_3.0", [0.01, 0.02, 0.0], [0.0, 0.0, 0.0], 0.3, "link",
-         "normal must be non-zero"),
-        ("spatial", "link_3.0", [0.01, 0.02, 0.0], [0.0, 0.0, 2.0], 0.3, "link",
+        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 1.0, 0.0, 0.0], 0.3, "world", "normal",
+         "normal must be a finite 2-vector like the point, got [0.0, 1.0, 0.0, 0.0]"),
+        ("planar", "finger1_link1", [0.0, 0.1, 0.01], [0.0, 1.0], 0.3, "world", "normal",
+         "normal must be a finite 3-vector like the point, got [0.0, 1.0]"),
+        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 0.6, 0.8], 0.3, "world", "normal",
+         "normal must be a finite 2-vector like the point, got [0.0, 0.6, 0.8]"),
+        ("planar", "finger1_link1", [0.0, 0.1], [0.0, 1.0], 0.3, "body", "frame",
+         "frame must be one of 'world', 'link', got 'body'"),
+        ("spatial", "link_3.0", [0.01, 0.02], [1.0, 0.0, 0.0], 0.3, "link", "normal",
+         "normal must be a finite 2-vector like the point, got [1.0, 0.0, 0.0]"),
+        ("spatial", "link_3.0", [0.01, 0.02, 0.0], [1.0, 0.0], 0.3, "link", "normal",
+         "normal must be a finite 3-vector like the point, got [1.0, 0.0]"),
+        ("spatial", "link_3.0", [0.01, 0.02, 0.0], [0.0, 0.0, 0.0], 0.3, "link", "normal",
+         "normal must be a non-zero"),
+        ("spatial", "link_3.0", [0.01, 0.02, 0.0], [0.0, 0.0, 2.0], 0.3, "link", "normal",
          "normal must be a unit vector"),
-        ("spatial", "link_3.0", [0.01, 0.02, 0.0], [0.0, 0.0, 1.0], 0.0, "link",
+        ("spatial", "link_3.0", [0.01, 0.02, 0.0], [0.0, 0.0, 1.0], 0.0, "link", "mu",
          "mu must be a finite number > 0"),
     ],
 )
-def test_invalid_contact_raises_contact_error(mode, link, point, normal, mu, frame, fragment):
+def test_invalid_contact_raises_contact_error(mode, link, point, normal, mu, frame, field,
+                                              fragment):
     if mode == "planar":
-        grasp, q0 = rp.paper_grasp()
+        grasp, q0 = problem_grasp("paper")
         good = PLANAR_OK
     else:
-        grasp, q0 = rp.allegro_grasp(1)
+        grasp = load_problem("allegro-links", contacts=1)
+        q0 = grasp.q0
         good = SPATIAL_OK
-    bad = Contact(link, point, normal, mu, frame=frame)
+    with pytest.raises(ContactError) as info:
+        bad = Contact(link, point, normal, mu, frame=frame)
+        Grasp(grasp.hand, grasp.object, [good, bad], q0)
+    assert info.value.index is None
+    assert info.value.field == field
+    assert str(info.value).startswith(f"{field} ")
+    assert fragment in str(info.value)
+    assert isinstance(info.value, HybridGraspError)
+
+
+@pytest.mark.parametrize(
+    ("mode", "link", "point", "normal", "fragment"),
+    [
+        ("planar", "finger1_link1", [0.0, 0.1, 0.01], [0.0, 1.0, 0.0],
+         "point and normal need z = 0 in planar mode"),
+        ("planar", "finger1_link1", [0.0, 0.1, 0.0], [0.0, 0.6, 0.8],
+         "point and normal need z = 0 in planar mode"),
+        ("spatial", "link_3.0", [0.01, 0.02], [1.0, 0.0],
+         "point must be a finite 3-vector, got [0.01, 0.02]"),
+    ],
+)
+def test_contact_invalid_for_the_grasp_raises_contact_error_with_its_index(mode, link, point,
+                                                                            normal, fragment):
+    if mode == "planar":
+        grasp, q0 = problem_grasp("paper")
+        good = PLANAR_OK
+    else:
+        grasp = load_problem("allegro-links", contacts=1)
+        q0 = grasp.q0
+        good = SPATIAL_OK
+    bad = Contact(link, point, normal, 0.3, frame="world" if mode == "planar" else "link")
     with pytest.raises(ContactError) as info:
         Grasp(grasp.hand, grasp.object, [good, bad], q0)
     assert info.value.index == 1
-    assert str(info.value).startswith("contact 1: ")
+    assert str(info.value).startswith("contact C1 (index 1): ")
     assert fragment in str(info.value)
     assert isinstance(info.value, HybridGraspError)
 
 
 def test_contact_on_unknown_link_lists_the_links():
-    grasp, q0 = rp.paper_grasp()
+    grasp, q0 = problem_grasp("paper")
     bad = Contact("finger3_link1", [0.0, 0.1], [0.0, 1.0], 0.3)
-    with pytest.raises(LinkNotFound) as info:
+    with pytest.raises(ContactError) as info:
         Grasp(grasp.hand, grasp.object, [PLANAR_OK, bad], q0)
-    assert info.value.name == "finger3_link1"
-    assert info.value.links == grasp.hand.link_names
+    assert (info.value.index, info.value.field) == (1, "link")
+    cause = info.value.__cause__
+    assert isinstance(cause, LinkNotFound)
+    assert cause.name == "finger3_link1"
+    assert cause.links == grasp.hand.link_names
     assert "link 'finger3_link1' is not in the hand; its links are: palm, finger1_link1, " \
         "finger1_link2, finger1_tip" in str(info.value)
 
 
 def test_empty_contact_list_raises():
-    grasp, q0 = rp.paper_grasp()
+    grasp, q0 = problem_grasp("paper")
     with pytest.raises(ContactError, match="a grasp needs at least one contact") as info:
         Grasp(grasp.hand, grasp.object, [], q0)
     assert info.value.index is None
 
 
 def test_non_contact_declaration_raises():
-    grasp, q0 = rp.paper_grasp()
+    grasp, q0 = problem_grasp("paper")
     declaration = {"link": "finger1_link1", "point": [0, 0.1], "normal": [0, 1], "mu": 0.3}
     with pytest.raises(ContactError, match="contact 0: expected a Contact, got dict"):
         Grasp(grasp.hand, grasp.object, [declaration], q0)
 
 
 @pytest.mark.parametrize("q", [np.zeros(3), np.zeros(5), np.array([0.0, 0.0, math.nan, 0.0])])
-def test_wrong_configuration_raises_shape_error(q):
-    grasp, _ = rp.paper_grasp()
-    with pytest.raises(ShapeError, match="q must be a finite vector of 4 joint values"):
+def test_wrong_configuration_raises_configuration_error(q):
+    grasp, _ = problem_grasp("paper")
+    with pytest.raises(ConfigurationError, match="q must be a finite vector of 4 joint values"):
         Grasp(grasp.hand, grasp.object, [PLANAR_OK], q)
-    with pytest.raises(ShapeError, match="q must be a finite vector of 4 joint values"):
-        grasp.kinematics(q)
+    with pytest.raises(ConfigurationError, match="q must be a finite vector of 4 joint values"):
+        kinematics(grasp, q)
 
 
 # ---------------------------------------------------------------------- property test
@@ -536,7 +600,7 @@ def test_wrong_configuration_raises_shape_error(q):
 def test_random_planar_grasps_J_and_G_O(angles, along, normal_angle, pose, twist):
     """Random contacts along the paper hand's links at random q: J matches finite differences,
     and G_O satisfies virtual work for a random object pose and twist."""
-    grasp, _ = rp.paper_grasp()
+    grasp, _ = problem_grasp("paper")
     hand = grasp.hand
     normal = [math.cos(normal_angle), math.sin(normal_angle)]
     links = ["finger1_link1", "finger1_link2", "finger2_link2"]
@@ -546,7 +610,7 @@ def test_random_planar_grasps_J_and_G_O(angles, along, normal_angle, pose, twist
     q = np.array(angles)
     random_grasp = Grasp(hand, obj, contacts, q)
     object_pose = pin.SE3(pin.utils.rotate("z", pose[0]), np.array([pose[1], pose[2], 0.0]))
-    kin = random_grasp.kinematics(q, object_pose)
+    kin = kinematics(random_grasp, q, object_pose)
     np.testing.assert_allclose(kin.J, finite_difference_J(random_grasp, q), rtol=0.0,
                                atol=J_RTOL * max(np.abs(kin.J).max(), 1e-2))
     f = np.random.default_rng(0).normal(size=random_grasp.Ld)

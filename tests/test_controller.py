@@ -15,48 +15,50 @@ from types import SimpleNamespace
 import numpy as np
 import pinocchio as pin
 import pytest
-from spatial_grasps import (
-    STATE_KINDS,
-    constrained_dynamics,
-    paper_scenario,
-    random_state,
-    relative_error,
-)
 
+from hybrid_grasp import load_scenario
 from hybrid_grasp.controller import (
     HybridClosureController,
     evaluate_state,
-    gain_matrix,
 )
 from hybrid_grasp.exceptions import (
     ConfigurationError,
     FrictionFallbackWarning,
-    ShapeError,
     UnreachableMotionWarning,
 )
 from hybrid_grasp.internal_forces import InternalForceOptimizer
+from hybrid_grasp.inverse_kinematics import solve_hand_configuration
+from hybrid_grasp.problems import load_problem
+from hybrid_grasp.spatial import pose_error
 from hybrid_grasp.subspaces import projector
 from hybrid_grasp.trajectory import (
     DesiredMotion,
     DesiredState,
     MotionSettings,
-    pose_error,
-    solve_hand_configuration,
+)
+from hybrid_grasp.validation import gain_matrix
+from tests.spatial_grasps import (
+    STATE_KINDS,
+    constrained_dynamics,
+    random_state,
+    relative_error,
 )
 
 LAMBDAS = ("ext", "paper")
 
 
 def _paper_setup(settings: MotionSettings | None = None):
-    scenario = paper_scenario()
-    grasp = scenario.grasp()
-    motion = DesiredMotion(grasp.object.pose, settings or scenario.motion, grasp.mode)
+    """The paper's grasp (registry) and a desired motion (default: the scenario's, Sec. VIII)."""
+    grasp = load_problem("paper")
+    motion = DesiredMotion(grasp.object.pose, settings or load_scenario("paper-sec8").motion,
+                           grasp.mode)
     return grasp, motion
 
 
 def _motion_for(sample, kind):
     if kind == "paper":
-        return DesiredMotion(sample.grasp.object.pose, paper_scenario().motion, "planar")
+        return DesiredMotion(sample.grasp.object.pose, load_scenario("paper-sec8").motion,
+                             "planar")
     return DesiredMotion(sample.grasp.object.pose, MotionSettings(), sample.grasp.mode)
 
 
@@ -76,7 +78,7 @@ def test_closed_loop_decouples(kind, lambda_choice, seed):
     t = float(rng.uniform(0.0, 1.0))
     q = sample.q
     if kind != "paper":  # move the fingers within ker J so that the posture task is active
-        kin = grasp.kinematics(q, sample.pose)
+        kin = grasp.state(q, sample.pose)
         null = np.linalg.svd(kin.J)[2][np.linalg.matrix_rank(kin.J):]
         q = pin.integrate(grasp.hand.model, q, 0.05 * null.T @ rng.normal(size=null.shape[0]))
     with warnings.catch_warnings():
@@ -84,7 +86,7 @@ def test_closed_loop_decouples(kind, lambda_choice, seed):
         step = controller.step(t, q, sample.v, sample.pose, sample.v_O, rng.normal(size=grasp.Ld))
     motion = constrained_dynamics(grasp, q, sample.v, sample.pose, sample.v_O, step.tau)
     E2, Lam, E11 = step.state.E_P2, step.state.Lambda, step.state.E_P11
-    J = grasp.kinematics(q, sample.pose).J
+    J = grasp.state(q, sample.pose).J
     assert relative_error(E2 @ motion.vdot_O, step.u_p) < 1e-8
     assert relative_error(Lam.T @ (J.T @ motion.f), step.u_I) < 1e-8
     assert np.linalg.norm(step.u_p) > 1e-2 and np.linalg.norm(step.u_I) > 1e-2
@@ -131,7 +133,7 @@ def test_gain_matrix_forms(value, n, expected):
 
 @pytest.mark.parametrize("value", [[1.0, 2.0, 3.0], [[1.0, 0.0, 0.0]], np.ones((3, 3)), np.ones(4)])
 def test_gain_matrix_rejects_wrong_sizes(value):
-    with pytest.raises(ShapeError, match="K_X"):
+    with pytest.raises(ConfigurationError, match="K_X"):
         gain_matrix(value, 2, "K_X")
 
 
@@ -167,7 +169,7 @@ def test_controller_sizes_its_gains(gains, expected_shapes):
 def test_controller_rejects_wrong_gain_sizes(gains, name):
     grasp, motion = _paper_setup()
     controller = HybridClosureController(grasp, motion, **gains)
-    with pytest.raises(ShapeError, match=name):
+    with pytest.raises(ConfigurationError, match=name):
         controller.step(0.0, grasp.q0, np.zeros(grasp.M), grasp.object.pose, np.zeros(grasp.D),
                         np.zeros(grasp.Ld))
 
@@ -269,7 +271,8 @@ def test_offline_mode_runs():
                                    atol=1e-14)
         assert np.all(np.isfinite(step.tau))
         true = constrained_dynamics(grasp, q, v, pose, v_O, step.tau)
-        assert relative_error(step.state.Lambda.T @ (step.state.kin.J.T @ true.f), step.u_I) < 1e-8
+        J = step.state.grasp_state.J
+        assert relative_error(step.state.Lambda.T @ (J.T @ true.f), step.u_I) < 1e-8
         if k:
             assert np.linalg.norm(step.f_tilde_d) > 0.1
         f_measured = true.f
@@ -292,7 +295,7 @@ def test_posture_task_in_ker_J_coordinates(stiffness, damping):
     E11 = step.state.E_P11
     assert E11.shape == (6, grasp.M)
     np.testing.assert_allclose(E11 @ E11.T, np.eye(6), atol=1e-12)
-    np.testing.assert_allclose(grasp.kinematics(q, sample.pose).J @ E11.T, 0.0, atol=1e-12)
+    np.testing.assert_allclose(grasp.state(q, sample.pose).J @ E11.T, 0.0, atol=1e-12)
     expected = E11 @ (stiffness * (grasp.q0 - q) - damping * sample.v)
     np.testing.assert_allclose(step.d_zeta_d, expected, rtol=1e-12, atol=1e-14)
     true = constrained_dynamics(grasp, q, sample.v, sample.pose, sample.v_O, step.tau)

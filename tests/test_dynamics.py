@@ -1,5 +1,6 @@
-"""Tests of hybrid_grasp.dynamics: M_q, h_q, M_Or, h_Or, the constraint term c, the particular
-admissible acceleration and h~_q, h~_Or of eqs. (29) and (34).
+"""Tests of hybrid_grasp.dynamics and of the grasp's dynamic state (hybrid_grasp.grasp.GraspState):
+M_q, h_q, M_Or, h_Or, the constraint term c, the particular admissible acceleration and h~_q, h~_Or
+of eqs. (29) and (34).
 
 References are written in the test helpers (``spatial_grasps.py``) independently of the package:
 Pinocchio's CRBA/RNEA for the hand, Newton-Euler about G for the object, Pinocchio's classical
@@ -11,7 +12,12 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from spatial_grasps import (
+
+from hybrid_grasp.closure import decompose
+from hybrid_grasp.controller import evaluate_state
+from hybrid_grasp.dynamics import particular_acceleration, reduced_dynamics
+from hybrid_grasp.problems import load_problem
+from tests.spatial_grasps import (
     STATE_KINDS,
     constrained_dynamics,
     constraint_term,
@@ -21,31 +27,23 @@ from spatial_grasps import (
     relative_error,
 )
 
-from hybrid_grasp.closure import decompose
-from hybrid_grasp.controller import evaluate_state
-from hybrid_grasp.dynamics import (
-    constraint_acceleration_term,
-    grasp_dynamics,
-    object_point_centripetal,
-    particular_acceleration,
-)
-
 SEEDS = (0, 1, 2)
 FD_STEP = 1e-6
 
 
 def _dynamics(sample):
-    grasp = sample.grasp
-    kin = grasp.kinematics(sample.q, sample.pose)
-    dec = decompose(kin.J, kin.G_O)
-    return kin, dec, grasp_dynamics(grasp, kin, dec, sample.q, sample.v, sample.pose, sample.v_O)
+    """The grasp's state with velocities (M_q, h_q, M_Or, h_Or, c), its decomposition and the
+    reduced dynamics."""
+    state = sample.grasp.state(sample.q, sample.pose, sample.v, sample.v_O)
+    dec = decompose(state.J, state.G_O)
+    return state, dec, reduced_dynamics(state, dec)
 
 
 @pytest.mark.parametrize("kind", STATE_KINDS)
 @pytest.mark.parametrize("seed", SEEDS)
 def test_inertia_terms_match_independent_models(kind, seed):
     sample = random_state(kind, seed)
-    _, _, dyn = _dynamics(sample)
+    dyn, _, _ = _dynamics(sample)
     M_q, h_q = hand_inertia_terms(sample.grasp, sample.q, sample.v)
     M_Or, h_Or = object_inertia_terms(sample.grasp.object, sample.pose, sample.v_O,
                                       sample.grasp.hand.gravity, sample.grasp.mode)
@@ -60,7 +58,7 @@ def test_inertia_terms_match_independent_models(kind, seed):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_constraint_term_matches_pinocchio_classical_accelerations(kind, seed):
     sample = random_state(kind, seed)
-    _, _, dyn = _dynamics(sample)
+    dyn, _, _ = _dynamics(sample)
     c = constraint_term(sample.grasp, sample.q, sample.v, sample.pose, sample.v_O)
     assert np.linalg.norm(c) > 1e-3  # velocities are not trivial
     assert relative_error(dyn.c, c) < 1e-12
@@ -78,7 +76,7 @@ def _rigid_motion(pose: pin.SE3, v_O: np.ndarray, t: float, mode: str) -> pin.SE
 def _material_point_velocities(grasp, q, pose: pin.SE3, v_O: np.ndarray) -> np.ndarray:
     """G_O^T v_O (Ld,) at the object's material points: v + omega x (p - p_O)."""
     d = grasp.d
-    points = grasp.kinematics(q, pose).object_points
+    points = grasp.state(q, pose).object_points
     if grasp.mode == "planar":
         linear, omega = np.array([v_O[0], v_O[1], 0.0]), np.array([0.0, 0.0, v_O[2]])
     else:
@@ -95,7 +93,7 @@ def test_constraint_term_is_the_time_derivative_of_the_constraint(kind, seed):
     model, h = grasp.hand.model, FD_STEP
 
     def finger_velocity(t):
-        return grasp.kinematics(pin.integrate(model, q, t * v), pose).J @ v
+        return grasp.state(pin.integrate(model, q, t * v), pose).J @ v
 
     def object_velocity(t):
         moved = _rigid_motion(pose, v_O, t, grasp.mode)
@@ -103,12 +101,13 @@ def test_constraint_term_is_the_time_derivative_of_the_constraint(kind, seed):
 
     Jdot_qdot = (finger_velocity(h) - finger_velocity(-h)) / (2 * h)
     centripetal = (object_velocity(h) - object_velocity(-h)) / (2 * h)
-    kin = grasp.kinematics(q, pose)
-    np.testing.assert_allclose(grasp.Jdot_qdot(q, v), Jdot_qdot, rtol=0,
+    kin = grasp.state(q, pose, v, v_O)
+    np.testing.assert_allclose(kin.Jdot_qdot, Jdot_qdot, rtol=0,
                                atol=1e-6 * np.linalg.norm(Jdot_qdot))
-    np.testing.assert_allclose(object_point_centripetal(kin, pose, v_O, grasp.d), centripetal,
+    # c = J' q' - (G_O^T)' v_O: the object points' centripetal term is J' q' - c
+    np.testing.assert_allclose(kin.Jdot_qdot - kin.c, centripetal,
                                rtol=0, atol=1e-6 * np.linalg.norm(centripetal))
-    c = constraint_acceleration_term(grasp, kin, q, v, pose, v_O)
+    c = kin.c
     expected = Jdot_qdot - centripetal
     assert relative_error(c, expected) < 1e-6
     # the material-point and finger-point velocities agree (the state is admissible)
@@ -145,13 +144,13 @@ def test_particular_acceleration_is_the_passive_part_of_every_admissible_acceler
         assert np.linalg.norm(dyn.vdot_p - passive) <= 1e-8 * np.linalg.norm(vdot)
         assert np.linalg.norm(dyn.qdd_p - joint_rest) <= 1e-8 * np.linalg.norm(qdd)
     # the particular acceleration solves the constraint and is orthogonal to SAFC and ker J
-    kin = state.kin
-    np.testing.assert_allclose(kin.J @ dyn.qdd_p - kin.G_O.T @ dyn.vdot_p, -dyn.c,
-                               atol=1e-10 * np.linalg.norm(dyn.c))
-    np.testing.assert_allclose(E2 @ dyn.vdot_p, 0.0, atol=1e-12 * np.linalg.norm(dyn.c))
+    kin = state.grasp_state
+    np.testing.assert_allclose(kin.J @ dyn.qdd_p - kin.G_O.T @ dyn.vdot_p, -kin.c,
+                               atol=1e-10 * np.linalg.norm(kin.c))
+    np.testing.assert_allclose(E2 @ dyn.vdot_p, 0.0, atol=1e-12 * np.linalg.norm(kin.c))
     if E11.size:
         np.testing.assert_allclose(E11 @ dyn.qdd_p, 0.0, atol=1e-12 * np.linalg.norm(dyn.qdd_p))
-    assert dyn.compatibility_residual < 1e-10 * np.linalg.norm(dyn.c)
+    assert dyn.compatibility_residual < 1e-10 * np.linalg.norm(kin.c)
     assert relative_error(dyn.h_tilde_Or, h_Or + M_Or @ dyn.vdot_p) < 1e-12
     assert relative_error(dyn.h_tilde_q, h_q + M_q @ dyn.qdd_p) < 1e-12
 
@@ -192,11 +191,10 @@ def test_particular_acceleration_reports_incompatible_constraint_terms():
     ],
 )
 def test_object_point_centripetal_known_values(mode, v_O, r, expected):
-    d = 2 if mode == "planar" else 3
-
-    class Kin:  # only the contact points are read
-        points = np.array([r], float)
-
-    pose = pin.SE3(np.eye(3), np.zeros(3))
-    np.testing.assert_allclose(object_point_centripetal(Kin, pose, np.array(v_O, float), d),
-                               expected, atol=1e-15)
+    """(G_O^T)' v_O = J' q' - c of the grasp's state, for a contact at r = p_C - p_O (the one
+    contact of the single-joint problem, with Sigma_O placed at p_C - r)."""
+    grasp = load_problem("single-joint", mode=mode)
+    p_C = grasp.initial_state().points[0]
+    pose = pin.SE3(np.eye(3), p_C - np.array(r, float))
+    state = grasp.state(grasp.q0, pose, np.zeros(grasp.M), np.array(v_O, float))
+    np.testing.assert_allclose(state.Jdot_qdot - state.c, expected, atol=1e-15)

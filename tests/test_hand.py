@@ -13,10 +13,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-import reference_problems as rp
 import yourdfpy
 
-from hybrid_grasp import HandModel, HybridGraspError
+from hybrid_grasp import Grasp, HandModel, HybridGraspError
 from hybrid_grasp.descriptions import (
     PROJECT_HANDS,
     example_robot_data_root,
@@ -25,11 +24,26 @@ from hybrid_grasp.descriptions import (
     project_urdf,
     resolve_hand,
 )
-from hybrid_grasp.exceptions import LinkNotFound, ModelError, RobotNotFound, ShapeError
-from hybrid_grasp.hand import check_inertia
+from hybrid_grasp.exceptions import (
+    ConfigurationError,
+    LinkNotFound,
+    ModelError,
+    RobotNotFound,
+    ShapeError,
+)
+from hybrid_grasp.inertia import check_inertia
+from hybrid_grasp.problems import random_configuration
+from tests import reference_problems as rp
 
 PAPER_LINKS = ["palm", "finger1_link1", "finger1_link2", "finger1_tip",
                "finger2_link1", "finger2_link2", "finger2_tip"]
+
+
+def hand_dynamics(grasp: Grasp, q, v) -> tuple[np.ndarray, np.ndarray]:
+    """M_q (M, M) and h_q (M,) of eq. (12) from the grasp's state at (q, v), the object at rest at
+    its initial pose (the object's branch of the grasp's model does not couple with the hand's)."""
+    state = grasp.state(q, grasp.object_pose0, v, np.zeros(grasp.D))
+    return state.M_q, state.h_q
 
 
 def one_joint_urdf(tmp_path: Path, *, mass="0.1", inertia=("1e-4", "1e-4", "1e-4"),
@@ -169,8 +183,8 @@ def test_resolve_hand_by_name(source, expected):
 
 
 def test_unknown_project_and_example_names():
-    assert PROJECT_HANDS == ("two_finger_planar",)
-    with pytest.raises(RobotNotFound, match="known: two_finger_planar$"):
+    assert PROJECT_HANDS == ("two_finger_planar", "three_link_planar")
+    with pytest.raises(RobotNotFound, match="known: two_finger_planar, three_link_planar$"):
         project_urdf("three_finger")
     with pytest.raises(RobotNotFound) as info:
         example_robot_urdf("allegro_hand")
@@ -345,7 +359,7 @@ def test_is_base_link(link, is_base):
                                [[0.0, 0.0], [0.0, math.inf]]])
 def test_invalid_configuration(q):
     hand = HandModel.from_urdf("two_finger_planar", "planar")
-    with pytest.raises(ShapeError, match="q must be a finite vector of 4 joint values"):
+    with pytest.raises(ConfigurationError, match="q must be a finite vector of 4 joint values"):
         hand.configuration(q)
 
 
@@ -396,13 +410,11 @@ def _two_link_dynamics(q1, q2, v1, v2, gravity=9.81):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_paper_hand_dynamics_closed_form(seed):
-    hand = HandModel.from_urdf("two_finger_planar", "planar")
+def test_paper_hand_dynamics_closed_form(seed, paper_grasp):
     rng = np.random.default_rng(seed)
     q = rng.uniform(-math.pi, math.pi, size=4)
     v = rng.normal(size=4)
-    M = hand.mass_matrix(q)
-    h = hand.nonlinear_effects(q, v)
+    M, h = hand_dynamics(paper_grasp, q, v)
     expected_M = np.zeros((4, 4))
     expected_h = np.zeros(4)
     for finger in (slice(0, 2), slice(2, 4)):
@@ -414,25 +426,24 @@ def test_paper_hand_dynamics_closed_form(seed):
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_allegro_mass_matrix_and_nonlinear_effects_against_rnea(seed):
-    hand = rp.allegro_hand()
-    q = rp.random_configuration(hand, seed)
+def test_allegro_mass_matrix_and_nonlinear_effects_against_rnea(seed, allegro_links):
+    hand = allegro_links.hand
+    q = random_configuration(hand, seed)
     v = np.random.default_rng(seed).normal(size=hand.nv)
     model, data = hand.model, hand.model.createData()
-    M = hand.mass_matrix(q)
+    M, h = hand_dynamics(allegro_links, q, v)
     assert np.array_equal(M, M.T)
     assert np.linalg.eigvalsh(M)[0] > 0.0
     bias = pin.rnea(model, data, q, np.zeros(hand.nv), np.zeros(hand.nv)).copy()
     columns = [pin.rnea(model, data, q, np.zeros(hand.nv), e) - bias for e in np.eye(hand.nv)]
     np.testing.assert_allclose(M, np.column_stack(columns), rtol=0.0, atol=1e-12 * np.abs(M).max())
-    h = hand.nonlinear_effects(q, v)
     expected = pin.rnea(model, data, q, v, np.zeros(hand.nv))
     np.testing.assert_allclose(h, expected, rtol=0.0, atol=1e-12 * np.abs(expected).max())
 
 
-def test_allegro_gravity_torques_are_the_potential_energy_gradient():
+def test_allegro_gravity_torques_are_the_potential_energy_gradient(allegro_links):
     """h_q(q, 0) = dV/dq with V = -sum_b m_b g . c_b(q), centres of mass from body placements."""
-    hand = rp.allegro_hand()
+    hand = allegro_links.hand
     model, data = hand.model, hand.model.createData()
 
     def potential(q):
@@ -440,16 +451,15 @@ def test_allegro_gravity_torques_are_the_potential_energy_gradient():
         return -sum(model.inertias[j].mass * hand.gravity @ data.oMi[j].act(model.inertias[j].lever)
                     for j in range(1, model.njoints))
 
-    q = rp.random_configuration(hand, 3)
+    q = random_configuration(hand, 3)
     h = 1e-6
     gradient = np.array([(potential(q + h * e) - potential(q - h * e)) / (2 * h)
                          for e in np.eye(hand.nv)])
-    tau = hand.nonlinear_effects(q, np.zeros(hand.nv))
+    tau = hand_dynamics(allegro_links, q, np.zeros(hand.nv))[1]
     assert np.abs(tau).max() > 1e-3
     np.testing.assert_allclose(tau, gradient, rtol=0.0, atol=1e-8 * np.abs(tau).max())
 
 
-def test_nonlinear_effects_rejects_wrong_velocity():
-    hand = HandModel.from_urdf("two_finger_planar", "planar")
-    with pytest.raises(ShapeError, match=r"v must have 4 entries, got shape \(3,\)"):
-        hand.nonlinear_effects(np.zeros(4), np.zeros(3))
+def test_nonlinear_effects_rejects_wrong_velocity(paper_grasp):
+    with pytest.raises(ConfigurationError, match=r"v must be a 4-vector of numbers, got "):
+        hand_dynamics(paper_grasp, np.zeros(4), np.zeros(3))

@@ -6,20 +6,16 @@ solutions (scipy) of small problems and on the paper's Sec. VIII grasp.
 from __future__ import annotations
 
 import warnings
+from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
 import pytest
 from scipy.optimize import linprog, minimize, nnls
-from spatial_grasps import (
-    STATE_KINDS,
-    constrained_dynamics,
-    paper_scenario,
-    random_state,
-)
 
+from hybrid_grasp import load_scenario
 from hybrid_grasp.closure import decompose
-from hybrid_grasp.contacts import ContactKinematics, tangent_basis
+from hybrid_grasp.contacts import tangent_basis
 from hybrid_grasp.controller import (
     HybridClosureController,
     design_offline,
@@ -33,31 +29,33 @@ from hybrid_grasp.exceptions import (
     InfeasibleInternalForces,
     ShapeError,
 )
+from hybrid_grasp.friction import friction_margins, pyramid_constraints, split_forces
 from hybrid_grasp.internal_forces import (
     InternalForceMap,
     InternalForceOptimizer,
-    cone_constraints,
     contact_forces,
-    friction_margins,
     internal_force_map,
     motion_torque,
     paper_force_map,
-    split_forces,
 )
-from hybrid_grasp.trajectory import DesiredMotion, MotionSettings, solve_hand_configuration
+from hybrid_grasp.inverse_kinematics import solve_hand_configuration
+from hybrid_grasp.problems import load_problem
+from hybrid_grasp.trajectory import DesiredMotion, MotionSettings
+from tests.spatial_grasps import (
+    STATE_KINDS,
+    constrained_dynamics,
+    random_state,
+)
 
 LAMBDAS = ("ext", "paper")
 
 
 # ---------------------------------------------------------------------- helpers
-def _contact_layer(normals: np.ndarray) -> ContactKinematics:
-    """A contact layer with only normals and tangents filled in (all the cones read)."""
-    L = normals.shape[0]
+def _contact_layer(normals: np.ndarray) -> SimpleNamespace:
+    """Contact frames only: the normals and tangents (all the cones and the optimiser read)."""
     d = 2 if np.all(normals[:, 2] == 0.0) else 3
     tangents = np.array([tangent_basis(n, d) for n in normals])
-    zeros = np.zeros((L, 3))
-    return ContactKinematics(np.zeros((L * d, 1)), np.zeros((3 if d == 2 else 6, L * d)), zeros,
-                             zeros, normals, tangents)
+    return SimpleNamespace(normals=normals, tangents=tangents)
 
 
 def _random_normals(rng, L: int, d: int) -> np.ndarray:
@@ -67,7 +65,7 @@ def _random_normals(rng, L: int, d: int) -> np.ndarray:
     return n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
-def _reference_rows(kin: ContactKinematics, mu_s: np.ndarray, min_normal: float, facets: int):
+def _reference_rows(kin: SimpleNamespace, mu_s: np.ndarray, min_normal: float, facets: int):
     """Cone rows C f >= l written from (9): 2-D exact; 3-D the pyramid of the module docstring."""
     L, d = kin.normals.shape[0], kin.tangents.shape[1] + 1
     rows, bounds = [], []
@@ -219,7 +217,7 @@ def test_contact_forces_errors():
     np.testing.assert_allclose(G_O @ f, w_O, atol=1e-12)
     # inconsistent: the paper's grasp cannot produce an SAFC moment with zero torques
     sample = random_state("paper", 0)
-    kin = sample.grasp.kinematics(sample.q, sample.pose)
+    kin = sample.grasp.state(sample.q, sample.pose)
     dec = decompose(kin.J, kin.G_O)
     with pytest.raises(DecompositionError):
         contact_forces(dec, np.zeros(sample.grasp.M), dec.E_P2_tilde[0])
@@ -230,9 +228,7 @@ def test_contact_forces_errors():
 def test_paper_force_map_differs_from_the_true_forces(lambda_choice):
     """On the paper's grasp eq. (50) misses the passive forces by newtons; with Lambda_ext its
     forces do not even balance the object (G_O f_(50) != w_O)."""
-    scenario = paper_scenario()
-    grasp = scenario.grasp()
-    motion = DesiredMotion(grasp.object.pose, scenario.motion, grasp.mode)
+    grasp, motion = _paper_motion()
     controller = HybridClosureController(grasp, motion, lambda_choice=lambda_choice,
                                          optimizer=InternalForceOptimizer(fallback=True))
     q, v, v_O = grasp.q0, np.zeros(grasp.M), np.zeros(grasp.D)
@@ -260,7 +256,8 @@ def test_planar_cone_rows_are_the_exact_cone(seed, safety, min_normal):
     L = 4
     kin = _contact_layer(_random_normals(rng, L, 2))
     mu = rng.uniform(0.2, 1.0, L)
-    cones = cone_constraints(kin, mu, safety=safety, min_normal_force=min_normal)
+    cones = pyramid_constraints(kin.normals, kin.tangents, mu, safety=safety,
+                                min_normal_force=min_normal)
     assert cones.C.shape == (3 * L, 2 * L)
     assert np.count_nonzero(cones.is_normal_bound) == L
     np.testing.assert_array_equal(np.bincount(cones.contact), [3] * L)
@@ -281,7 +278,8 @@ def test_spatial_pyramid_is_inscribed_in_the_cone(facets):
     kin = _contact_layer(_random_normals(rng, L, 3))
     mu = rng.uniform(0.3, 1.0, L)
     mu_s = safety * mu
-    cones = cone_constraints(kin, mu, safety=safety, min_normal_force=0.0, facets=facets)
+    cones = pyramid_constraints(kin.normals, kin.tangents, mu, safety=safety,
+                                min_normal_force=0.0, facets=facets)
     assert cones.C.shape == (L * (facets + 1), 3 * L)
     np.testing.assert_array_equal(np.bincount(cones.contact), [facets + 1] * L)
     C_ref, l_ref = _reference_rows(kin, mu_s, 0.0, facets)
@@ -293,7 +291,7 @@ def test_spatial_pyramid_is_inscribed_in_the_cone(facets):
     for f in forces:
         ok = cones.margins_per_contact(f, L) >= 0
         inside_pyramid += int(ok.sum())
-        margins = friction_margins(kin, f, mu_s)
+        margins = friction_margins(kin.normals, kin.tangents, f, mu_s)
         assert np.all(margins[ok] >= -1e-12)
     assert inside_pyramid > 50  # the sample hits the pyramid
     # the pyramid touches the cone along its edges, at angles (2j + 1) pi / k
@@ -305,7 +303,8 @@ def test_spatial_pyramid_is_inscribed_in_the_cone(facets):
             f[3 * i:3 * i + 3] = kin.normals[i] + mu_s[i] * t
             slack = (cones.C @ f - cones.l)[cones.contact == i][:facets]
             assert np.sort(slack)[:2] == pytest.approx([0.0, 0.0], abs=1e-12)
-            assert friction_margins(kin, f, mu_s)[i] == pytest.approx(0.0, abs=1e-12)
+            assert friction_margins(kin.normals, kin.tangents, f, mu_s)[i] == pytest.approx(
+                0.0, abs=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -315,7 +314,7 @@ def test_spatial_pyramid_is_inscribed_in_the_cone(facets):
 def test_cone_constraints_reject_bad_settings(kwargs, message):
     kin = _contact_layer(np.array([[0.0, 0.0, 1.0]]))
     with pytest.raises(ShapeError, match=message):
-        cone_constraints(kin, np.array([0.5]), **kwargs)
+        pyramid_constraints(kin.normals, kin.tangents, np.array([0.5]), **kwargs)
 
 
 @pytest.mark.parametrize(
@@ -332,16 +331,18 @@ def test_optimizer_rejects_bad_settings(kwargs):
 def test_split_forces_and_margins_known_values():
     kin2 = _contact_layer(np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]))
     f = np.array([0.3, 2.0, -4.0, 1.0])  # tangent t = z x n: (-1, 0) and (0, -1)
-    normal, tangential = split_forces(kin2, f)
+    normal, tangential = split_forces(kin2.normals, kin2.tangents, f)
     np.testing.assert_allclose(normal, [2.0, 4.0])
     np.testing.assert_allclose(tangential[:, 0], [-0.3, -1.0])
-    np.testing.assert_allclose(friction_margins(kin2, f, np.array([0.5, 0.2])), [0.7, -0.2])
+    np.testing.assert_allclose(
+        friction_margins(kin2.normals, kin2.tangents, f, np.array([0.5, 0.2])), [0.7, -0.2])
     kin3 = _contact_layer(np.array([[0.0, 0.0, 1.0]]))
     f3 = np.array([0.3, -0.4, 2.0])
-    normal, tangential = split_forces(kin3, f3)
+    normal, tangential = split_forces(kin3.normals, kin3.tangents, f3)
     assert normal[0] == pytest.approx(2.0)
     assert np.linalg.norm(tangential[0]) == pytest.approx(0.5)
-    assert friction_margins(kin3, f3, np.array([0.5]))[0] == pytest.approx(0.5)
+    assert friction_margins(kin3.normals, kin3.tangents, f3,
+                            np.array([0.5]))[0] == pytest.approx(0.5)
 
 
 # ---------------------------------------------------------------------- optimiser vs exact
@@ -352,7 +353,7 @@ def test_optimizer_matches_slsqp(d, criterion, seed):
     kin, mu, force_map, x_star, torque_offset = _random_problem(d, seed)
     opt = InternalForceOptimizer(criterion=criterion, safety=0.8, min_normal_force=0.5)
     sol = opt.solve(kin, mu, force_map, torque_offset=torque_offset)
-    C, l = _reference_rows(kin, 0.8 * mu, 0.5, opt.facets)
+    C, l = _reference_rows(kin, 0.8 * mu, 0.5, opt.settings.facets)
     F, f0, Lam = force_map.F, force_map.f0, force_map.Lambda
     if criterion == "force":
         def objective(x):
@@ -374,14 +375,15 @@ def test_optimizer_matches_slsqp(d, criterion, seed):
     g = gradient(sol.f_tilde)
     assert _kkt_certificate(g, A, lower, sol.f_tilde) < 1e-6 * max(1.0, np.linalg.norm(g))
     assert not sol.fallback and sol.criterion == criterion
-    assert sol.qp is not None and sol.qp.found
+    assert sol.solution is not None and sol.solution.found
     # constraints hold, the minimum normal force included, and the optimum touches some of them
     assert sol.design_margins.min() >= -1e-8
-    normal, _ = split_forces(kin, sol.f)
+    normal, _ = split_forces(kin.normals, kin.tangents, sol.f)
     assert normal.min() >= 0.5 - 1e-8
     assert (C @ sol.f - l).min() < 1e-6
     np.testing.assert_allclose(sol.f, f0 + F @ sol.f_tilde, atol=1e-14)
-    np.testing.assert_allclose(sol.margins, friction_margins(kin, sol.f, mu), atol=1e-14)
+    np.testing.assert_allclose(sol.margins, friction_margins(kin.normals, kin.tangents, sol.f, mu),
+                               atol=1e-14)
 
 
 @pytest.mark.parametrize("d", [2, 3])
@@ -391,12 +393,12 @@ def test_margin_criterion_matches_linprog(d, seed):
     opt = InternalForceOptimizer(criterion="margin", safety=0.8, min_normal_force=0.5,
                                  max_normal_force=20.0)
     sol = opt.solve(kin, mu, force_map)
-    C, l = _reference_rows(kin, 0.8 * mu, 0.5, opt.facets)
+    C, l = _reference_rows(kin, 0.8 * mu, 0.5, opt.settings.facets)
     normal_rows = np.vstack([np.kron(np.eye(3)[i], kin.normals[i, :d]) for i in range(3)])
     s_star, _ = _max_margin_lp(C, l, force_map, normal_rows, 20.0)
     assert s_star > 0.0
     assert sol.design_margins.min() == pytest.approx(s_star, abs=1e-7)
-    assert split_forces(kin, sol.f)[0].max() <= 20.0 + 1e-7
+    assert split_forces(kin.normals, kin.tangents, sol.f)[0].max() <= 20.0 + 1e-7
     assert sol.criterion == "margin" and not sol.fallback
 
 
@@ -435,9 +437,9 @@ def test_fallback_returns_the_maximum_margin_solution():
     with pytest.warns(FrictionFallbackWarning, match=r"contacts \[1\]"):
         sol = opt.solve(kin, mu, force_map, time=0.5)
     assert sol.fallback and sol.criterion == "margin"
-    C, l = _reference_rows(kin, 0.8 * mu, 0.5, opt.facets)
+    C, l = _reference_rows(kin, 0.8 * mu, 0.5, opt.settings.facets)
     normal_rows = np.vstack([np.kron(np.eye(3)[i], kin.normals[i, :2]) for i in range(3)])
-    s_star, _ = _max_margin_lp(C, l, force_map, normal_rows, opt.max_normal_force)
+    s_star, _ = _max_margin_lp(C, l, force_map, normal_rows, opt.settings.max_normal_force)
     assert s_star == pytest.approx(-0.5, abs=1e-9)
     assert sol.design_margins.min() == pytest.approx(s_star, abs=1e-7)
     assert sol.f_tilde[0] == pytest.approx(-1.0, abs=1e-6)
@@ -450,16 +452,17 @@ def test_no_internal_forces_returns_the_fixed_forces():
     f0 = np.array([10.0, 0.0, 0.0, 5.0, -10.0, 0.0])
     empty = InternalForceMap(f0, np.zeros((6, 0)), np.zeros(2), np.zeros((2, 0)))
     sol = InternalForceOptimizer().solve(kin, mu, empty)
-    assert sol.qp is None and sol.f_tilde.shape == (0,)
+    assert sol.solution is None and sol.f_tilde.shape == (0,)
     np.testing.assert_array_equal(sol.f, f0)
     assert sol.design_margins.min() > 0.0
 
 
 # ---------------------------------------------------------------------- the paper's Sec. VIII
 def _paper_motion():
-    scenario = paper_scenario()
-    grasp = scenario.grasp()
-    return grasp, DesiredMotion(grasp.object.pose, scenario.motion, grasp.mode)
+    """The paper's grasp (registry) and its Sec. VIII desired motion (scenario paper-sec8)."""
+    grasp = load_problem("paper")
+    return grasp, DesiredMotion(grasp.object_pose0, load_scenario("paper-sec8").motion,
+                                grasp.mode)
 
 
 SEC8_OPTIMIZER = InternalForceOptimizer(safety=0.8, min_normal_force=0.5)
@@ -470,7 +473,8 @@ def test_paper_grasp_is_feasible_with_lambda_ext():
     design = design_offline(grasp, motion, SEC8_OPTIMIZER, lambda_choice="ext")
     assert len(design.solutions) == 101
     for t, sol in zip(design.times, design.solutions, strict=True):
-        normal, _ = split_forces(_kin_at(grasp, motion, t), sol.f)
+        kin = _kin_at(grasp, motion, t)
+        normal, _ = split_forces(kin.normals, kin.tangents, sol.f)
         assert not sol.fallback, t
         assert sol.design_margins.min() >= -1e-9, t
         assert sol.margins.min() > 0.0, t
@@ -480,7 +484,7 @@ def test_paper_grasp_is_feasible_with_lambda_ext():
 
 def _kin_at(grasp, motion, t):
     pose = motion.at(float(t)).pose
-    return grasp.kinematics(solve_hand_configuration(grasp, grasp.q0, pose), pose)
+    return grasp.state(solve_hand_configuration(grasp, grasp.q0, pose), pose)
 
 
 def test_paper_grasp_is_infeasible_with_the_papers_lambda():
@@ -500,24 +504,25 @@ def _paper_lambda_force_maps():
     for t in np.linspace(0.0, motion.settings.duration, 101):
         desired = motion.at(float(t))
         q = solve_hand_configuration(grasp, q, desired.pose)
-        kin = grasp.kinematics(q, desired.pose)
+        kin = grasp.state(q, desired.pose)
         v = np.linalg.lstsq(kin.J, kin.G_O.T @ desired.twist, rcond=None)[0]
         state = evaluate_state(grasp, q, v, desired.pose, desired.twist, lambda_choice="paper",
                                previous=previous)
         w_O = state.required_wrench(state.E_P2 @ desired.acceleration)
-        out.append((float(t), state.kin, internal_force_map(state.dec, state.Lambda, w_O)))
+        out.append((float(t), state.grasp_state,
+                    internal_force_map(state.dec, state.Lambda, w_O)))
         previous = state
     return grasp, out
 
 
-def _needed_friction(kin: ContactKinematics, force_map: InternalForceMap) -> float:
+def _needed_friction(kin, force_map: InternalForceMap) -> float:
     """min over f~ (scalar) of max over contacts of |t| / n with n > 0, by bisection on mu.
 
     For a given mu the constraints mu n_i -+ t_i >= 0, n_i >= 0 are linear in f~: their feasible
     set is an interval, empty iff mu is too small.
     """
     L = kin.normals.shape[0]
-    normal0, tangent0 = split_forces(kin, force_map.f0)
+    normal0, tangent0 = split_forces(kin.normals, kin.tangents, force_map.f0)
     normal1 = np.array([kin.normals[i, :2] @ force_map.F[2 * i:2 * i + 2, 0] for i in range(L)])
     tangent1 = np.array([kin.tangents[i, 0, :2] @ force_map.F[2 * i:2 * i + 2, 0]
                          for i in range(L)])
@@ -566,7 +571,8 @@ def test_minimum_force_norm_unloads_contact_c12():
                             times=np.linspace(0.0, 1.0, 11))
     assert grasp.names[1] == "C12"
     for t, sol in zip(design.times, design.solutions, strict=True):
-        normal, tangential = split_forces(_kin_at(grasp, motion, t), sol.f)
+        kin = _kin_at(grasp, motion, t)
+        normal, tangential = split_forces(kin.normals, kin.tangents, sol.f)
         assert abs(normal[1]) < 1e-8, t  # measured at most 7e-11 N
         assert abs(sol.margins[1]) < 1e-8, t
         assert np.abs(tangential[1]).max() < 1e-8, t

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hybrid_grasp.exceptions import SolverError
-from hybrid_grasp.qp import QPSolution, solve_qp
+from hybrid_grasp.qp import QPSolution, QPSolver, solve_qp
 
 # min ||x - (1, 2)||^2 = 1/2 x^T (2 I) x - 2 (1, 2) x + const, with the constraints of each row.
 TARGET = np.array([1.0, 2.0])
@@ -141,11 +141,10 @@ def test_non_finite_data_raise(field, value):
         solve_qp(H, g, **data)
 
 
-# ---------------------------------------------------------------------- active-set warm start
-@pytest.mark.parametrize("seed", range(8))
-def test_active_set_guess_gives_the_cold_solution(seed):
-    """With the previous active set the KKT path returns the same optimum as ProxQP, and a wrong
-    guess (a row that is not active, or a missing one) falls back to ProxQP with the same result."""
+# ---------------------------------------------------------------------- persistent warm start
+def _perturbed_qps(seed: int, count: int = 10, scale: float = 1e-2):
+    """A sequence of strictly convex, inequality-constrained QPs (n = 4, m = 10), each a small
+    perturbation of the previous one (as along a control run): (H, g, C, l) per step."""
     rng = np.random.default_rng(seed)
     n, m = 4, 10
     R = rng.normal(size=(n, n))
@@ -153,31 +152,61 @@ def test_active_set_guess_gives_the_cold_solution(seed):
     g = rng.normal(size=n)
     C = rng.normal(size=(m, n))
     l = rng.normal(size=m) - 1.0
-    cold = solve_qp(H, g, C=C, l=l)
-    assert cold.found
-    warm = solve_qp(H, g, C=C, l=l, active_set=cold.active_set)
-    assert warm.found and warm.status == "ACTIVE_SET"
-    # ProxQP's x is accurate to about 1e-6 here; the KKT point is exact, so never worse
-    np.testing.assert_allclose(warm.x, cold.x, atol=1e-6)
-
-    def objective(x):
-        return 0.5 * x @ H @ x + g @ x
-
-    assert objective(warm.x) <= objective(cold.x) + 1e-9  # ProxQP may be 1e-11 infeasible
-    inactive = [i for i in range(m) if i not in cold.active_set]
-    for guess in (tuple(sorted(cold.active_set + (inactive[0],))), cold.active_set[1:]):
-        other = solve_qp(H, g, C=C, l=l, active_set=guess)
-        assert other.found
-        np.testing.assert_allclose(other.x, cold.x, atol=1e-6)
-        if guess != cold.active_set:
-            # a guess whose KKT point is not optimal must not be accepted as it is
-            assert other.status != "ACTIVE_SET" or set(other.active_set) == set(cold.active_set)
+    problems = []
+    for _ in range(count):
+        E = rng.normal(size=(n, n))
+        H = H + scale * (E @ E.T) / n
+        g = g + scale * rng.normal(size=n)
+        C = C + scale * rng.normal(size=(m, n))
+        l = l + scale * rng.normal(size=m)
+        problems.append((H.copy(), g.copy(), C.copy(), l.copy()))
+    return problems
 
 
-def test_active_set_guess_from_another_problem_is_ignored():
-    """Indices beyond the problem's rows (e.g. from a larger fallback QP) fall back to ProxQP."""
+@pytest.mark.parametrize("seed", range(8))
+def test_warm_started_sequence_gives_the_cold_solutions(seed):
+    """A persistent QPSolver warm-starts every solve after the first from the previous result and
+    returns the optimum of a cold solve_qp of the same problem."""
+    problems = _perturbed_qps(seed)
+    solver = QPSolver(4, 0, 10)
+    for k, (H, g, C, l) in enumerate(problems):
+        cold = solve_qp(H, g, C=C, l=l)
+        warm = solver.solve(H, g, C=C, l=l)
+        assert cold.found and not cold.warm
+        assert warm.found and warm.status == "PROXQP_SOLVED"
+        assert warm.warm == (k > 0)
+        np.testing.assert_allclose(warm.x, cold.x, atol=1e-6)
+
+
+def test_warm_started_sequence_with_equality_constraints():
+    """The same with an equality row (n_eq = 1): x1 + x2 + x3 + x4 = 1 (the bounds moved so that
+    x = (1/4, 1/4, 1/4, 1/4) keeps a slack in 0..1 on every row: feasible)."""
+    problems = _perturbed_qps(11)
+    A, b = np.ones((1, 4)), np.array([1.0])
+    offsets = np.random.default_rng(12).uniform(0.0, 1.0, size=10)
+    solver = QPSolver(4, 1, 10)
+    for k, (H, g, C, _) in enumerate(problems):
+        l = C @ np.full(4, 0.25) - offsets
+        cold = solve_qp(H, g, A=A, b=b, C=C, l=l)
+        warm = solver.solve(H, g, A=A, b=b, C=C, l=l)
+        assert cold.found and warm.found
+        assert warm.warm == (k > 0)
+        np.testing.assert_allclose(warm.x, cold.x, atol=1e-6)
+        assert abs(warm.x.sum() - 1.0) <= 1e-8
+
+
+def test_solve_after_a_failed_solve_starts_cold():
+    """A failed (infeasible) solve is no warm start: the next solve starts cold, and agrees with
+    solve_qp."""
     H, g = np.eye(2), np.array([1.0, 1.0])
-    C, l = np.eye(2), np.zeros(2)
-    sol = solve_qp(H, g, C=C, l=l, active_set=(0, 5))
-    assert sol.found and sol.status == "PROXQP_SOLVED"
-    np.testing.assert_allclose(sol.x, [0.0, 0.0], atol=1e-8)
+    C = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    solver = QPSolver(2, 0, 2, max_iter=500)
+    first = solver.solve(H, g, C=C, l=np.array([0.0, -1.0]))  # 0 <= x1 <= 1
+    assert first.found and not first.warm
+    infeasible = solver.solve(H, g, C=C, l=np.array([1.0, 0.0]))  # x1 >= 1 and x1 <= 0
+    assert not infeasible.found
+    again = solver.solve(H, g, C=C, l=np.array([0.0, -1.0]))
+    assert again.found and not again.warm
+    np.testing.assert_allclose(again.x, solve_qp(H, g, C=C, l=np.array([0.0, -1.0])).x,
+                               atol=1e-6)
+    np.testing.assert_allclose(again.x, [0.0, -1.0], atol=1e-8)

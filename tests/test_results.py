@@ -1,4 +1,5 @@
-"""Tests of hybrid_grasp.results: the recorded run, its files, and the atomic writes."""
+"""Tests of hybrid_grasp.simulation.results (the recorded run and its files),
+hybrid_grasp.plots.friction_figure and hybrid_grasp.files (the atomic writes)."""
 
 from __future__ import annotations
 
@@ -9,9 +10,21 @@ import os
 import numpy as np
 import pytest
 
-from hybrid_grasp import load_scenario
-from hybrid_grasp.results import Event, SimulationResult, atomic_write
-from hybrid_grasp.simulator import Simulator
+import hybrid_grasp.files as files_module
+import hybrid_grasp.plots as plots_module
+import hybrid_grasp.simulation.results as results_module
+from hybrid_grasp.files import atomic_write
+from hybrid_grasp.plots import friction_figure
+from hybrid_grasp.problems import load_problem
+from hybrid_grasp.simulation import Event, SimulationResult, Simulator
+
+#: How each writer of a result is called: the result's own file methods, and its figure.
+WRITERS = {
+    "to_csv": lambda result, path: result.to_csv(path),
+    "to_json": lambda result, path: result.to_json(path),
+    "to_npz": lambda result, path: result.to_npz(path),
+    "plot": friction_figure,
+}
 
 
 class _Reporting:
@@ -32,7 +45,7 @@ class _Reporting:
 
 @pytest.fixture(scope="module")
 def result() -> SimulationResult:
-    sim = Simulator(load_scenario("paper-sec8").grasp())
+    sim = Simulator(load_problem("paper"))
     return sim.run(_Reporting(), 0.005, sim.initial_state(object_twist=[0.0, 0.0, 0.2]))
 
 
@@ -81,9 +94,7 @@ def test_atomic_write_failure_keeps_the_previous_file(tmp_path):
 @pytest.mark.parametrize("method", ["to_csv", "to_json", "to_npz", "plot"])
 def test_a_failure_mid_write_leaves_no_target(result, tmp_path, monkeypatch, method):
     """Every writer goes through atomic_write: make the write itself fail half-way."""
-    import hybrid_grasp.results as results_module
-
-    real = results_module.atomic_write
+    real = files_module.atomic_write
 
     def failing(path, write, *, binary=False):
         def broken(fh):
@@ -92,10 +103,11 @@ def test_a_failure_mid_write_leaves_no_target(result, tmp_path, monkeypatch, met
 
         return real(path, broken, binary=binary)
 
-    monkeypatch.setattr(results_module, "atomic_write", failing)
+    for module in (files_module, results_module, plots_module):  # wherever it is looked up
+        monkeypatch.setattr(module, "atomic_write", failing)
     target = tmp_path / f"run.{method}"
     with pytest.raises(OSError, match="no space"):
-        getattr(result, method)(target)
+        WRITERS[method](result, target)
     assert not target.exists()
     assert _leftovers(tmp_path) == []
 
@@ -169,7 +181,7 @@ def test_json_and_npz_round_trip(result, tmp_path):
 
 
 def test_plot_writes_a_png(result, tmp_path):
-    path = result.plot(tmp_path / "run.png")
+    path = friction_figure(result, tmp_path / "run.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

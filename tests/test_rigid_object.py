@@ -12,11 +12,13 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-import reference_problems as rp
 
 from hybrid_grasp import RigidObject
-from hybrid_grasp.exceptions import ModelError, ShapeError
-from hybrid_grasp.rigid_object import box_inertia, skew
+from hybrid_grasp.exceptions import ConfigurationError, ModelError
+from hybrid_grasp.inertia import box_inertia
+from hybrid_grasp.problems import load_problem
+from hybrid_grasp.spatial import skew
+from tests import reference_problems as rp
 
 EXACT = 1e-12
 
@@ -31,7 +33,12 @@ def general_spatial_object() -> RigidObject:
 
 
 def paper_object() -> RigidObject:
-    return rp.paper_grasp()[0].object
+    return load_problem("paper").object
+
+
+def allegro_object() -> RigidObject:
+    """The box of the Allegro kinematic test grasp: rotated, Sigma_O away from G."""
+    return load_problem("allegro-links", contacts=1).object
 
 
 def rotated_planar_object() -> RigidObject:
@@ -42,7 +49,7 @@ def rotated_planar_object() -> RigidObject:
 OBJECTS = {
     "paper": (paper_object, "planar"),
     "rotated-planar": (rotated_planar_object, "planar"),
-    "allegro": (rp.allegro_object, "spatial"),
+    "allegro": (allegro_object, "spatial"),
     "general-spatial": (general_spatial_object, "spatial"),
 }
 
@@ -77,8 +84,8 @@ CASES = [(name, seed) for name in OBJECTS for seed in (None, 1, 2)]
     ("mass", "size", "expected"),
     [
         (12.0, [1.0, 2.0, 3.0], [13.0, 10.0, 5.0]),  # m/12 (b^2 + c^2, a^2 + c^2, a^2 + b^2)
-        (12.0, [1.0, 2.0], [4.0, 1.0, 5.0]),  # thin plate in the x-y plane
-        (0.408, [0.1, 0.075 * math.sqrt(2)], [0.408 * 0.01125 / 12, 0.408 * 0.01 / 12,
+        (12.0, [1.0, 2.0, 0.0], [4.0, 1.0, 5.0]),  # thin plate in the x-y plane
+        (0.408, [0.1, 0.075 * math.sqrt(2), 0.0], [0.408 * 0.01125 / 12, 0.408 * 0.01 / 12,
                                               0.408 * 0.02125 / 12]),  # the paper's object
     ],
 )
@@ -95,7 +102,7 @@ def test_create_from_world_data():
     np.testing.assert_allclose(obj.com, R.T @ np.array([0.5, 1.0, 0.0]), rtol=0.0, atol=1e-15)
     np.testing.assert_allclose(obj.com_offset(obj.pose), [0.5, 1.0, 0.0], rtol=0.0, atol=1e-15)
     np.testing.assert_array_equal(obj.size, [0.2, 0.1, 0.0])
-    np.testing.assert_allclose(obj.inertia, box_inertia(2.0, [0.2, 0.1]), rtol=1e-15)
+    np.testing.assert_allclose(obj.inertia, box_inertia(2.0, [0.2, 0.1, 0.0]), rtol=1e-15)
     inertia = obj.spatial_inertia()
     assert inertia.mass == 2.0
     np.testing.assert_array_equal(inertia.lever, obj.com)
@@ -128,26 +135,29 @@ def test_paper_object():
 @pytest.mark.parametrize(
     ("kwargs", "error", "fragment"),
     [
-        (dict(mass=0.0), ModelError, "object: mass must be > 0 kg, got 0.0"),
-        (dict(mass=-1.0), ModelError, "object: mass must be > 0 kg, got -1.0"),
-        (dict(mass=math.nan), ModelError, "object: mass must be > 0 kg, got nan"),
+        (dict(mass=0.0), ConfigurationError, "mass must be a finite number > 0 [kg], got 0.0"),
+        (dict(mass=-1.0), ConfigurationError, "mass must be a finite number > 0 [kg], got -1.0"),
+        (dict(mass=math.nan), ConfigurationError, "mass must be a finite number > 0 [kg], got nan"),
         (dict(size=None), ModelError, "give exactly one of inertia and size"),
         (dict(inertia=np.eye(3)), ModelError, "give exactly one of inertia and size"),
-        (dict(size=None, inertia=np.eye(2)), ShapeError,
-         "object inertia must be 3x3, got shape (2, 2)"),
+        (dict(size=None, inertia=np.eye(2)), ConfigurationError,
+         "inertia must be a 3x3 matrix [kg m^2], got array("),
         (dict(size=None, inertia=np.diag([1.0, -1.0, 1.0])), ModelError, "not positive definite"),
         (dict(size=None, inertia=np.diag([1.0, 1.0, 3.0])), ModelError, "triangle inequality"),
         (dict(size=None, inertia=[[1.0, 0.5, 0], [0, 1.0, 0], [0, 0, 1.0]]), ModelError,
          "not symmetric"),
-        (dict(size=[0.0, 0.1]), ModelError, "box sides must be positive"),
-        (dict(size=[0.1, -0.1, 0.1]), ModelError, "box sides must be positive"),
-        (dict(center_of_gravity=[0.0, 0.0, 0.0, 0.0]), ShapeError,
+        (dict(size=[0.0, 0.1]), ConfigurationError, "size must be positive box sides"),
+        (dict(size=[0.1, -0.1, 0.1]), ConfigurationError, "size must be positive box sides"),
+        (dict(center_of_gravity=[0.0, 0.0, 0.0, 0.0]), ConfigurationError,
          "center_of_gravity must be a finite 2- or 3-vector"),
-        (dict(center_of_gravity=[math.nan, 0.0]), ShapeError, "center_of_gravity must be a finite"),
-        (dict(frame_origin=[1.0]), ShapeError, "frame_origin must be a finite 2- or 3-vector"),
-        (dict(rotation=np.ones((3, 3))), ShapeError, "rotation must be an angle [rad] or a 3x3"),
-        (dict(rotation=np.diag([1.0, 1.0, -1.0])), ShapeError, "rotation must be an angle"),
-        (dict(rotation=np.eye(2)), ShapeError, "rotation must be an angle"),
+        (dict(center_of_gravity=[math.nan, 0.0]), ConfigurationError,
+         "center_of_gravity must be a finite"),
+        (dict(frame_origin=[1.0]), ConfigurationError,
+         "frame_origin must be a finite 2- or 3-vector"),
+        (dict(rotation=np.ones((3, 3))), ConfigurationError,
+         "rotation must be an angle [rad] or a 3x3"),
+        (dict(rotation=np.diag([1.0, 1.0, -1.0])), ConfigurationError, "rotation must be an angle"),
+        (dict(rotation=np.eye(2)), ConfigurationError, "rotation must be an angle"),
     ],
 )
 def test_invalid_object(kwargs, error, fragment):

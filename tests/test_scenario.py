@@ -15,19 +15,24 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-import reference_problems as rp
 
 from hybrid_grasp import Scenario, load_scenario
+from hybrid_grasp.controller import ControllerSettings
 from hybrid_grasp.descriptions import project_urdf
-from hybrid_grasp.exceptions import HybridGraspError, ScenarioError
+from hybrid_grasp.exceptions import ConfigurationError, HybridGraspError, ScenarioError
+from hybrid_grasp.experiment import build_controller
+from hybrid_grasp.problems import load_problem
 from hybrid_grasp.scenario import (
     DEFAULT_SCENARIO,
-    ControllerSettings,
     builtin_scenarios,
     parse_scenario,
 )
+from tests import reference_problems as rp
 
 DELETE = object()  # marker: remove the key instead of setting it
+#: An Allegro configuration within the joint limits (the registry's ``allegro-links`` q0: 30 % of
+#: the way from each lower to upper limit).
+ALLEGRO_LINKS_Q0 = load_problem("allegro-links", contacts=1).q0
 
 
 def paper_dict() -> dict:
@@ -102,7 +107,7 @@ def test_paper_scenario_settings():
 def test_paper_scenario_grasp():
     scenario = load_scenario("paper-sec8")
     grasp = scenario.grasp()
-    kin = grasp.kinematics(scenario.q0)
+    kin = grasp.state(scenario.q0, grasp.object_pose0)
     answers = rp.paper_known_answers()
     np.testing.assert_allclose(kin.J, answers.J, rtol=0.0, atol=1e-12)
     np.testing.assert_allclose(kin.G_O, answers.G_O, rtol=0.0, atol=1e-12)
@@ -157,7 +162,7 @@ def test_simulation_without_gravity_zeroes_the_hand_gravity():
 
 
 def test_spatial_allegro_scenario():
-    q0 = rp.allegro_q0()
+    q0 = ALLEGRO_LINKS_Q0
     data = {
         "name": "allegro-test",
         "hand": {"urdf": "allegro_right_hand", "q0": q0.tolist(),
@@ -184,7 +189,8 @@ def test_spatial_allegro_scenario():
     assert scenario.motion.axis == pytest.approx((s, s, 0.0), abs=1e-15)
     assert scenario.motion.end_translation == (0.01, 0.0, 0.0)
     assert scenario.controller.external_wrench == (0.0, 0.0, -1.0, 0.0, 0.0, 0.0)
-    J = scenario.grasp().kinematics(scenario.q0).J
+    grasp = scenario.grasp()
+    J = grasp.state(scenario.q0, grasp.object_pose0).J
     assert J.shape == (6, 16) and np.all(J[3:] == 0.0)  # the palm contact's rows
 
 
@@ -193,31 +199,35 @@ ERRORS = [
     # (key path, new value or DELETE, the exception's path, the message's start)
     (("contacts", 2, "normal"), [0, 0], "contacts[2].normal",
      "contacts[2].normal: must be a non-zero 2"),
-    (("contacts", 0, "mu"), 0, "contacts[0].mu", "contacts[0].mu: must be > 0, got 0"),
-    (("contacts", 0, "mu"), -0.3, "contacts[0].mu", "contacts[0].mu: must be > 0, got -0.3"),
+    (("contacts", 0, "mu"), 0, "contacts[0].mu",
+     "contacts[0].mu: must be a finite number > 0, got 0"),
+    (("contacts", 0, "mu"), -0.3, "contacts[0].mu",
+     "contacts[0].mu: must be a finite number > 0, got -0.3"),
     (("contacts", 0, "mu"), "high", "contacts[0].mu",
-     "contacts[0].mu: must be a finite number, got 'high'"),
+     "contacts[0].mu: must be a finite number > 0, got 'high'"),
     (("contacts", 0, "mu"), math.nan, "contacts[0].mu",
-     "contacts[0].mu: must be a finite number, got nan"),
+     "contacts[0].mu: must be a finite number > 0, got nan"),
     (("contacts", 1, "link"), "finger3_link1", "contacts[1].link",
-     "contacts[1].link: no link 'finger3_link1'; the links are: palm, finger1_link1, "
-     "finger1_link2, "
+     "contacts[1].link: 'finger3_link1' is not in the hand; its links are: palm, "
+     "finger1_link1, finger1_link2, "
      "finger1_tip, finger2_link1, finger2_link2, finger2_tip"),
     (("contacts", 0, "point"), [1, 2, 3, 4], "contacts[0].point",
-     "contacts[0].point: must be a 2-vector, got [1, 2, 3, 4]"),
+     "contacts[0].point: must be a finite 2- or 3-vector [m], got [1, 2, 3, 4]"),
     (("contacts", 0, "point"), [0.0, "a"], "contacts[0].point",
-     "contacts[0].point: must be a 2-vector, got [0.0, 'a']"),
-    (("contacts", 0, "point"), [0, 0, 1], "contacts[0].point",
-     "contacts[0].point: must be a 2-vector, got [0, 0, 1]"),
+     "contacts[0].point: must be a finite 2- or 3-vector [m], got [0.0, 'a']"),
+    # a 3-vector point with the scenario's 2-vector normal: the contact itself is inconsistent
+    (("contacts", 0, "point"), [0, 0, 1], "contacts[0].normal",
+     "contacts[0].normal: must be a finite 3-vector like the point, got "),
     (("contacts", 0, "normal"), [1, 1], "contacts[0].normal",
      "contacts[0].normal: must be a unit vector (to 0.0001), got [1.0, 1.0]"),
     (("contacts", 0, "normal"), [0, 0], "contacts[0].normal",
      "contacts[0].normal: must be a non-zero 2-vector, got [0, 0]"),
     (("contacts", 0, "frame"), "body", "contacts[0].frame",
-     "contacts[0].frame: must be one of world, link; got 'body'"),
+     "contacts[0].frame: must be one of 'world', 'link', got 'body'"),
     (("contacts", 0, "mu"), DELETE, "contacts[0].mu", "contacts[0].mu: is required"),
     (("contacts", 2, "link"), DELETE, "contacts[2].link", "contacts[2].link: is required"),
-    (("contacts", 0, "colour"), "red", "contacts[0]", "contacts[0]: unknown key(s): colour"),
+    (("contacts", 0, "colour"), "red", "contacts[0]", "contacts[0]: unknown key 'colour' "
+     "(known keys: name, link, point, normal, mu, frame)"),
     (("contacts", 1), 3, "contacts[1]", "contacts[1]: must be a table, got 3"),
     (("contacts",), [], "contacts", "contacts: must be a non-empty array of tables"),
     (("contacts",), {"link": "palm"}, "contacts", "contacts: must be a non-empty array of tables"),
@@ -229,76 +239,93 @@ ERRORS = [
      "hand.urdf: no robot description 'shadow_hand' in example-robot-data; known: "
      "two_finger_planar"),
     (("hand", "urdf"), 3, "hand.urdf", "hand.urdf: must be a string, got 3"),
-    (("hand", "mode"), "3d", "hand.mode", "hand.mode: must be one of planar, spatial; got '3d'"),
-    (("hand", "q0_deg"), [1, 2], "hand.q0_deg", "hand.q0_deg: must be a 4-vector, got [1, 2]"),
+    (("hand", "mode"), "3d", "hand.mode", "hand.mode: must be 'planar' or 'spatial', got '3d'"),
+    (("hand", "q0_deg"), [1, 2], "hand.q0_deg",
+     "hand.q0_deg: must be a finite vector of the hand's 4 joint values, got [1, 2]"),
     (("hand", "q0_deg"), DELETE, "hand.q0", "hand.q0: give exactly one of q0 and q0_deg"),
     (("hand", "q0"), [0, 0, 0, 0], "hand.q0", "hand.q0: give exactly one of q0 and q0_deg"),
     (("hand", "gravity"), [0, 0, -9.81], "hand.gravity",
      "hand.gravity: a planar hand needs gravity in the x-y plane, got [0.0, 0.0, -9.81]"),
     (("hand", "gravity"), [0, -9.81], "hand.gravity",
-     "hand.gravity: must be a 3-vector, got [0, -9.81]"),
-    (("hand", "colour"), 1, "hand", "hand: unknown key(s): colour"),
+     "hand.gravity: must be a finite 3-vector [m/s^2], got [0, -9.81]"),
+    (("hand", "colour"), 1, "hand",
+     "hand: unknown key 'colour' (known keys: urdf, mode, gravity, q0, q0_deg)"),
     (("object",), DELETE, "object", "object: is required"),
-    (("object", "mass"), 0, "object.mass", "object.mass: must be > 0, got 0"),
-    (("object", "mass"), -0.4, "object.mass", "object.mass: must be > 0, got -0.4"),
+    (("object", "mass"), 0, "object.mass", "object.mass: must be a finite number > 0 [kg], got 0"),
+    (("object", "mass"), -0.4, "object.mass",
+     "object.mass: must be a finite number > 0 [kg], got -0.4"),
     (("object", "mass"), "heavy", "object.mass",
-     "object.mass: must be a finite number, got 'heavy'"),
-    (("object", "mass"), True, "object.mass", "object.mass: must be a finite number, got True"),
+     "object.mass: must be a finite number > 0 [kg], got 'heavy'"),
+    (("object", "mass"), True, "object.mass",
+     "object.mass: must be a finite number > 0 [kg], got True"),
     (("object", "mass"), DELETE, "object.mass", "object.mass: is required"),
     (("object", "size"), [0.1, -1], "object.size",
-     "object.size: must have positive sides, got [0.1, -1.0]"),
+     "object.size: must be positive box sides [m] (the third may be 0: a thin plate), got "
+     "[0.1, -1]"),
     (("object", "size"), DELETE, "object", "object: give exactly one of size and inertia"),
     (("object", "inertia"), [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "object",
-     "object: give exactly one of size and inertia"),
-    (("object", "inertia"), "abc", "object.inertia",
-     "object.inertia: must be a 3x3 matrix [kg m^2], got 'abc'"),
+     "object: give exactly one of inertia and size"),
+    # the paper's object has a size: giving an inertia too is the first error found
+    (("object", "inertia"), "abc", "object", "object: give exactly one of inertia and size"),
     (("object", "center_of_gravity"), DELETE, "object.center_of_gravity",
      "object.center_of_gravity: is required"),
     (("object", "rotation_deg"), [1, 2, 3], "object.rotation_deg",
-     "object.rotation_deg: must be an angle about z or [roll, pitch, yaw], got [1, 2, 3]"),
-    (("object", "density"), 1000, "object", "object: unknown key(s): density"),
+     "object.rotation_deg: must be an angle about z [deg], got [1, 2, 3]"),
+    (("object", "density"), 1000, "object", "object: unknown key 'density' (known keys: mass, "
+     "size, inertia, center_of_gravity, rotation_deg, frame_origin)"),
     (("controller", "period"), 1e-5, "controller.period",
      "controller.period: must be a whole multiple of simulation.dt = 0.0001, got 1e-05"),
-    (("controller", "K_P"), -1, "controller.K_P", "controller.K_P: must be >= 0, got -1"),
+    (("controller", "K_P"), -1, "controller.K_P",
+     "controller.K_P: must be a finite number >= 0, got -1"),
     (("controller", "K_P"), "big", "controller.K_P",
-     "controller.K_P: must be a number, a list (diagonal) or a matrix (a~ x a~), got 'big'"),
+     "controller.K_P: must be a number, a vector (diagonal) or a square matrix, finite, with a "
+     "non-negative diagonal, got 'big'"),
     (("controller", "lambda"), "x", "controller.lambda",
-     "controller.lambda: must be one of ext, paper; got 'x'"),
-    (("controller", "K_D"), 1, "controller", "controller: unknown key(s): K_D"),
+     "controller.lambda: must be one of 'ext', 'paper', got 'x'"),
+    (("controller", "K_D"), 1, "controller", "controller: unknown key 'K_D'; did you mean 'K_V'? "
+     "(known keys: K_P, K_V, K_I, period, lambda, posture_stiffness, posture_damping, "
+     "least_norm)"),
     (("internal_forces", "safety"), 1.5, "internal_forces.safety",
-     "internal_forces.safety: must be in (0, 1], got 1.5"),
+     "internal_forces.safety: must be a finite number in (0, 1], got 1.5"),
     (("internal_forces", "criterion"), "cost", "internal_forces.criterion",
-     "internal_forces.criterion: must be one of force, torque, margin; got 'cost'"),
+     "internal_forces.criterion: must be one of 'force', 'torque', 'margin', got 'cost'"),
     (("internal_forces", "external_wrench"), [1, 2], "internal_forces.external_wrench",
-     "internal_forces.external_wrench: must be a 3-vector, got [1, 2]"),
+     "internal_forces.external_wrench: must be a finite D-vector [N, N m] (D = 3 or 6), "
+     "got [1, 2]"),
     (("internal_forces", "mode"), "batch", "internal_forces.mode",
-     "internal_forces.mode: must be one of online, offline; got 'batch'"),
+     "internal_forces.mode: must be one of 'online', 'offline', got 'batch'"),
     (("internal_forces", "facets"), 2, "internal_forces.facets",
      "internal_forces.facets: must be an integer >= 3, got 2"),
     (("internal_forces", "facets"), 4.5, "internal_forces.facets",
      "internal_forces.facets: must be an integer >= 3, got 4.5"),
     (("internal_forces", "max_normal_force"), 0.5, "internal_forces.max_normal_force",
-     "internal_forces.max_normal_force: must exceed min_normal_force = 0.5, got 0.5"),
+     "internal_forces.max_normal_force: must be > min_normal_force = 0.5 [N], got 0.5"),
     (("internal_forces", "min_normal_force"), -1, "internal_forces.min_normal_force",
-     "internal_forces.min_normal_force: must be >= 0, got -1"),
+     "internal_forces.min_normal_force: must be a finite number >= 0 [N], got -1"),
     (("internal_forces", "colour"), 1, "internal_forces",
-     "internal_forces: unknown key(s): colour"),
+     "internal_forces: unknown key 'colour' (known keys: mode, criterion, safety, "
+     "min_normal_force, max_normal_force, facets, cones, fallback, external_wrench)"),
     (("internal_forces", "fallback"), "yes", "internal_forces.fallback",
      "internal_forces.fallback: must be true or false, got 'yes'"),
     (("motion", "axis"), [1, 0, 0], "motion.axis",
      "motion.axis: must be [0, 0, 1] or [0, 0, -1] in planar mode, got [1.0, 0.0, 0.0]"),
     (("motion", "axis"), [0, 0, 0], "motion.axis",
-     "motion.axis: must be a non-zero 3-vector, got [0, 0, 0]"),
+     "motion.axis: must be a non-zero 3-vector, got [0.0, 0.0, 0.0]"),
     (("motion", "start"), 5, "motion.start", "motion.start: must be a table, got 5"),
-    (("motion", "start", "angle"), 5, "motion.start", "motion.start: unknown key(s): angle"),
-    (("motion", "duration"), 0, "motion.duration", "motion.duration: must be > 0, got 0"),
+    (("motion", "start", "angle"), 5, "motion.start",
+     "motion.start: unknown key 'angle' (known keys: rotation_deg, translation)"),
+    (("motion", "duration"), 0, "motion.duration",
+     "motion.duration: must be a finite number in (0, 1e+06] [s], got 0"),
     (("simulation", "integrator"), "rk45", "simulation.integrator",
-     "simulation.integrator: must be one of rk4, euler; got 'rk45'"),
+     "simulation.integrator: must be one of 'rk4', 'euler', got 'rk45'"),
     (("simulation", "gravity"), "yes", "simulation.gravity",
      "simulation.gravity: must be true or false, got 'yes'"),
-    (("simulation", "dt"), -1, "simulation.dt", "simulation.dt: must be > 0, got -1"),
-    (("simulation", "steps"), 10, "simulation", "simulation: unknown key(s): steps"),
-    (("colour",), "red", "<top level>", "<top level>: unknown key(s): colour"),
+    (("simulation", "dt"), -1, "simulation.dt",
+     "simulation.dt: must be a finite number in (0, 1] [s], got -1"),
+    (("simulation", "steps"), 10, "simulation", "simulation: unknown key 'steps' (known keys: "
+     "dt, duration, integrator, gravity, stop_on_slip)"),
+    (("colour",), "red", "<top level>", "<top level>: unknown key 'colour' (known keys: name, "
+     "description, hand, object, contacts, controller, internal_forces, motion, simulation)"),
     (("name",), 3, "name", "name: must be a string, got 3"),
 ]
 
@@ -325,7 +352,7 @@ def test_zero_normal_message_names_the_value():
 
 def test_spatial_zero_normal_message():
     data = {
-        "hand": {"urdf": "allegro_right_hand", "q0": rp.allegro_q0().tolist()},
+        "hand": {"urdf": "allegro_right_hand", "q0": ALLEGRO_LINKS_Q0.tolist()},
         "object": {"mass": 0.1, "size": [0.05, 0.06, 0.07], "center_of_gravity": [0.05, 0.0, 0.08]},
         "contacts": [
             {"link": "link_3.0_tip", "point": [0.0, 0.0, 0.0], "normal": [0, 0, 1], "mu": 0.5},
@@ -334,7 +361,8 @@ def test_spatial_zero_normal_message():
     }
     with pytest.raises(ScenarioError) as info:
         parse_scenario(data)
-    assert str(info.value) == "contacts[1].normal: must be a non-zero 3-vector, got [0, 0]"
+    assert str(info.value) == ("contacts[1].normal: must be a finite 3-vector like the point, "
+                               "got [0, 0]")
 
 
 def test_unknown_scenario_lists_the_builtin_ones():
@@ -342,7 +370,7 @@ def test_unknown_scenario_lists_the_builtin_ones():
         load_scenario("paper-sec9")
     assert info.value.path == ""
     assert str(info.value) == ("no scenario 'paper-sec9': not a file, and the built-in ones are "
-                               + ", ".join(builtin_scenarios()))
+                               + ", ".join(builtin_scenarios()) + " (did you mean paper-sec8?)")
     assert "paper-sec8" in str(info.value)
 
 
@@ -362,13 +390,34 @@ def test_missing_file(tmp_path):
         load_scenario(Path(tmp_path))  # a directory
 
 
+# The gains' sizes depend on the grasp's a~ and b, known once the controller is reset on the grasp
+# (ControllerSettings are validated without a grasp): errors of the controller, naming the gain.
 @pytest.mark.parametrize(
     ("path", "value", "key", "message"),
     [
-        (("controller", "K_P"), [[1e4, 0.0], [0.0, 1e4]], "controller.K_P",
-         "controller.K_P: must be a number, a 1-vector or a 1x1 matrix for this grasp"),
-        (("controller", "K_I"), [100.0, 100.0], "controller.K_I",
-         "controller.K_I: must be a number, a 3-vector or a 3x3 matrix for this grasp"),
+        (("controller", "K_P"), [[1e4, 0.0], [0.0, 1e4]], "K_P",
+         "K_P must be a number, a 1-vector or a 1x1 matrix for this grasp"),
+        (("controller", "K_I"), [100.0, 100.0], "K_I",
+         "K_I must be a number, a 3-vector or a 3x3 matrix for this grasp"),
+    ],
+)
+def test_gains_that_do_not_fit_the_grasp_are_controller_errors(path, value, key, message):
+    data = tomllib.loads(builtin_scenarios()["paper-sec8"].read_text())
+    target = data
+    for part in path[:-1]:
+        target = target[part]
+    target[path[-1]] = value
+    scenario = parse_scenario(data)
+    controller = build_controller(scenario, scenario.grasp())
+    with pytest.raises(ConfigurationError) as info:
+        controller.reset()
+    assert info.value.name == key
+    assert str(info.value).startswith(message)
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "key", "message"),
+    [
         (("controller", "period"), 1.5e-4, "controller.period",
          "controller.period: must be a whole multiple of simulation.dt"),
         (("contacts", 1, "name"), "C11", "contacts[1].name",

@@ -1,4 +1,4 @@
-"""Tests of hybrid_grasp.simulator: accuracy against independent solutions, and the run machinery.
+"""Tests of hybrid_grasp.simulation: accuracy against independent solutions, and the run machinery.
 
 The reference dynamics here are written in the test, independently of the simulator's Pinocchio
 model: the hand's M_q and h_q from ``pin.crba`` / ``pin.nonLinearEffects`` on the hand alone, the
@@ -18,58 +18,49 @@ import pinocchio as pin
 import pytest
 from scipy.linalg import null_space
 from scipy.optimize import linprog
-from spatial_grasps import constrained_dynamics
 
-from hybrid_grasp import Contact, Grasp, HandModel, RigidObject, load_scenario
-from hybrid_grasp.exceptions import ShapeError, SimulationError
-from hybrid_grasp.simulator import (
+from hybrid_grasp import Grasp, HandModel, RigidObject
+from hybrid_grasp.exceptions import ConfigurationError, ShapeError, SimulationError
+from hybrid_grasp.problems import ALLEGRO_Q0, grasp_at_link_points, load_problem
+from hybrid_grasp.simulation import (
     ConstantTorque,
     Controller,
     SimState,
     Simulator,
     ZeroTorque,
+    recorder,
 )
+from tests.spatial_grasps import constrained_dynamics, hand_inertia_terms
 
-#: A slightly closed Allegro posture (index, thumb, middle, ring; Pinocchio's joint order).
-ALLEGRO_Q0 = np.array([0.1, 0.6, 0.5, 0.4, 1.0, 0.4, 0.5, 0.6,
-                       0.0, 0.7, 0.6, 0.5, -0.1, 0.3, 0.3, 0.3])
 #: Five contacts on five different finger links: four fingertips and the middle finger's
-#: proximal phalanx (link, point in the link frame [m]).
+#: proximal phalanx (link, point in the link frame [m]). (The registry has no five-contact
+#: Allegro grasp; this one is built from its posture ALLEGRO_Q0 and grasp_at_link_points.)
 ALLEGRO_CONTACTS = (("link_3.0_tip", (0.0, 0.0, 0.0)), ("link_7.0_tip", (0.0, 0.0, 0.0)),
                     ("link_11.0_tip", (0.0, 0.0, 0.0)), ("link_15.0_tip", (0.0, 0.0, 0.0)),
                     ("link_9.0", (0.0, 0.0, 0.02)))
 
 
 # ---------------------------------------------------------------------- grasps
-def paper_grasp(gravity: bool = True) -> Grasp:
-    scenario = load_scenario("paper-sec8")
-    if gravity:
-        return scenario.grasp()
-    hand = HandModel(scenario.hand.model, "planar", gravity=np.zeros(3))
-    return Grasp(hand, scenario.object, scenario.contacts, scenario.q0)
-
-
-def allegro_grasp() -> Grasp:
-    """A box held by five contacts of the Allegro hand; Sigma_O rotated and offset from G."""
+def allegro_five_contacts() -> Grasp:
+    """A box held by five contacts of the Allegro hand at ALLEGRO_Q0, normals toward the
+    contacts' centroid (mu = 0.5); Sigma_O rotated and offset from G."""
     hand = HandModel.from_urdf("allegro_right_hand")
     points = [hand.link_pose(ALLEGRO_Q0, link).act(np.array(p)) for link, p in ALLEGRO_CONTACTS]
     centre = np.mean(points, axis=0)
     obj = RigidObject.create(0.2, center_of_gravity=centre, size=[0.05, 0.06, 0.04],
                              rotation=pin.rpy.rpyToMatrix(0.3, -0.2, 0.5),
                              frame_origin=centre + np.array([0.01, -0.02, 0.015]))
-    contacts = [Contact(link, p.tolist(), ((centre - p) / np.linalg.norm(centre - p)).tolist(), 0.5)
-                for (link, _), p in zip(ALLEGRO_CONTACTS, points, strict=True)]
-    return Grasp(hand, obj, contacts, ALLEGRO_Q0)
+    return grasp_at_link_points(hand, ALLEGRO_Q0, ALLEGRO_CONTACTS, mass=0.2, mu=0.5, obj=obj)
 
 
 @pytest.fixture(scope="module")
 def allegro() -> Grasp:
-    return allegro_grasp()
+    return allegro_five_contacts()
 
 
 @pytest.fixture(scope="module")
 def paper_sim() -> Simulator:
-    return Simulator(paper_grasp())
+    return Simulator(load_problem("paper"))
 
 
 # ---------------------------------------------------------------------- reference dynamics
@@ -86,12 +77,10 @@ def reference_dynamics(grasp: Grasp, q, v, pose: pin.SE3, v_O, tau):
 def random_consistent_state(sim: Simulator, state: SimState, rng, scale: float = 1.0) -> SimState:
     """The configuration of ``state`` with a random velocity in ker A_O."""
     grasp = sim.grasp
-    kin = grasp.kinematics(state.hand_q, state.object_pose)
+    kin = grasp.state(state.hand_q, state.object_pose)
     basis = null_space(kin.A_O)
     x = basis @ (scale * rng.normal(size=basis.shape[1]))
-    v = np.zeros(sim.nv)
-    v[: grasp.M] = x[: grasp.M]
-    v[grasp.M:] = sim.layout.object_body_velocity(state.q, x[grasp.M:])
+    v = grasp.velocity(state.object_pose, x[: grasp.M], x[grasp.M:])
     return sim.state(state.t, state.q, v)
 
 
@@ -107,7 +96,7 @@ def assert_close(actual, expected, rel: float, label: str):
 @pytest.mark.parametrize("case", ["planar", "spatial"])
 def test_accelerations_and_forces_match_an_independent_kkt_solve(case, allegro):
     """The accelerations and the constraint forces (sign and frame of lambda_c) to 1e-10."""
-    grasp = paper_grasp() if case == "planar" else allegro
+    grasp = load_problem("paper") if case == "planar" else allegro
     sim = Simulator(grasp)
     rng = np.random.default_rng(7)
     # Move away from the declaration configuration first (random motion for 20 ms).
@@ -128,7 +117,7 @@ def test_accelerations_and_forces_match_an_independent_kkt_solve(case, allegro):
 
 def test_free_motion_conserves_energy_and_the_constraint():
     """Paper hand, gravity off, tau = 0, started along its free motion: 1 s of RK4, dt = 1e-4."""
-    sim = Simulator(paper_grasp(gravity=False), dt=1e-4, integrator="rk4")
+    sim = Simulator(load_problem("paper", gravity=False), dt=1e-4, integrator="rk4")
     state0 = sim.initial_state(object_twist=[0.0, 0.0, 1.0])
     np.testing.assert_allclose(state0.object_twist, [0.0, 0.0, 1.0], atol=1e-12)
     res = sim.run(ZeroTorque(period=1e-3), 1.0, state0)
@@ -144,10 +133,10 @@ def test_static_equilibrium_holds_with_the_static_torques(paper_sim):
     """tau = h_q(q, 0) + J^T f with G_O f = -w_gravity (least norm): at rest for 0.1 s."""
     grasp = paper_sim.grasp
     pose = grasp.object.pose
-    kin = grasp.kinematics(grasp.q0, pose)
+    kin = grasp.state(grasp.q0, pose)
     h_O = grasp.object.h_Or(pose, np.zeros(3), grasp.hand.gravity, "planar")  # = -w_gravity
     f_static = np.linalg.pinv(kin.G_O) @ h_O
-    tau = grasp.hand.nonlinear_effects(grasp.q0, np.zeros(grasp.M)) + kin.J.T @ f_static
+    tau = hand_inertia_terms(grasp, grasp.q0, np.zeros(grasp.M))[1] + kin.J.T @ f_static
     res = paper_sim.run(ConstantTorque(tau), 0.1)
     drift = max(np.abs(res.q - res.q[0]).max(), np.abs(res.v).max() * 0.1)
     assert drift <= 1e-9
@@ -196,7 +185,7 @@ def test_convergence_order_on_the_manifold(allegro, integrator, order):
 
 
 def test_semi_implicit_euler_keeps_the_constraint():
-    sim = Simulator(paper_grasp(gravity=False), integrator="euler")
+    sim = Simulator(load_problem("paper", gravity=False), integrator="euler")
     res = sim.run(ZeroTorque(), 0.2, sim.initial_state(object_twist=[0.0, 0.0, 1.0]))
     assert res.integrator == "euler"
     assert res.max_position_violation() <= 1e-9
@@ -212,9 +201,8 @@ def test_state_layout_round_trips(paper_sim, allegro):
         assert state.hand_q.shape == (sim.grasp.hand.nq,)
         assert state.hand_v.shape == (sim.grasp.M,)
         twist = np.arange(1.0, sim.D + 1.0)
-        body = sim.layout.object_body_velocity(state.q, twist)
-        v = np.concatenate([np.zeros(sim.grasp.M), body])
-        np.testing.assert_allclose(sim.layout.object_twist(state.q, v), twist, atol=1e-14)
+        v = sim.grasp.velocity(pose, np.zeros(sim.grasp.M), twist)
+        np.testing.assert_allclose(sim.grasp.split(state.q, v)[3], twist, atol=1e-14)
         with pytest.raises(ValueError):
             state.q[0] = 1.0  # read-only
 
@@ -229,18 +217,18 @@ def test_initial_state_solves_the_missing_velocity(paper_sim):
     with pytest.warns(UserWarning, match="not a motion the grasp allows"):
         moved = paper_sim.initial_state(object_twist=[1.0, 0.0, 0.0])  # Sigma_O cannot translate
     assert paper_sim.constraint_violation(moved)[1] <= 1e-12
-    with pytest.raises(ShapeError):
+    with pytest.raises(ConfigurationError):
         paper_sim.initial_state(object_twist=[0.0, 1.0])
 
 
 def test_invalid_settings_are_rejected(paper_sim):
-    with pytest.raises(SimulationError, match="integrator"):
+    with pytest.raises(ConfigurationError, match="integrator"):
         Simulator(paper_sim.grasp, integrator="rk45")
-    with pytest.raises(SimulationError, match="dt"):
+    with pytest.raises(ConfigurationError, match="dt"):
         Simulator(paper_sim.grasp, dt=0.0)
     with pytest.raises(SimulationError, match="not a multiple of dt"):
         paper_sim.run(ZeroTorque(period=2.5e-4 + 1e-9), 0.01)
-    with pytest.raises(SimulationError, match="period"):
+    with pytest.raises(ConfigurationError, match="period"):
         ZeroTorque(period=-1.0)
     with pytest.raises(ShapeError):
         paper_sim.run(ConstantTorque(np.zeros(3)), 0.01)
@@ -358,7 +346,7 @@ def _static_torques(grasp: Grasp, inside: bool) -> tuple[np.ndarray, np.ndarray]
     """Static torques for the paper grasp with gravity: least-norm forces (some outside their
     cones) or the maximum-margin ones (all inside, found by an LP on the exact 2-D cones)."""
     pose = grasp.object.pose
-    kin = grasp.kinematics(grasp.q0, pose)
+    kin = grasp.state(grasp.q0, pose)
     h_O = grasp.object.h_Or(pose, np.zeros(3), grasp.hand.gravity, "planar")
     f0 = np.linalg.pinv(kin.G_O) @ h_O
     if inside:
@@ -375,7 +363,7 @@ def _static_torques(grasp: Grasp, inside: bool) -> tuple[np.ndarray, np.ndarray]
                       bounds=[(-5.0, 5.0)] * 3 + [(None, 1.0)])
         assert sol.status == 0
         f0 = f0 + N @ sol.x[:3]
-    tau = grasp.hand.nonlinear_effects(grasp.q0, np.zeros(grasp.M)) + kin.J.T @ f0
+    tau = hand_inertia_terms(grasp, grasp.q0, np.zeros(grasp.M))[1] + kin.J.T @ f0
     return tau, f0
 
 
@@ -442,25 +430,25 @@ def test_slip_events_once_per_episode_and_stop_on_slip(paper_sim):
 def test_the_per_step_friction_check_is_sound(case, allegro):
     """The fast test (an inscribed polyhedral cone; planar: the exact cone) never passes a force
     outside its cone, and the exact margins agree with those recorded from the contact layer."""
-    sim = Simulator(paper_grasp() if case == "planar" else allegro)
+    sim = Simulator(load_problem("paper") if case == "planar" else allegro)
     rng = np.random.default_rng(2)
     state = random_consistent_state(sim, sim.initial_state(), rng)
     for _ in range(3):
         state = sim.step(state, np.zeros(sim.M))
     sim.accelerations_and_forces(state, np.zeros(sim.M))  # constraint frames at this state
     for _ in range(2000):
-        lam = rng.normal(size=sim.nc) * rng.uniform(0.1, 10.0)
+        lam = rng.normal(size=sim.contacts.nc) * rng.uniform(0.1, 10.0)
         if case == "planar":
             lam[2::3] = 0.0
-        margins = sim._friction_margins(lam)
-        inner_passes = (sim._cone_inner @ lam).min() >= 0.0
+        margins = sim.contacts.friction_margins(lam)
+        inner_passes = not sim.contacts.may_slip(lam)
         if inner_passes:
             assert margins.min() >= -1e-12
         if case == "planar":
             assert inner_passes == (margins.min() >= 0.0)
     # Exact margins from lambda vs. the contact layer's normals and tangents (world axes).
-    kin = sim.grasp.kinematics(state.hand_q, state.object_pose)
-    f = sim._forces(lam)
+    kin = sim.grasp.state(state.hand_q, state.object_pose)
+    f = sim.contacts.forces(lam)
     d = sim.d
     fn = np.einsum("ij,ij->i", f, kin.normals[:, :d])
     ft = np.linalg.norm(np.einsum("ikj,ij->ik", kin.tangents[:, :, :d], f), axis=1)
@@ -468,15 +456,18 @@ def test_the_per_step_friction_check_is_sound(case, allegro):
 
 
 def test_singular_constraint_is_reported_as_an_event(paper_sim, monkeypatch):
-    calls = {"n": 0}
-    real = paper_sim._constraint_rank
+    """The rank of A_O is decided after the run, for the recorded rows: fake a rank loss at the
+    rows of t = 2, 3 and 4 ms (one episode)."""
+    real = recorder._rank
 
     def fake(A):
-        calls["n"] += 1
         rank = real(A)
-        return rank - 1 if 3 <= calls["n"] <= 5 else rank
+        if np.ndim(rank) == 1:  # the rows of the run (not the grasp's initial rank)
+            rank = rank.copy()
+            rank[2:5] -= 1
+        return rank
 
-    monkeypatch.setattr(paper_sim, "_constraint_rank", fake)
+    monkeypatch.setattr(recorder, "_rank", fake)
     res = paper_sim.run(ZeroTorque(), 0.01)
     singular = [e for e in res.events if e.kind == "singular_constraint"]
     assert len(singular) == 1
@@ -495,7 +486,7 @@ def test_progress_bar_only_on_a_terminal(paper_sim, monkeypatch):
     monkeypatch.setattr(sys, "stderr", terminal)
     paper_sim.run(ZeroTorque(), 0.03, progress=True)
     text = terminal.getvalue()
-    assert "\r" in text and "100.0%" in text and text.endswith("\n")
+    assert "\r" in text and "100%" in text and text.endswith("\n")  # a tqdm bar
 
     quiet = _Terminal()
     monkeypatch.setattr(sys, "stderr", quiet)
@@ -511,7 +502,7 @@ def test_progress_bar_only_on_a_terminal(paper_sim, monkeypatch):
 
 def test_an_early_stop_at_a_control_instant_adds_no_duplicate_row():
     """With the period equal to dt every step is a control instant: the stop row is that record."""
-    grasp = load_scenario().grasp()
+    grasp = load_problem("paper")
     sim = Simulator(grasp)
     result = sim.run(ZeroTorque(period=sim.dt), 0.01, stop_on_slip=True)  # slips at once
     assert result.stopped_early

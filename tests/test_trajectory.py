@@ -1,22 +1,19 @@
-"""Tests of hybrid_grasp.trajectory: quintic law, desired motions, pose errors, hand following."""
+"""Tests of hybrid_grasp.trajectory (quintic law, desired motions), hybrid_grasp.spatial (pose
+errors) and hybrid_grasp.inverse_kinematics (hand following)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
 import pytest
-from spatial_grasps import allegro_grasp, paper_grasp
 
-from hybrid_grasp import load_scenario
 from hybrid_grasp.exceptions import ConfigurationError, HybridGraspError, UnreachablePose
+from hybrid_grasp.inverse_kinematics import solve_hand_configuration
+from hybrid_grasp.spatial import planar_angle, pose_coordinates, pose_error
 from hybrid_grasp.trajectory import (
     DesiredMotion,
     MotionSettings,
-    planar_angle,
-    pose_coordinates,
-    pose_error,
     quintic,
-    solve_hand_configuration,
 )
 
 FD_STEP = 1e-5
@@ -159,26 +156,26 @@ def test_pose_coordinates():
 
 # ---------------------------------------------------------------------- hand configuration
 @pytest.mark.parametrize("angle_deg", [-1.0, 4.0, 10.0, 15.0])
-def test_paper_hand_follows_a_rotated_object(angle_deg):
-    grasp = paper_grasp()
+def test_paper_hand_follows_a_rotated_object(angle_deg, paper_grasp):
+    grasp = paper_grasp
     pose = pin.SE3(pin.utils.rotate("z", np.radians(angle_deg)), np.zeros(3)) * grasp.object.pose
     q = solve_hand_configuration(grasp, grasp.q0, pose)
-    assert grasp.kinematics(q, pose).separation().max() < 1e-12
+    assert grasp.state(q, pose).separation().max() < 1e-12
     assert np.linalg.norm(q - grasp.q0) > 1e-3  # the hand did move
 
 
-def test_spatial_hand_follows_a_small_displacement():
+def test_spatial_hand_follows_a_small_displacement(allegro_active):
     """A purely active Allegro grasp (a~ = 6) reaches a small rotation and translation."""
-    grasp = allegro_grasp("active")
+    grasp = allegro_active
     pose = pin.SE3(pin.exp3(np.array([0.002, -0.003, 0.004])) @ grasp.object.pose.rotation,
                    grasp.object.pose.translation + np.array([0.001, -0.0015, 0.002]))
     q = solve_hand_configuration(grasp, grasp.q0, pose)
-    assert grasp.kinematics(q, pose).separation().max() < 1e-12
+    assert grasp.state(q, pose).separation().max() < 1e-12
 
 
-def test_unreachable_pose_raises():
+def test_unreachable_pose_raises(paper_grasp):
     """The paper's object can only rotate about Sigma_O: a 5 cm translation is out of reach."""
-    grasp = paper_grasp()
+    grasp = paper_grasp
     pose = pin.SE3(np.eye(3), np.array([0.05, 0.0, 0.0])) * grasp.object.pose
     with pytest.raises(HybridGraspError, match="cannot follow"):
         solve_hand_configuration(grasp, grasp.q0, pose)
@@ -194,8 +191,8 @@ def test_motion_settings_reject_bad_values(kwargs):
         MotionSettings(**kwargs)
 
 
-def test_unreachable_object_pose_is_a_specific_error():
-    grasp = load_scenario().grasp()
+def test_unreachable_object_pose_is_a_specific_error(paper_grasp):
+    grasp = paper_grasp
     far = pin.SE3(np.eye(3), np.array([1.0, 1.0, 0.0]))  # 1.4 m away: out of the fingers' reach
     with pytest.raises(UnreachablePose) as info:
         solve_hand_configuration(grasp, grasp.q0, far, max_iter=10)

@@ -14,8 +14,10 @@ import pytest
 
 from hybrid_grasp import decompose, load_scenario
 from hybrid_grasp.exceptions import ShapeError, VisualizationError
-from hybrid_grasp.internal_forces import internal_force_map
-from hybrid_grasp.trajectory import DesiredMotion, solve_hand_configuration
+from hybrid_grasp.internal_forces import InternalForceOptimizer, internal_force_map
+from hybrid_grasp.inverse_kinematics import solve_hand_configuration
+from hybrid_grasp.problems import load_problem
+from hybrid_grasp.trajectory import DesiredMotion
 from hybrid_grasp.visualization import (
     AnimationFrames,
     GraspScene,
@@ -23,6 +25,8 @@ from hybrid_grasp.visualization import (
 )
 
 SCENARIOS = ["paper-sec8", "allegro-envelope"]
+#: The registry's problem of each scenario's grasp.
+PROBLEM_OF = {"paper-sec8": "paper", "allegro-envelope": "allegro-envelope"}
 _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
 
 
@@ -48,13 +52,13 @@ def child_pids() -> set[int]:
 def state(name: str):
     """A scenario's grasp at q0 with its decomposition and designed contact forces (L, d) [N]."""
     scenario = load_scenario(name)
-    grasp = scenario.grasp()
-    kin = grasp.kinematics(scenario.q0)
+    grasp = load_problem(PROBLEM_OF[name])
+    kin = grasp.state(scenario.q0, grasp.object_pose0)
     dec = decompose(kin.J, kin.G_O)
     w_O = scenario.object.h_Or(scenario.object.pose, np.zeros(grasp.D), scenario.hand.gravity,
                                grasp.mode)
     force_map = internal_force_map(dec, dec.Lambda_ext, w_O)
-    f = scenario.internal_forces.solve(kin, grasp.mu, force_map).f
+    f = InternalForceOptimizer(scenario.internal_forces).solve(kin, grasp.mu, force_map).f
     return scenario, grasp, dec, f.reshape(grasp.L, grasp.d)
 
 
@@ -166,11 +170,13 @@ def test_animation_accepts_a_simulation_result(tmp_path):
     pose = scenario.object.pose
     planar_pose = [pose.translation[0], pose.translation[1], 0.0]
     object_joint = np.tile([pose.translation[0], pose.translation[1], 1.0, 0.0], (n, 1))
-    result = SimpleNamespace(  # the fields of hybrid_grasp.results.SimulationResult it reads
+    result = SimpleNamespace(  # the fields of hybrid_grasp.simulation.SimulationResult it reads
         t=np.linspace(0.0, 0.1, n),
         q=np.hstack([np.tile(scenario.q0, (n, 1)), object_joint]),  # hand joints, then object's
         object_pose=np.tile(planar_pose, (n, 1)),
         forces=np.repeat(forces[None], n, axis=0),
+        n_records=n,
+        pose_at=lambda k: pin.SE3(np.eye(3), np.array([*planar_pose[:2], 0.0])),  # theta = 0
     )
     path = export_scene_html(grasp, None, None, tmp_path / "scene.html", animation=result)
     assert b"set_animation" in b"".join(commands(path.read_text(encoding="utf-8")))

@@ -1,12 +1,10 @@
-"""What a simulation run records (Sec. VIII), and how it is written to disk.
+"""What a simulation run records (Sec. VIII): the :class:`SimulationResult` container.
 
 :class:`SimulationResult` holds one row per control instant of a run of
-:meth:`hybrid_grasp.simulator.Simulator.run` (plus the state at which the run stopped, if it stopped
-early) and the :class:`Event` list (friction-cone violations, constraint singularities).
-
-Every file is written through :func:`atomic_write`: the bytes go to a temporary file in the target's
-folder, which then replaces the target with :func:`os.replace`. An error while writing leaves the
-previous target (or no target) and no temporary file behind.
+:meth:`hybrid_grasp.simulation.Simulator.run` (plus the state at which the run stopped, if it
+stopped early) and the :class:`Event` list (friction-cone violations, constraint singularities).
+Its files (CSV, JSON, NPZ) are written atomically through :mod:`hybrid_grasp.files`; its pictures
+are drawn by :mod:`hybrid_grasp.plots`.
 
 Conventions (as in :mod:`hybrid_grasp.contacts`): world axes, forces applied **by the fingers on the
 object**, d = 2 (planar: x, y) or 3 components per contact, v_O the twist of Sigma_O in
@@ -15,61 +13,25 @@ world-aligned axes (origin velocity, then angular velocity).
 
 from __future__ import annotations
 
-import contextlib
-import csv
 import io
 import json
 import os
-import tempfile
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
+import pinocchio as pin
+
+from ..files import atomic_write, write_csv, write_json
+from ..spatial import joint_pose, planar_pose
+
+_FORMAT_VERSION = 2
 
 #: Event kinds.
 SLIP = "slip"
 SINGULAR_CONSTRAINT = "singular_constraint"
-
-_FORMAT_VERSION = 1
-
-
-def atomic_write(
-    path: str | os.PathLike, write: Callable[[IO], None], *, binary: bool = False
-) -> Path:
-    """Write a file atomically: ``write(file)`` fills a temporary file that then replaces ``path``.
-
-    The temporary file lives in the target's folder (so :func:`os.replace` is atomic), is flushed
-    and fsynced before the replacement, and is removed if ``write`` raises; the exception
-    propagates and any previous file at ``path`` is left untouched. Text files are UTF-8 with
-    ``newline=""``. The target keeps its permission bits if it existed (else 0o644).
-
-    Returns:
-        The target path.
-    """
-    target = Path(path)
-    try:
-        mode = target.stat().st_mode & 0o777
-    except FileNotFoundError:
-        mode = 0o644
-    fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        if binary:
-            handle = os.fdopen(fd, "wb")
-        else:
-            handle = os.fdopen(fd, "w", encoding="utf-8", newline="")
-        with handle:
-            write(handle)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.chmod(tmp_name, mode)
-        os.replace(tmp_name, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp_name)
-        raise
-    return target
 
 
 def _readonly(a: Any, dtype=float) -> np.ndarray:
@@ -150,8 +112,9 @@ class SimulationResult:
         q: (T, nq) configuration of the whole model: the hand's joints then the object's joint
             (planar: x, y, cos, sin; spatial: x, y, z, qx, qy, qz, qw).
         v: (T, nv) velocity of the whole model (the object's part in its body frame, Pinocchio's).
-        object_pose: (T, 3) planar (x [m], y [m], theta [rad], theta unwrapped) or (T, 7) spatial
-            (x, y, z [m], qx, qy, qz, qw) of Sigma_O in the world.
+        object_pose: (T, 3) planar (x [m], y [m], theta [rad], theta unwrapped; the height is
+            ``object_height``) or (T, 7) spatial (x, y, z [m], qx, qy, qz, qw) of Sigma_O in the
+            world; :meth:`pose_at` gives the ``pin.SE3``.
         object_twist: (T, D) v_O, world-aligned [m/s, rad/s].
         tau: (T, M) joint torques [N m or N].
         forces: (T, L, d) contact forces by the fingers on the object, world axes [N].
@@ -161,15 +124,19 @@ class SimulationResult:
         position_violation: (T,) max over contacts of the distance between the finger point and the
             object point [m].
         velocity_violation: (T,) max over contacts of |J_i q' - G_O,i^T v_O| [m/s].
-        kinetic_energy, potential_energy, energy: (T,) of the whole model (hand + object), potential
-            of gravity [J]; ``energy`` is their sum.
+        kinetic_energy: (T,) of the whole model (hand + object) [J].
+        potential_energy: (T,) of gravity [J].
+        energy: (T,) their sum [J].
         controller: what ``controller.report()`` returned, stacked: key -> (T, ...) arrays (rows
             where a key was missing are NaN).
         events: the events, in time order.
         mode: ``"planar"`` or ``"spatial"``.
-        dt, period: simulation and control time steps [s].
+        object_height: planar runs: the constant z of Sigma_O [m] (0 for spatial runs).
+        dt: simulation time step [s].
+        period: control period [s].
         integrator: ``"rk4"`` or ``"euler"``.
-        contact_names, joint_names: labels of the L contacts and M hand joints.
+        contact_names: labels of the L contacts.
+        joint_names: labels of the M hand joints.
         mu: (L,) friction coefficients.
         steps: number of simulation steps taken.
         wall_time: wall-clock duration of the run [s].
@@ -194,6 +161,7 @@ class SimulationResult:
     controller: Mapping[str, np.ndarray] = field(default_factory=dict)
     events: tuple[Event, ...] = ()
     mode: str = "spatial"
+    object_height: float = 0.0
     dt: float = 1e-4
     period: float = 1e-3
     integrator: str = "rk4"
@@ -225,6 +193,13 @@ class SimulationResult:
     def duration(self) -> float:
         """Simulated time covered by the records [s]."""
         return float(self.t[-1] - self.t[0]) if self.n_records else 0.0
+
+    def pose_at(self, k: int) -> pin.SE3:
+        """The world placement of Sigma_O at row k (planar: at ``object_height``)."""
+        p = self.object_pose[k]
+        if self.mode == "planar":
+            return planar_pose(p[0], p[1], p[2], self.object_height)
+        return joint_pose(p, "spatial")
 
     @property
     def slip_events(self) -> tuple[Event, ...]:
@@ -287,6 +262,7 @@ class SimulationResult:
         return {
             "format_version": _FORMAT_VERSION,
             "mode": self.mode,
+            "object_height": float(self.object_height),
             "dt": float(self.dt),
             "period": float(self.period),
             "integrator": self.integrator,
@@ -316,6 +292,7 @@ class SimulationResult:
             controller={k: np.asarray(v, float) for k, v in data.get("controller", {}).items()},
             events=tuple(Event(**e) for e in data.get("events", ())),
             mode=data["mode"],
+            object_height=float(data.get("object_height", 0.0)),
             dt=float(data["dt"]),
             period=float(data["period"]),
             integrator=data["integrator"],
@@ -368,23 +345,13 @@ class SimulationResult:
         return cols
 
     def to_csv(self, path: str | os.PathLike) -> Path:
-        """One row per record, a header line first; floats with 17 significant digits."""
-        cols = self.csv_columns()
-        header = [name for name, _ in cols]
-        table = np.column_stack([c for _, c in cols]) if cols else np.zeros((0, 0))
-
-        def write(fh: IO) -> None:
-            writer = csv.writer(fh, lineterminator="\n")
-            writer.writerow(header)
-            for row in table:
-                writer.writerow([repr(float(x)) for x in row])
-
-        return atomic_write(path, write)
+        """One row per record, a header line first (:func:`hybrid_grasp.files.write_csv`)."""
+        return write_csv(path, self.csv_columns())
 
     def to_json(self, path: str | os.PathLike) -> Path:
-        """:meth:`to_dict` as JSON."""
-        text = json.dumps(self.to_dict(), allow_nan=True)
-        return atomic_write(path, lambda fh: fh.write(text))
+        """:meth:`to_dict` as JSON (NaN allowed: the controller columns of a row where the
+        controller was not sampled are NaN)."""
+        return write_json(path, self.to_dict(), strict=False)
 
     def to_npz(self, path: str | os.PathLike) -> Path:
         """The arrays (controller keys as ``controller/<key>``) and the metadata (JSON), one NPZ."""
@@ -410,36 +377,3 @@ class SimulationResult:
                 k.split("/", 1)[1]: npz[k] for k in npz.files if k.startswith("controller/")
             }
         return cls.from_dict(data)
-
-    def plot(self, path: str | os.PathLike, title: str = "") -> Path:
-        """A PNG of three panels: friction margins, constraint violation, energy (matplotlib).
-
-        ``title`` is prefixed to the figure's title (e.g. the scenario's name)."""
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(8.0, 9.0), constrained_layout=True)
-        FigureCanvasAgg(fig)
-        ax_margin, ax_violation, ax_energy = fig.subplots(3, 1, sharex=True)
-        for i, name in enumerate(self.contact_names):
-            ax_margin.plot(self.t, self.friction_margins[:, i],
-                           label=f"{name} (mu = {self.mu[i]:g})")
-        ax_margin.axhline(0.0, color="k", lw=0.8)
-        for e in self.slip_events:
-            ax_margin.axvline(e.t, color="r", lw=0.8, ls=":")
-        ax_margin.set_ylabel("friction margin\nmu f_n - |f_t| [N]")
-        if self.contact_names:
-            ax_margin.legend(loc="best", fontsize="small")
-        floor = 1e-18
-        ax_violation.semilogy(self.t, np.maximum(self.position_violation, floor),
-                              label="position [m]")
-        ax_violation.semilogy(self.t, np.maximum(self.velocity_violation, floor),
-                              label="velocity [m/s]")
-        ax_violation.set_ylabel("constraint violation")
-        ax_violation.legend(loc="best", fontsize="small")
-        ax_energy.plot(self.t, self.energy - (self.energy[0] if self.n_records else 0.0))
-        ax_energy.set_ylabel("E(t) - E(0) [J]")
-        ax_energy.set_xlabel("t [s]")
-        fig.suptitle((f"{title}: " if title else "")
-                     + f"{self.mode} simulation, {self.integrator}, dt = {self.dt:g} s")
-        return atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=100), binary=True)

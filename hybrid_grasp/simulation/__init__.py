@@ -1,0 +1,36 @@
+"""Closed-chain simulation of a grasp under a sampled controller (Sec. VIII).
+
+* :mod:`~hybrid_grasp.simulation.state` - :class:`SimState`, the whole model's (q, v) at a time;
+* :mod:`~hybrid_grasp.simulation.controllers` - the :class:`Controller` protocol,
+  :class:`ZeroTorque`, :class:`ConstantTorque`;
+* :mod:`~hybrid_grasp.simulation.bilateral` - the paper's contact model: bilateral point
+  constraints, Pinocchio's ``constraintDynamics``, the projection onto the constraint;
+* :mod:`~hybrid_grasp.simulation.integrators` - commutator-free RK4 and semi-implicit Euler;
+* :mod:`~hybrid_grasp.simulation.simulator` - :class:`Simulator`, the run loop;
+* :mod:`~hybrid_grasp.simulation.recorder` - the records, and what is computed from them after
+  a run;
+* :mod:`~hybrid_grasp.simulation.results` - :class:`SimulationResult` and :class:`Event`;
+* :mod:`~hybrid_grasp.simulation.settings` - :class:`SimulationSettings`.
+"""
+
+from .controllers import ConstantTorque, Controller, ZeroTorque
+from .integrators import INTEGRATORS
+from .results import SINGULAR_CONSTRAINT, SLIP, Event, SimulationResult
+from .settings import SimulationSettings
+from .simulator import DEFAULT_DT, Simulator
+from .state import SimState
+
+__all__ = [
+    "DEFAULT_DT",
+    "INTEGRATORS",
+    "SINGULAR_CONSTRAINT",
+    "SLIP",
+    "ConstantTorque",
+    "Controller",
+    "Event",
+    "SimState",
+    "SimulationResult",
+    "SimulationSettings",
+    "Simulator",
+    "ZeroTorque",
+]

@@ -1,0 +1,314 @@
+"""Forward simulation of a grasp under a sampled controller (Sec. VIII): the run loop.
+
+The plant is the grasp's one Pinocchio model (hand + object joint) with bilateral point contacts
+(:mod:`~hybrid_grasp.simulation.bilateral`), integrated by
+:mod:`~hybrid_grasp.simulation.integrators` and projected back onto the constraint after every step.
+
+Control: a :class:`~hybrid_grasp.simulation.controllers.Controller` is sampled every
+``controller.period`` (a multiple of dt) and its torque is held (zero-order hold). It receives the
+state at the sampling instant and ``f_measured``, the contact forces (Ld,) at that state under the
+torque held during the previous period (zero at t = 0), as a force sensor would report them. The
+friction cones are checked at every step (cheaply, with an inscribed pyramid first) and slip
+events recorded; the state, torque and forces are recorded at control instants
+(:mod:`~hybrid_grasp.simulation.recorder`), everything else is computed from them after the run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+
+import numpy as np
+import pinocchio as pin
+
+from .. import validation
+from ..exceptions import ShapeError, SimulationError
+from ..grasp import Grasp
+from ..progress import Progress
+from ..spatial import body_velocity, world_acceleration
+from .bilateral import BilateralContacts
+from .controllers import Controller, check_period
+from .integrators import INTEGRATORS, STEPPERS
+from .recorder import Recorder
+from .results import SLIP, Event, SimulationResult
+from .state import SimState
+
+#: Default simulation time step [s].
+DEFAULT_DT = 1e-4
+#: |v| above which the state is a runaway [SI units of v].
+RUNAWAY_SPEED = 1e6
+#: Relative tolerance on "period is a multiple of dt".
+PERIOD_RTOL = 1e-9
+#: Most simulation steps one run may take.
+MAX_STEPS = 10**9
+
+
+class Simulator:
+    """Forward dynamics of a grasp (hand + object + bilateral point contacts).
+
+    Args:
+        grasp: the grasp; its model (hand, object joint, gravity) and contacts define the system.
+        dt: simulation time step [s].
+        integrator: ``"rk4"`` (commutator-free Lie-group RK4, default) or ``"euler"``
+            (semi-implicit).
+        proximal_mu: damping of Pinocchio's proximal constraint solver (1e-12 .. 1e-9).
+        max_iterations: cap on its proximal iterations (3 are typical).
+
+    Attributes:
+        model: the grasp's Pinocchio model (nq, nv); do not modify.
+        contacts: the contact dynamics
+            (:class:`~hybrid_grasp.simulation.bilateral.BilateralContacts`).
+    """
+
+    def __init__(self, grasp: Grasp, *, dt: float = DEFAULT_DT, integrator: str = "rk4",
+                 proximal_mu: float = 1e-12, max_iterations: int = 20):
+        if not isinstance(grasp, Grasp):
+            raise SimulationError(f"expected a Grasp, got {type(grasp).__name__}")
+        self.dt = validation.real(dt, "dt", positive=True, high=1.0, unit="[s]")
+        self.integrator = validation.choice(integrator, "integrator", INTEGRATORS)
+        proximal_mu = validation.real(proximal_mu, "proximal_mu", positive=True, high=1e-3,
+                                      high_open=True)
+        max_iterations = validation.integer(max_iterations, "max_iterations", minimum=1)
+        self.grasp = grasp
+        self.mode = grasp.mode
+        self.L, self.d, self.D, self.M = grasp.L, grasp.d, grasp.D, grasp.M
+        self.model = grasp.model
+        self.nq, self.nv = grasp.nq, grasp.nv
+        self.contacts = BilateralContacts(grasp, proximal_mu=proximal_mu,
+                                          max_iterations=max_iterations)
+        self._stepper = STEPPERS[self.integrator]
+        self._last_step = None  # (q, v, tau, a) after the last step(), to reuse its dynamics
+
+    # ------------------------------------------------------------------ states
+    def state(self, t: float, q, v) -> SimState:
+        """A :class:`SimState` of this simulator's model (sizes checked)."""
+        t = validation.real(t, "t", unit="[s]")
+        q = validation.vector(q, "q", self.nq)
+        v = validation.vector(v, "v", self.nv)
+        return SimState(t, q, v, grasp=self.grasp)
+
+    def initial_state(self, object_twist=None, hand_v=None) -> SimState:
+        """The state at t = 0: the grasp's q0 and the object's pose, velocities made consistent.
+
+        Args:
+            object_twist: v_O (D,) world-aligned [m/s, rad/s], or ``None``.
+            hand_v: (M,) joint velocities, or ``None``.
+
+        With one of them given, the other is solved from the contact constraint
+        J q' = G_O^T v_O (least squares); with both, the pair is projected onto the constraint in
+        the mass metric. A UserWarning says when the given part had to change (it is not a motion
+        the grasp allows).
+        """
+        grasp = self.grasp
+        q = grasp.initial_configuration()
+        v = np.zeros(self.nv)
+        if object_twist is None and hand_v is None:
+            return SimState(0.0, q, v, grasp=grasp)
+        kin = grasp.initial_state()
+        d_hand = None if hand_v is None else validation.vector(hand_v, "hand_v", self.M)
+        d_obj = None if object_twist is None else validation.vector(object_twist, "object_twist",
+                                                                    self.D)
+        if d_hand is None:
+            d_hand = np.linalg.lstsq(kin.J, kin.G_O.T @ d_obj, rcond=None)[0]
+        if d_obj is None:
+            d_obj = np.linalg.lstsq(kin.G_O.T, kin.J @ d_hand, rcond=None)[0]
+        v[: self.M] = d_hand
+        v[self.M:] = body_velocity(grasp.object_pose0.rotation, d_obj, self.mode)
+        tau = np.zeros(self.nv)
+        for _ in range(2):
+            q, v, _, _ = self.contacts.project(q, v, tau)
+        state = SimState(0.0, q, v, grasp=grasp)
+        given = []
+        if hand_v is not None:
+            given.append(("hand_v", d_hand, state.hand_v))
+        if object_twist is not None:
+            given.append(("object_twist", d_obj, state.object_twist))
+        for name, wanted, got in given:
+            if np.abs(wanted - got).max() > 1e-9 * max(1.0, np.abs(wanted).max()):
+                warnings.warn(
+                    f"initial {name} {np.array2string(wanted, precision=6)} is not a motion the "
+                    f"grasp allows; projected to {np.array2string(got, precision=6)}",
+                    UserWarning,
+                    stacklevel=2,
+                )
+        return state
+
+    # ------------------------------------------------------------------ dynamics
+    def _torque(self, tau, step: int | None = None, t: float | None = None) -> np.ndarray:
+        tau = np.asarray(tau, float).reshape(-1)
+        if tau.shape != (self.M,):
+            raise ShapeError(f"tau must have {self.M} entries (one per hand joint), got shape "
+                             f"{tau.shape}")
+        if not np.all(np.isfinite(tau)):
+            raise SimulationError(f"non-finite torque {tau}", step=step, time=t)
+        full = np.zeros(self.nv)
+        full[: self.M] = tau
+        return full
+
+    def accelerations_and_forces(self, state: SimState, tau) -> tuple[np.ndarray, np.ndarray]:
+        """Constrained dynamics at a state under hand torques tau (M,).
+
+        Returns:
+            a: (nv,) accelerations of the whole model (dv/dt; the object's part is the derivative of
+                its body-frame velocity; see :meth:`object_acceleration`).
+            f: (Ld,) contact forces by the fingers on the object, world axes [N].
+        """
+        a = self.contacts.accelerations(state.q, state.v, self._torque(tau))
+        return a, self.contacts.forces().reshape(-1)
+
+    def object_acceleration(self, state: SimState, a: np.ndarray) -> np.ndarray:
+        """v_O' (D,): time derivative of the world-aligned twist v_O, from the model's a (nv,)."""
+        return world_acceleration(state.object_pose.rotation, state.v[self.M:],
+                                  np.asarray(a, float)[self.M:], self.mode)
+
+    def step(self, state: SimState, tau) -> SimState:
+        """One integration step of dt under hand torques tau (M,), then the projection.
+
+        Raises:
+            SimulationError: non-finite torque, or a non-finite or runaway state after the step
+                (the step is numbered round(t / dt) + 1).
+        """
+        step = int(round(state.t / self.dt)) + 1
+        tau_full = self._torque(tau, step=step, t=state.t)
+        q, v = state.q.copy(), state.v.copy()
+        last = self._last_step
+        if last is not None and np.array_equal(last[0], q) and np.array_equal(last[1], v) \
+                and np.array_equal(last[2], tau_full):
+            a1 = last[3]  # the projection of the previous step evaluated it, as in run()
+        else:
+            a1 = self.contacts.accelerations(q, v, tau_full)
+        q, v, a_next = self._advance(q, v, tau_full, a1, step, state.t + self.dt)[:3]
+        self._last_step = (q, v, tau_full, a_next.copy())
+        return SimState(state.t + self.dt, q, v, grasp=self.grasp)
+
+    def _advance(self, q, v, tau_full, a1, step: int, t_next: float):
+        """Integrate one step, check for a runaway, project: (q, v, a, lambda) at the new state."""
+        contacts = self.contacts
+        q, v = self._stepper(self.model, lambda q_, v_: contacts.accelerations(q_, v_, tau_full),
+                             q, v, a1, self.dt)
+        _check_runaway(q, v, step, t_next)
+        return contacts.project(q, v, tau_full)
+
+    # ------------------------------------------------------------------ measurements
+    def constraint_violation(self, state: SimState) -> tuple[float, float]:
+        """(max contact separation [m], max |J_i q' - G_O,i^T v_O| [m/s])."""
+        s = self.grasp.state(state.hand_q, state.object_pose)
+        relative = s.A_O @ np.concatenate([state.hand_v, state.object_twist])
+        return (float(np.max(s.separation())),
+                float(np.max(np.linalg.norm(relative.reshape(self.L, self.d), axis=1))))
+
+    def energies(self, state: SimState) -> tuple[float, float]:
+        """(kinetic, potential) energy of the whole model [J]; potential of gravity."""
+        data = self.contacts.data
+        kinetic = pin.computeKineticEnergy(self.model, data, state.q, state.v)
+        potential = pin.computePotentialEnergy(self.model, data, state.q)
+        return float(kinetic), float(potential)
+
+    # ------------------------------------------------------------------ the run
+    def run(self, controller: Controller, duration: float, state0: SimState | None = None,
+            stop_on_slip: bool = False, progress: bool | None = None) -> SimulationResult:
+        """Simulate under a controller for ``duration`` seconds and record every control instant.
+
+        Args:
+            controller: a :class:`~hybrid_grasp.simulation.controllers.Controller`; its period
+                must be a multiple of dt.
+            duration: [s], rounded up to a whole number of control periods (1e-9 relative slack).
+            state0: the initial state (default :meth:`initial_state`); it is projected once.
+            stop_on_slip: stop at the first step where a contact force leaves its friction cone.
+            progress: ``None``: a progress bar on stderr if it is a terminal and the run looks
+                longer than a few seconds; ``True``: whenever stderr is a terminal; ``False``:
+                never.
+
+        Raises:
+            SimulationError: non-finite torque, non-finite or runaway state (naming step and time),
+                invalid period or duration.
+        """
+        period = check_period(getattr(controller, "period", None))
+        ratio = period / self.dt
+        per = int(round(ratio))
+        if per < 1 or abs(ratio - per) > PERIOD_RTOL * ratio:
+            raise SimulationError(f"controller period {period!r} s is not a multiple of dt = "
+                                  f"{self.dt!r} s")
+        duration = validation.duration(duration, "duration")
+        n_ctrl = max(1, math.ceil(duration / period - 1e-9))
+        n_steps = n_ctrl * per
+        if n_steps > MAX_STEPS:
+            raise SimulationError(f"duration {duration} s needs {n_steps} steps of dt = "
+                                  f"{self.dt} s; at most {MAX_STEPS} are allowed")
+        dt, contacts, grasp = self.dt, self.contacts, self.grasp
+        if state0 is None:
+            state0 = self.initial_state()
+        elif not isinstance(state0, SimState) or state0.grasp is not grasp:
+            raise ShapeError("state0 must be a SimState of this simulator (see Simulator.state)")
+        t0 = state0.t
+        zero = np.zeros(self.nv)
+        q, v, _, _ = contacts.project(state0.q.copy(), state0.v.copy(), zero)
+        controller.reset(SimState(t0, q, v, grasp=grasp))
+
+        recorder = Recorder(grasp, n_ctrl + 1)
+        events: list[Event] = []
+        in_slip = np.zeros(self.L, dtype=bool)
+        tau_held = zero.copy()
+        names = grasp.names
+        started = time.perf_counter()
+        stopped_early = False
+        k = 0
+        t = t0
+        a1 = lam = None
+        with Progress(n_steps, "simulating", show=progress) as bar:
+            while True:
+                t = t0 + k * dt
+                if k % per == 0:
+                    # A control instant (the end of the run included): sample, hold the new
+                    # torque, record; every row is the state, the controller's torque at it and
+                    # the forces that torque produces there.
+                    contacts.accelerations(q, v, tau_held)
+                    f_measured = contacts.forces().reshape(-1)
+                    state = SimState(t, q, v, grasp=grasp)
+                    tau_full = self._torque(controller(t, state, f_measured), step=k, t=t)
+                    a1 = contacts.accelerations(q, v, tau_full)
+                    lam = contacts.data.lambda_c.copy()
+                    recorder.record(t, k, q, v, tau_full[: self.M], contacts.forces(lam),
+                                    controller.report())
+                    tau_held = tau_full
+                if k == n_steps:
+                    break
+                if contacts.may_slip(lam):
+                    margins = contacts.friction_margins(lam)
+                    outside = margins < 0.0
+                    for i in np.flatnonzero(outside & ~in_slip):
+                        events.append(Event(
+                            SLIP, t, k, int(i), names[i], float(margins[i]),
+                            f"contact {names[i]} (index {i}) left its friction cone: margin "
+                            f"{margins[i]:+.4g} N (mu = {contacts.mu[i]:g})"))
+                    in_slip = outside
+                    if stop_on_slip and outside.any():
+                        stopped_early = True
+                        break
+                elif in_slip.any():
+                    in_slip = np.zeros(self.L, dtype=bool)
+                k += 1
+                q, v, a1, lam = self._advance(q, v, tau_held, a1, k, t0 + k * dt)
+                if (k & 255) == 0:
+                    bar.update(k, f"t = {t0 + k * dt:.3f} s")
+            bar.update(k)
+        if stopped_early and k % per != 0:  # (at a control instant the row exists already)
+            # The state where the run stopped, under the torque held; the controller was not
+            # sampled there, so its columns are NaN in this row.
+            contacts.accelerations(q, v, tau_held)
+            recorder.record(t, k, q, v, tau_held[: self.M], contacts.forces(), {})
+        return recorder.result(events=events, dt=dt, period=period, integrator=self.integrator,
+                               steps=k, wall_time=time.perf_counter() - started,
+                               stopped_early=stopped_early)
+
+
+def _check_runaway(q, v, step: int, t: float) -> None:
+    """SimulationError unless v is finite with |v| < RUNAWAY_SPEED (q follows from v)."""
+    if not float(v @ v) < RUNAWAY_SPEED**2:  # also catches NaN
+        speed = float(np.linalg.norm(v))
+        if np.all(np.isfinite(v)) and np.all(np.isfinite(q)):
+            what = f"runaway state: |v| = {speed:.3g} > {RUNAWAY_SPEED:g}"
+        else:
+            what = "non-finite state (NaN or inf in q or v)"
+        raise SimulationError(what, step=step, time=t)

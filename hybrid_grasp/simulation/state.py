@@ -1,0 +1,57 @@
+"""The simulated system's state: the grasp's whole-model configuration and velocity at a time."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from ..grasp import Grasp
+
+
+@dataclass(frozen=True, eq=False)
+class SimState:
+    """The state of the simulated system at time t (arrays are read-only copies).
+
+    Attributes:
+        t: time [s].
+        q: (nq,) configuration of the grasp's whole model (hand joints, then the object's joint:
+            planar (x, y, cos, sin), spatial Pinocchio XYZQUAT).
+        v: (nv,) velocity of the whole model (the object's part in its body frame, Pinocchio's).
+        grasp: the grasp whose model the state belongs to.
+    """
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    grasp: Grasp = field(repr=False, kw_only=True)
+
+    def __post_init__(self):
+        q = np.array(self.q, dtype=float).reshape(-1)
+        v = np.array(self.v, dtype=float).reshape(-1)
+        q.setflags(write=False)
+        v.setflags(write=False)
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "v", v)
+        object.__setattr__(self, "t", float(self.t))
+
+    @property
+    def hand_q(self) -> np.ndarray:
+        """(nq_hand,) the hand's configuration."""
+        return self.q[: self.grasp.hand.nq]
+
+    @property
+    def hand_v(self) -> np.ndarray:
+        """(M,) the hand's joint velocities."""
+        return self.v[: self.grasp.M]
+
+    @property
+    def object_pose(self) -> pin.SE3:
+        """World placement of Sigma_O."""
+        return self.grasp.split(self.q)[1]
+
+    @property
+    def object_twist(self) -> np.ndarray:
+        """v_O (D,): velocity of Sigma_O's origin then angular velocity, world-aligned axes."""
+        return self.grasp.split(self.q, self.v)[3]
