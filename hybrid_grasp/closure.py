@@ -112,15 +112,13 @@ class ClosureDecomposition:
         E_P2_tilde = sign(passive.left_null).T  # (a~, D)
         self._set(
             J=_readonly(J), G_O=_readonly(G_O), rtol=rtol, D=D, _sign=sign, _V_J=V_J,
-            _J_decision=J_sub.decision, _passive_decision=passive.decision,
+            _N_JT=N_JT, _J_decision=J_sub.decision, _passive=passive,
             passive_force_map=_readonly(N_JT @ passive.pinv()),
             J_T_pinv=_readonly(J_T_pinv), G_OJ=_readonly(G_OJ),
             E_P11=_readonly(sign(J_sub.null).T),
             E_P2_tilde=_readonly(E_P2_tilde),
             E_P1_tilde=_readonly(E_P2_tilde @ G_OJ),
-            Xi=_readonly(sign(passive.range)),
-            ker_J_T=_readonly(sign(N_JT)),
-            hyperstatic_forces=_readonly(sign(N_JT @ passive.null)),
+            dim_hyperstatic=passive.null.shape[1],
             _norm_G=norm_G,
             _norm_GOJ=_frobenius(G_OJ),  # the scale of G_OJ's rank decisions
         )
@@ -151,6 +149,21 @@ class ClosureDecomposition:
     def _Lambda_ext_pair(self):
         sub = self._K_on_image
         return self._V_J @ sub.null, sub.decision
+
+    @functools.cached_property
+    def Xi(self) -> np.ndarray:
+        """(D, p): the SPFC, an orthonormal basis of Im G_O (I - (J^T)^+ J^T) = G_O ker J^T."""
+        return _readonly(self._sign(self._passive.range))
+
+    @functools.cached_property
+    def ker_J_T(self) -> np.ndarray:
+        """(Ld, Ld - rank J): passive contact forces (no joint torque)."""
+        return _readonly(self._sign(self._N_JT))
+
+    @functools.cached_property
+    def hyperstatic_forces(self) -> np.ndarray:
+        """(Ld, dim_hyperstatic): ker J^T ∩ ker G_O, forces neither torques nor the object feel."""
+        return _readonly(self._sign(self._N_JT @ self._passive.null))
 
     @functools.cached_property
     def ker_G_O(self) -> np.ndarray:
@@ -198,7 +211,7 @@ class ClosureDecomposition:
     def rank_decisions(self) -> tuple[RankDecision, ...]:
         """Every rank decision: J, G_O, G_O ker J^T, G_OJ and E~_P2 G_OJ on Im J^T (the ranks of
         Lambda and of Lambda_ext; the latter is also the rank of E~_P2 G_OJ)."""
-        return (self._J_decision, self._G_O_subspaces.decision, self._passive_decision,
+        return (self._J_decision, self._G_O_subspaces.decision, self._passive.decision,
                 self._Lambda_pair[1], self._Lambda_ext_pair[1])
 
     @functools.cached_property
@@ -242,7 +255,7 @@ class ClosureDecomposition:
             "dim_ker_J_T": self.ker_J_T.shape[1],
             "dim_ker_G_O_T": self.ker_G_O_T.shape[1],
             "dim_ker_G_O": self.ker_G_O.shape[1],
-            "dim_hyperstatic": self.hyperstatic_forces.shape[1],
+            "dim_hyperstatic": self.dim_hyperstatic,
             "rank_E_P2_G_OJ": ranks["E~_P2 G_OJ (Im J^T)"],
         }
 

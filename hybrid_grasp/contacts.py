@@ -18,6 +18,7 @@ Conventions:
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -111,24 +112,34 @@ def tangent_basis(normal: np.ndarray, d: int) -> np.ndarray:
 def grasp_matrix(r: np.ndarray, d: int) -> np.ndarray:
     """G_O (D, L d) of eq. (2)-(4) for contacts at r = p_C - p_O (L, 3), world axes.
 
-    Column block i is [I; [r_i x]] (planar: [[1, 0], [0, 1], [-r_y, r_x]]).
+    Column block i is [I; [r_i x]] (planar: [[1, 0], [0, 1], [-r_y, r_x]]). G_O is affine in r:
+    G_O = G_0 + B r (a constant pattern and a constant linear map, built once per (L, d)).
     """
     L = r.shape[0]
-    rx, ry, rz = r[:, 0], r[:, 1], r[:, 2]
-    if d == 2:
-        G = np.zeros((3, 2 * L))
-        G[0, 0::2] = 1.0
-        G[1, 1::2] = 1.0
-        G[2, 0::2] = -ry
-        G[2, 1::2] = rx
-        return G
-    G = np.zeros((6, 3 * L))
-    for k in range(3):
-        G[k, k::3] = 1.0
-    G[3, 1::3], G[3, 2::3] = -rz, ry
-    G[4, 0::3], G[4, 2::3] = rz, -rx
-    G[5, 0::3], G[5, 1::3] = -ry, rx
-    return G
+    constant, linear = _grasp_matrix_map(L, d)
+    return constant + (linear @ r.reshape(-1)).reshape(constant.shape)
+
+
+@functools.cache
+def _grasp_matrix_map(L: int, d: int) -> tuple[np.ndarray, np.ndarray]:
+    """G_0 (D, L d) and B (D L d, 3 L) with vec(G_O) = vec(G_0) + B vec(r) (row-major)."""
+    D = 3 if d == 2 else 6
+    constant = np.zeros((D, L * d))
+    linear = np.zeros((D, L * d, L, 3))
+    for i in range(L):
+        for k in range(d):
+            constant[k, i * d + k] = 1.0
+        if d == 2:  # moment row: -r_y f_x + r_x f_y
+            linear[2, 2 * i, i, 1] = -1.0
+            linear[2, 2 * i + 1, i, 0] = 1.0
+            continue
+        for row, (a, b) in enumerate(((1, 2), (2, 0), (0, 1))):  # (r x f)_row = r_a f_b - r_b f_a
+            linear[3 + row, 3 * i + b, i, a] = 1.0
+            linear[3 + row, 3 * i + a, i, b] = -1.0
+    linear = linear.reshape(D * L * d, 3 * L)
+    constant.setflags(write=False)
+    linear.setflags(write=False)
+    return constant, linear
 
 
 def grasp_matrix_block(r: np.ndarray, d: int) -> np.ndarray:

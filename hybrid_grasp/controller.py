@@ -49,13 +49,7 @@ from .exceptions import (
     UnreachableMotionWarning,
 )
 from .grasp import Grasp, GraspState
-from .internal_forces import (
-    InternalForceOptimizer,
-    InternalForceSolution,
-    contact_forces,
-    controlled_torque,
-    internal_force_map,
-)
+from .internal_forces import InternalForceOptimizer, InternalForceSolution, internal_force_map
 from .inverse_kinematics import solve_hand_configuration
 from .spatial import pose_coordinates, pose_error
 from .subspaces import align_basis
@@ -401,10 +395,13 @@ class HybridClosureController:
         d_zeta_d = self._posture(s)
         tau_motion = s.M_W @ u_p + s.Q + gs.M_q @ (s.E_P11.T @ d_zeta_d)
         design = None
+        # The forces the command will produce, f = f0 + F u_I (exact when the model is), and
+        # the map the design plans with, for the wrench w_O minus the expected external one.
+        prediction = internal_force_map(s.dec, Lam, w_O, least_norm=st.least_norm)
         if st.design_mode == "online":
-            force_map = internal_force_map(s.dec, Lam, w_O - self.external_wrench,
-                                           least_norm=st.least_norm)
-            design = self.optimizer.solve(gs, grasp.mu, force_map, time=t,
+            planned = prediction if not self.external_wrench.any() else internal_force_map(
+                s.dec, Lam, w_O - self.external_wrench, least_norm=st.least_norm)
+            design = self.optimizer.solve(gs, grasp.mu, planned, time=t,
                                           torque_offset=tau_motion, names=grasp.names)
             f_tilde_d = design.f_tilde
         else:
@@ -420,8 +417,7 @@ class HybridClosureController:
         self._held_internal_torque = Lam @ f_tilde_d
         u_I = f_tilde_d + self.K_I @ integral
         tau = tau_motion + Lam @ u_I
-        tau_c = controlled_torque(s.dec, Lam, w_O, u_I)
-        f_predicted = contact_forces(s.dec, tau_c, w_O, least_norm=st.least_norm)
+        f_predicted = prediction.forces(u_I)
         zeta = E2 @ pose_coordinates(gs.object_pose, mode)
         self._previous = s
         self.last = ControlStep(t, s, zeta, zeta + e_p, zeta_dot, zeta_dot_d, u_p, f_tilde,
@@ -481,8 +477,11 @@ class HybridClosureController:
         """The desired twist's and acceleration's relative component outside the SAFC now;
         warns (once per run) when it exceeds UNREACHABLE_TOL."""
         vectors = np.column_stack([desired.twist, desired.acceleration])  # (D, 2)
-        outside = np.sqrt(((vectors - E2.T @ (E2 @ vectors)) ** 2).sum(axis=0))
-        relative = outside / np.maximum(1.0, np.sqrt((vectors**2).sum(axis=0)))
+        # E2's rows are orthonormal: |v - E2^T E2 v|^2 = |v|^2 - |E2 v|^2
+        length2 = (vectors * vectors).sum(axis=0)
+        inside = E2 @ vectors
+        outside2 = np.maximum(length2 - (inside * inside).sum(axis=0), 0.0)
+        relative = np.sqrt(outside2 / np.maximum(1.0, length2))
         worst = float(relative.max())
         if worst > UNREACHABLE_TOL and not self._warned_unreachable:
             label = "velocity" if relative[0] >= relative[1] else "acceleration"

@@ -133,7 +133,15 @@ class Grasp:
         data: its data, updated by :meth:`state`.
         object_joint: index of the object's joint in ``model``.
         frame_ids: (L,) indices of the contact frames.
-        q0: (nq_hand,) initial hand configuration; object_pose0: initial pose of Sigma_O.
+        q0: (nq_hand,) initial hand configuration.
+        object_pose0: initial pose of Sigma_O.
+        L: number of contacts.
+        d: dimension of a contact force, 2 (planar) or 3 (spatial).
+        D: dimension of an object twist or wrench, 3 or 6.
+        M: number of hand joint velocities.
+        Ld: number of contact-force components, L d.
+        nq: size of the whole model's configuration (hand, then the object's joint).
+        nv: size of the whole model's velocity, M + D.
     """
 
     def __init__(self, hand: HandModel, obj: RigidObject, contacts: Sequence[Contact], q0):
@@ -149,8 +157,12 @@ class Grasp:
         self.mode = hand.mode
         self.q0 = hand.configuration(q0)
         self.object_pose0 = obj.pose.copy()
+        self.d, self.D, self.M = hand.d, hand.D, hand.nv
         self._build_model()
         self._declare_contacts(contacts)
+        self.L = len(self.links)
+        self.Ld = self.L * self.d
+        self.nq, self.nv = self.model.nq, self.model.nv
         self._check_geometry()
 
     # ------------------------------------------------------------------ construction
@@ -268,42 +280,6 @@ class Grasp:
                         f"contact {self.names[i]} (index {i}) is {distance * 1e3:.1f} mm from the "
                         "surface of the box object", ContactGeometryWarning, stacklevel=3)
 
-    # ------------------------------------------------------------------ sizes
-    @property
-    def L(self) -> int:
-        """Number of contacts."""
-        return len(self.links)
-
-    @property
-    def d(self) -> int:
-        """Dimension of a contact force: 2 (planar) or 3 (spatial)."""
-        return self.hand.d
-
-    @property
-    def D(self) -> int:
-        """Dimension of an object twist or wrench: 3 (planar) or 6 (spatial)."""
-        return self.hand.D
-
-    @property
-    def M(self) -> int:
-        """Number of hand joint velocities."""
-        return self.hand.nv
-
-    @property
-    def Ld(self) -> int:
-        """Number of contact-force components."""
-        return self.L * self.d
-
-    @property
-    def nq(self) -> int:
-        """Size of the whole model's configuration (hand, then the object's joint)."""
-        return self.model.nq
-
-    @property
-    def nv(self) -> int:
-        """Size of the whole model's velocity (hand, then the object's joint): M + D."""
-        return self.model.nv
-
     # ------------------------------------------------------------------ state layout
     def configuration(self, q, object_pose: pin.SE3) -> np.ndarray:
         """The whole model's configuration (nq,) from the hand's q and the pose of Sigma_O."""
@@ -339,49 +315,45 @@ class Grasp:
         if not isinstance(object_pose, pin.SE3):
             raise ShapeError(f"object_pose must be a pin.SE3 (the pose of Sigma_O), got "
                              f"{type(object_pose).__name__}")
-        R_O, p_O = object_pose.rotation, object_pose.translation
-        if not math.isfinite(float(R_O.sum() + p_O.sum())):
+        pose = object_pose.homogeneous  # one conversion, then views
+        if not math.isfinite(float(pose.sum())):
             raise ShapeError("object_pose holds non-finite values")
+        R_O, p_O = pose[:3, :3], pose[:3, 3]
         if (v is None) != (object_twist is None):
             raise ShapeError("give both v and object_twist (dynamics) or neither (kinematics)")
-        model, data, d, M, L = self.model, self.data, self.d, self.M, self.L
-        q_full = self.configuration(q, object_pose)
+        model, data, d, M, L, mode = self.model, self.data, self.d, self.M, self.L, self.mode
+        q_full = np.concatenate([q, joint_configuration(object_pose, mode)])
         dynamics = v is not None
         if dynamics:
             v = validation.vector(v, "v", M)
             object_twist = validation.vector(object_twist, "object_twist", self.D)
-            pin.computeAllTerms(model, data, q_full, self.velocity(object_pose, v, object_twist))
+            v_full = np.concatenate([v, body_velocity(R_O, object_twist, mode)])
+            pin.computeAllTerms(model, data, q_full, v_full)
         else:
             pin.computeJointJacobians(model, data, q_full)
         pin.updateFramePlacements(model, data)
         J = np.empty((L * d, M))
-        points = np.empty((L, 3))
-        rotations = np.empty((L, 3, 3))
+        frames = np.empty((L, 4, 4))
         Jdot_qdot = np.empty(L * d) if dynamics else None
         world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for i, frame_id in enumerate(self.frame_ids):
-            oMc = data.oMf[frame_id]
-            rotations[i] = oMc.rotation
-            points[i] = oMc.translation
-            rows = slice(i * d, (i + 1) * d)
-            J[rows] = pin.getFrameJacobian(model, data, frame_id, world)[:d, :M]
+            frames[i] = data.oMf[frame_id].homogeneous
+            J[i * d:(i + 1) * d] = pin.getFrameJacobian(model, data, frame_id, world)[:d, :M]
             if dynamics:
-                Jdot_qdot[rows] = pin.getFrameClassicalAcceleration(model, data, frame_id,
-                                                                    world).linear[:d]
-        normals = (rotations @ self.normals_in_link[:, :, None])[:, :, 0]
-        tangents = self.tangents_in_link @ rotations.transpose(0, 2, 1)
+                Jdot_qdot[i * d:(i + 1) * d] = pin.getFrameClassicalAcceleration(
+                    model, data, frame_id, world).linear[:d]
+        rotations, points = frames[:, :3, :3], np.ascontiguousarray(frames[:, :3, 3])
         r = points - p_O
         arrays = dict(J=J, G_O=grasp_matrix(r, d), points=points,
-                      object_points=self.points_in_object @ R_O.T + p_O, normals=normals,
-                      tangents=tangents)
+                      object_points=self.points_in_object @ R_O.T + p_O,
+                      normals=(rotations @ self.normals_in_link[:, :, None])[:, :, 0],
+                      tangents=self.tangents_in_link @ rotations.transpose(0, 2, 1))
         if dynamics:
-            obj = self.object
-            arrays.update(
-                Jdot_qdot=Jdot_qdot,
-                c=Jdot_qdot - self._object_point_centripetal(r, object_twist),
-                M_q=data.M[:M, :M].copy(), h_q=data.nle[:M].copy(),
-                M_Or=obj.M_Or(object_pose, self.mode),
-                h_Or=obj.h_Or(object_pose, object_twist, self.hand.gravity, self.mode))
+            M_Or, h_Or = self.object.inertia_terms(R_O, object_twist, self.hand.gravity, mode)
+            arrays.update(Jdot_qdot=Jdot_qdot,
+                          c=Jdot_qdot - self._object_point_centripetal(r, object_twist),
+                          M_q=data.M[:M, :M].copy(), h_q=data.nle[:M].copy(), M_Or=M_Or,
+                          h_Or=h_Or)
             v.setflags(write=False)
             object_twist.setflags(write=False)
         for a in arrays.values():

@@ -72,6 +72,10 @@ class HandModel:
         mode: ``"planar"`` or ``"spatial"``.
         gravity: (3,) gravity acceleration in world axes [m/s^2].
         urdf_path: the file it was loaded from, if any.
+        D: dimension of an object twist or wrench, 3 (planar) or 6 (spatial).
+        d: dimension of a contact force, 2 (planar) or 3 (spatial).
+        nq: size of the configuration vector q.
+        nv: number of joint velocities, the paper's M.
     """
 
     def __init__(
@@ -94,6 +98,9 @@ class HandModel:
             raise ModelError(f"planar hands need gravity in the x-y plane, got {g.tolist()}")
         self.gravity = g
         self.model.gravity.linear = g
+        self.D = twist_dimension(mode)
+        self.d = 2 if mode == "planar" else 3
+        self.nq, self.nv = self.model.nq, self.model.nv
         self._check_inertias()
         if mode == "planar":
             self._check_planar()
@@ -117,26 +124,6 @@ class HandModel:
         return cls(model, mode, gravity=gravity, urdf_path=path)
 
     # ------------------------------------------------------------------ structure
-    @property
-    def D(self) -> int:
-        """Dimension of an object twist or wrench: 3 (planar) or 6 (spatial)."""
-        return twist_dimension(self.mode)
-
-    @property
-    def d(self) -> int:
-        """Dimension of a contact force: 2 (planar) or 3 (spatial)."""
-        return 2 if self.mode == "planar" else 3
-
-    @property
-    def nq(self) -> int:
-        """Size of the configuration vector q."""
-        return self.model.nq
-
-    @property
-    def nv(self) -> int:
-        """Number of joint velocities, the paper's M."""
-        return self.model.nv
-
     @property
     def joint_names(self) -> list[str]:
         """Names of the moving joints, in the order of q."""

@@ -82,7 +82,7 @@ def controlled_torque(dec: ClosureDecomposition, Lambda: np.ndarray, w_O: np.nda
 def _balance_solver(dec: ClosureDecomposition, least_norm: bool) -> np.ndarray:
     """Pseudo-inverse (Ld, M + D) of B = [J^T; G_O];
     raises if f is not unique and not least_norm."""
-    hyper = dec.hyperstatic_forces.shape[1]
+    hyper = dec.dim_hyperstatic
     if hyper and not least_norm:
         raise HyperstaticGraspError(hyper)
     return dec.balance_pinv
@@ -305,10 +305,14 @@ class InternalForceOptimizer:
         """Hessian and gradient of the force or torque criterion in f~."""
         F, b = force_map.F, force_map.F.shape[1]
         if self.settings.criterion == "force":
-            return F.T @ F + _REGULARISATION * np.eye(b), F.T @ force_map.f0
-        Lam = force_map.Lambda
-        offset = force_map.tau_c0 if torque_offset is None else np.asarray(torque_offset, float)
-        return Lam.T @ Lam + _REGULARISATION * np.eye(b), Lam.T @ offset
+            H, g = F.T @ F, F.T @ force_map.f0
+        else:
+            Lam = force_map.Lambda
+            offset = force_map.tau_c0 if torque_offset is None else np.asarray(torque_offset,
+                                                                              float)
+            H, g = Lam.T @ Lam, Lam.T @ offset
+        H.flat[:: b + 1] += _REGULARISATION  # + regularisation * I
+        return H, g
 
     def _criterion(self, cones, force_map: InternalForceMap, torque_offset):
         """min criterion(f~) subject to the cones: ProxQP (pyramid) or Clarabel (exact)."""

@@ -5,12 +5,20 @@ Problem solved:  min_x 1/2 x^T H x + g^T x   subject to   A x = b,   l <= C x <=
 A control loop solves one QP of the same sizes per step, each close to the previous one. A
 :class:`QPSolver` keeps one ``proxqp.dense.QP`` for its sizes: the first solve initialises it, the
 following ones ``update()`` its data and warm-start from the previous primal-dual result
-(``WARM_START_WITH_PREVIOUS_RESULT``). ProxQP stops on its residuals (``eps_abs = 1e-8``; at 1e-10
-warm starts on these friction-cone sequences end in MAX_ITER or a false infeasibility, a
-tolerance effect), which can leave x up to 1e-4 from the optimum of a well-conditioned QP (its
-duality gap still open); each solution is therefore polished: the KKT system of the rows ProxQP
-holds active is solved exactly and its solution kept when it is optimal (checked). A warm solve
-that fails is repeated cold at once, and after a failed solve the next one starts cold.
+(``WARM_START_WITH_PREVIOUS_RESULT``); ``eps_abs = 1e-8`` (at 1e-10 warm starts on these
+friction-cone sequences end in MAX_ITER or a false infeasibility, a tolerance effect). A warm
+solve that fails is repeated cold at once, and after a failed solve the next one starts cold.
+
+ProxQP stops on its residuals, which can leave x up to 1e-4 from the optimum of a
+well-conditioned QP whose duality gap is still open. Every solution is therefore made exact on
+its active set: the KKT system of the rows ProxQP holds at their bounds is solved directly, and
+its solution kept when it is optimal (checked: every row holds, every multiplier has its sign).
+A sequence of similar QPs usually keeps its active set, so each solve first tries the previous
+one that way and runs ProxQP only when it no longer gives the optimum. Measured on the paper's
+301 design QPs along 0.3 s of its run: 298 solved on the previous active set, 3 by ProxQP (warm)
+and its polish; every solution exact to round-off; in instructions, 1.6 times fewer than ProxQP's
+warm solves followed by the polish, about as many as ProxQP's warm solves alone (which are exact
+only to their tolerance).
 
 ProxQP returns a finite but meaningless x when a problem is infeasible, and often reports
 ``MAX_ITER_REACHED`` rather than ``PRIMAL_INFEASIBLE``: a solution is therefore accepted only if
@@ -26,11 +34,15 @@ from dataclasses import dataclass
 
 import numpy as np
 from proxsuite import proxqp
+from scipy.linalg import lapack
 
 from .exceptions import SolverError
 
 #: ProxSuite's own infinity for bounds is sqrt(DBL_MAX); a smaller value keeps the scaling sane.
 _INFINITY = 1e20
+#: A multiplier counts as non-zero (its row active) above this [units of the rows' duals]; in the
+#: KKT check, a multiplier of the wrong sign below this relative size is round-off.
+_ACTIVE_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -45,8 +57,8 @@ class QPSolution:
         constraint_violation: max violation of A x = b and l <= C x <= u.
         solve_time: wall time of setup and solve [s].
         warm: the solve started from the previous result.
-        polished: x is the exact optimum on ProxQP's active set (:func:`_polish`), not ProxQP's
-            approximate one.
+        exact: x is the exact optimum on its active set (the KKT system of the rows at their
+            bounds, solved directly), not an iterative approximation.
     """
 
     x: np.ndarray
@@ -56,7 +68,7 @@ class QPSolution:
     constraint_violation: float
     solve_time: float
     warm: bool = False
-    polished: bool = False
+    exact: bool = False
 
 
 class QPSolver:
@@ -87,6 +99,10 @@ class QPSolver:
         qp.settings.verbose = False
         self._qp = qp
         self._ready = False  # initialised, and its last result is a good warm start
+        self._no_upper = np.full(self.n_in, _INFINITY)  # the default u: no upper bounds
+        self._upper_given = False
+        #: the rows at a bound in the last ProxQP solution, and whether each is at its upper one
+        self._active: tuple[np.ndarray, np.ndarray] | None = None
 
     def solve(self, H: np.ndarray, g: np.ndarray, *, A: np.ndarray | None = None,
               b: np.ndarray | None = None, C: np.ndarray | None = None,
@@ -106,9 +122,20 @@ class QPSolver:
         """
         H, g, A, b, C, l, u = self._checked(H, g, A, b, C, l, u)
         start = time.perf_counter()
+        if self._ready and self._active is not None:  # the previous active set, if still optimal
+            x = _kkt_point(H, g, A, b, C, l, u, *self._active, self._upper_given)
+            if x is not None:
+                violation = _violation(x, A, b, C, l, u, self._upper_given)
+                if violation <= self.feasibility_tol:
+                    return QPSolution(x, True, "ACTIVE_SET", 0, violation,
+                                      time.perf_counter() - start, True, True)
         solution = self._run(H, g, A, b, C, l, u, warm=self._ready, start=start)
-        if solution.warm and not solution.found:  # a warm start that failed: retry cold once
-            solution = self._run(H, g, A, b, C, l, u, warm=False, start=start)
+        if not solution.found:
+            # Non-finite data give a non-finite (or rejected) result: checked only then, so a
+            # warm solve of finite data costs no check. A warm start that failed is retried cold.
+            self._check_finite((H, g, A, b, C, l, u))
+            if solution.warm:
+                solution = self._run(H, g, A, b, C, l, u, warm=False, start=start)
         self._ready = solution.found
         return solution
 
@@ -128,23 +155,32 @@ class QPSolver:
         results = qp.results
         x = np.array(results.x, dtype=float)
         status = results.info.status
-        violation = _violation(x, A, b, C, l, u)  # NaN in x makes it NaN: not found
-        found = status == proxqp.QPSolverOutput.PROXQP_SOLVED and violation <= self.feasibility_tol
-        polished = False
-        if found:
-            exact = _polish(H, g, A, b, C, l, u, x, np.asarray(results.z), self.feasibility_tol)
-            if exact is not None:
-                x, violation, polished = exact[0], exact[1], True
+        solved = status == proxqp.QPSolverOutput.PROXQP_SOLVED
+        exact = False
+        if solved and self.n_in:  # polish: the exact optimum on the rows ProxQP holds active
+            z = np.asarray(results.z)
+            rows = np.flatnonzero(np.abs(z) > _ACTIVE_TOL)
+            self._active = (rows, z[rows] > 0.0)
+            polished = _kkt_point(H, g, A, b, C, l, u, *self._active, self._upper_given)
+            if polished is not None:
+                violation = _violation(polished, A, b, C, l, u, self._upper_given)
+                exact = violation <= self.feasibility_tol
+                if exact:
+                    x = polished
+        if not exact:
+            violation = _violation(x, A, b, C, l, u, self._upper_given)  # NaN in x: NaN
+        found = solved and violation <= self.feasibility_tol
         return QPSolution(x, found, status.name, int(results.info.iter), violation,
-                          time.perf_counter() - start, warm, polished)
+                          time.perf_counter() - start, warm, exact)
 
     def _checked(self, H, g, A, b, C, l, u):
         n, n_eq, n_in = self.n, self.n_eq, self.n_in
         H = np.asarray(H, float)
         g = np.asarray(g, float)
+        self._upper_given = u is not None
         if n_in:
-            l = np.full(n_in, -_INFINITY) if l is None else np.asarray(l, float)
-            u = np.full(n_in, _INFINITY) if u is None else np.asarray(u, float)
+            l = -self._no_upper if l is None else np.asarray(l, float)
+            u = self._no_upper if u is None else np.asarray(u, float)
         shapes_ok = (H.shape == (n, n) and g.shape == (n,)
                      and (n_eq == 0 or (np.shape(A) == (n_eq, n) and np.shape(b) == (n_eq,)))
                      and (n_in == 0 or (np.shape(C) == (n_in, n) and l.shape == (n_in,)
@@ -154,64 +190,66 @@ class QPSolver:
                 f"QP data have inconsistent shapes for (n, n_eq, n_in) = {(n, n_eq, n_in)}: "
                 f"H {H.shape}, g {g.shape}, A {np.shape(A)}, b {np.shape(b)}, C {np.shape(C)}, "
                 f"l {np.shape(l)}, u {np.shape(u)}")
-        arrays = (H, g, A, b, C, l, u)
-        # one sum per array: finite data have a finite sum (bounds are at most 1e20 in size)
-        if not math.isfinite(sum(float(a.sum()) for a in arrays if a is not None)):
-            bad = [name for name, a in zip("HgAbClu", arrays, strict=True)
-                   if a is not None and not np.isfinite(a).all()]
-            raise SolverError(f"QP data contain non-finite values (in {', '.join(bad)}; "
-                              f"infinite bounds are written as +-{_INFINITY:g})")
+        if n_in and not (math.isfinite(float(l.sum())) and math.isfinite(float(u.sum()))):
+            self._check_finite((H, g, A, b, C, l, u))  # infinite bounds would pass unnoticed
         return H, g, A, b, C, l, u
 
+    @staticmethod
+    def _check_finite(arrays) -> None:
+        """SolverError naming the non-finite arrays among (H, g, A, b, C, l, u)."""
+        bad = [name for name, a in zip("HgAbClu", arrays, strict=True)
+               if a is not None and not np.isfinite(a).all()]
+        if bad:
+            raise SolverError(f"QP data contain non-finite values (in {', '.join(bad)}; "
+                              f"infinite bounds are written as +-{_INFINITY:g})")
 
-def _polish(H, g, A, b, C, l, u, x, z, feasibility_tol):
-    """The exact optimum on the active set ProxQP found, if it is optimal (else None).
 
-    ProxQP stops on its residuals (1e-8), which can leave x 1e-4 from the optimum when the
-    duality gap is still open. The rows it holds active (multiplier z_i != 0: z_i < 0 at the lower
-    bound, > 0 at the upper) define one symmetric linear system, the KKT conditions with those rows
-    as equalities: H x + g + A^T y + C_A^T z_A = 0, A x = b, C_A x = bound_A. Its solution is
-    the QP's optimum if it satisfies every other row (to ``feasibility_tol``) and keeps the
-    multipliers' signs; this is checked, so a wrong guess of the active set costs one small solve
-    and changes nothing. Returns (x, violation) or None.
+def _kkt_point(H, g, A, b, C, l, u, rows, upper, with_upper: bool = True) -> np.ndarray | None:
+    """The minimiser of the QP with the inequality ``rows`` held at their bounds (``upper``:
+    u, else l) as equalities, if its multipliers have the signs of an optimum; else None.
+
+    One linear system, the KKT conditions of those equalities:
+    [[H, E^T], [E, 0]] (x, z) = (-g, e) with E = [A; C_rows], e = [b; bounds]. Its solution is
+    the QP's optimum when every other row holds (the caller checks) and each active row's
+    multiplier has its sign (<= 0 at a lower bound, >= 0 at an upper one). None also for a
+    singular system (a degenerate active set). ``with_upper`` False: no row has an upper bound.
     """
     n = H.shape[0]
-    scale = max(1.0, float(np.abs(z).max(initial=0.0)))
-    active = np.flatnonzero(np.abs(z) > 1e-9 * scale) if C is not None and C.size else \
-        np.zeros(0, dtype=int)
-    rows = [A] if A is not None and A.size else []
-    rhs = [b] if rows else []
-    if active.size:
-        rows.append(C[active])
-        rhs.append(np.where(z[active] < 0.0, l[active], u[active]))
-    if not rows:
+    E_rows = C[rows]
+    e = np.where(upper, u[rows], l[rows]) if with_upper else l[rows]
+    if A is not None and A.size:
+        E_rows, e = np.vstack([A, E_rows]), np.concatenate([b, e])
+    m = e.size
+    if m == 0 or m > n:
         return None
-    K_rows = np.vstack(rows)
-    m = K_rows.shape[0]
     K = np.zeros((n + m, n + m))
-    K[:n, :n], K[:n, n:], K[n:, :n] = H, K_rows.T, K_rows
-    try:
-        solution = np.linalg.solve(K, np.concatenate([-g, *rhs]))
-    except np.linalg.LinAlgError:  # a degenerate active set: keep ProxQP's answer
+    K[:n, :n] = H
+    K[:n, n:] = E_rows.T
+    K[n:, :n] = E_rows
+    _, _, solution, info = lapack.dgesv(K, np.concatenate([-g, e]))
+    if info != 0:
         return None
-    x_exact, multipliers = solution[:n], solution[n:]
-    z_active = multipliers[m - active.size:]
-    if active.size and np.any(z_active * np.sign(z[active]) < -1e-9 * scale):
-        return None
-    violation = _violation(x_exact, A, b, C, l, u)
-    if not violation <= feasibility_tol:
-        return None
-    return x_exact, violation
+    z = solution[n + m - rows.size:]
+    if rows.size:
+        tolerance = _ACTIVE_TOL * max(1.0, float(np.abs(z).max()))
+        wrong = (z > tolerance) if not with_upper else \
+            ((z > tolerance) & ~upper) | ((z < -tolerance) & upper)
+        if wrong.any():
+            return None
+    return solution[:n]
 
 
-def _violation(x, A, b, C, l, u) -> float:
-    """Largest violation of A x = b and l <= C x <= u (NaN when anything involved is NaN)."""
+def _violation(x, A, b, C, l, u, upper: bool = True) -> float:
+    """Largest violation of A x = b and l <= C x <= u (``upper``: check u too) [units of the
+    rows]; NaN when anything involved is NaN."""
     parts = [0.0 if math.isfinite(x.dot(x)) else math.nan]
     if A is not None and A.size:
         parts.append(float(np.abs(A @ x - b).max()))
     if C is not None and C.size:
         Cx = C @ x
-        parts += [float((l - Cx).max()), float((Cx - u).max())]
+        parts.append(float((l - Cx).max()))
+        if upper:
+            parts.append(float((Cx - u).max()))
     return math.nan if any(map(math.isnan, parts)) else max(parts)
 
 

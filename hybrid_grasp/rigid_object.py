@@ -18,7 +18,7 @@ import pinocchio as pin
 from . import validation
 from .exceptions import ConfigurationError, ModelError
 from .inertia import box_inertia, check_inertia
-from .spatial import Mode, cross, rotation_about_z, skew
+from .spatial import Mode, cross, rotation_about_z, skew, twist_dimension
 
 
 def _point(value, name: str) -> np.ndarray:
@@ -142,42 +142,42 @@ class RigidObject:
         return np.concatenate([-self.mass * gravity, cross(omega, I_world @ omega)])
 
     def M_Or(self, pose: pin.SE3, mode: Mode) -> np.ndarray:
-        """M_Or = D_GO^T M_r D_GO (D, D) of eq. (13): the inertia about Sigma_O's origin.
+        """M_Or = D_GO^T M_r D_GO (D, D) of eq. (13): the inertia about Sigma_O's origin."""
+        return self.inertia_terms(pose.rotation, np.zeros(twist_dimension(mode)), np.zeros(3),
+                                  mode)[0]
 
-        In closed form, with r = p_G - p_O: [[m I, -m [r x]], [m [r x], I_G - m [r x]^2]]
-        (planar: [[m, 0, -m r_y], [0, m, m r_x], [-m r_y, m r_x, I_zz + m |r|^2]]).
+    def h_Or(self, pose: pin.SE3, v_O: np.ndarray, gravity: np.ndarray, mode: Mode) -> np.ndarray:
+        """h_Or = D_GO^T (M_r D_GO' v_O + h_r) (D,) of eq. (13) [N, N m]."""
+        return self.inertia_terms(pose.rotation, v_O, gravity, mode)[1]
+
+    def inertia_terms(self, rotation: np.ndarray, v_O: np.ndarray, gravity: np.ndarray,
+                      mode: Mode) -> tuple[np.ndarray, np.ndarray]:
+        """M_Or (D, D) and h_Or (D,) of eq. (13) at Sigma_O's orientation ``rotation`` (3, 3).
+
+        In closed form, with r = p_G - p_O in world axes and omega the angular velocity:
+        M_Or = D_GO^T M_r D_GO = [[m I, -m [r x]], [m [r x], I_G - m [r x]^2]] (planar:
+        [[m, 0, -m r_y], [0, m, m r_x], [-m r_y, m r_x, I_zz + m |r|^2]]), and
+        h_Or = D_GO^T (M_r D_GO' v_O + h_r): D_GO' v_O is the centripetal acceleration of G
+        relative to Sigma_O's origin, omega x (omega x r) (planar: -omega^2 r), so h_Or is the
+        force f = m (omega x (omega x r) - g) and the moment r x f + omega x I_G omega about
+        Sigma_O's origin (planar: no gyroscopic term).
         """
-        m, R = self.mass, pose.rotation
-        r = R @ self.com
-        if mode == "planar":  # a rotation about z keeps I_zz
-            I_zz = self.inertia[2, 2]
-            return np.array([[m, 0.0, -m * r[1]], [0.0, m, m * r[0]],
-                             [-m * r[1], m * r[0], I_zz + m * (r[0] ** 2 + r[1] ** 2)]])
-        I_world = R @ self.inertia @ R.T
+        m = self.mass
+        r = rotation @ self.com
+        if mode == "planar":  # a rotation about z keeps I_zz; scalars as Python floats
+            rx, ry = r[:2].tolist()
+            w, gx, gy = float(v_O[2]), float(gravity[0]), float(gravity[1])
+            fx, fy = m * (-w * w * rx - gx), m * (-w * w * ry - gy)
+            M = np.array([[m, 0.0, -m * ry], [0.0, m, m * rx],
+                          [-m * ry, m * rx, float(self.inertia[2, 2]) + m * (rx * rx + ry * ry)]])
+            return M, np.array([fx, fy, rx * fy - ry * fx])
+        I_world = rotation @ self.inertia @ rotation.T
         S = skew(r)
         M = np.empty((6, 6))
         M[:3, :3] = m * np.eye(3)
         M[:3, 3:] = -m * S
         M[3:, :3] = m * S
         M[3:, 3:] = I_world - m * (S @ S)
-        return M
-
-    def h_Or(self, pose: pin.SE3, v_O: np.ndarray, gravity: np.ndarray, mode: Mode) -> np.ndarray:
-        """h_Or = D_GO^T (M_r D_GO' v_O + h_r) (D,) of eq. (13) [N, N m].
-
-        D_GO' v_O is the centripetal acceleration of G relative to Sigma_O's origin,
-        omega x (omega x r_G) (planar: -omega^2 r_G), padded with zeros for the angular rows. In
-        closed form: the force f = m (omega x (omega x r) - g) and the moment r x f +
-        omega x I_G omega about Sigma_O's origin (planar: no gyroscopic term).
-        """
-        m, R = self.mass, pose.rotation
-        r = R @ self.com
-        if mode == "planar":
-            w2 = v_O[2] * v_O[2]
-            fx = m * (-w2 * r[0] - gravity[0])
-            fy = m * (-w2 * r[1] - gravity[1])
-            return np.array([fx, fy, r[0] * fy - r[1] * fx])
         omega = v_O[3:]
         force = m * (cross(omega, cross(omega, r)) - gravity)
-        I_world = R @ self.inertia @ R.T
-        return np.concatenate([force, cross(r, force) + cross(omega, I_world @ omega)])
+        return M, np.concatenate([force, cross(r, force) + cross(omega, I_world @ omega)])

@@ -93,9 +93,10 @@ def world_twist(rotation: np.ndarray, body_velocity: np.ndarray, mode: Mode) -> 
 
 def body_velocity(rotation: np.ndarray, twist: np.ndarray, mode: Mode) -> np.ndarray:
     """Inverse of :func:`world_twist`: the body-frame joint velocity (D,) of a world twist."""
-    if mode == "planar":
-        lin = rotation[:2, :2].T @ twist[:2]
-        return np.array([lin[0], lin[1], twist[2]])
+    if mode == "planar":  # rotate (v_x, v_y) by -theta
+        c, s = float(rotation[0, 0]), float(rotation[1, 0])
+        vx, vy, w = twist.tolist()
+        return np.array([c * vx + s * vy, -s * vx + c * vy, w])
     return np.concatenate([rotation.T @ twist[:3], rotation.T @ twist[3:]])
 
 

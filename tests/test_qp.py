@@ -165,17 +165,22 @@ def _perturbed_qps(seed: int, count: int = 10, scale: float = 1e-2):
 
 @pytest.mark.parametrize("seed", range(8))
 def test_warm_started_sequence_gives_the_cold_solutions(seed):
-    """A persistent QPSolver warm-starts every solve after the first from the previous result and
-    returns the optimum of a cold solve_qp of the same problem."""
+    """A persistent QPSolver starts every solve after the first from the previous one (its active
+    set, exactly, or ProxQP warm-started) and returns the optimum of a cold solve_qp of the same
+    problem; every solution is exact on its active set (agreement with the cold solve 1e-9)."""
     problems = _perturbed_qps(seed)
     solver = QPSolver(4, 0, 10)
+    statuses = set()
     for k, (H, g, C, l) in enumerate(problems):
         cold = solve_qp(H, g, C=C, l=l)
         warm = solver.solve(H, g, C=C, l=l)
         assert cold.found and not cold.warm
-        assert warm.found and warm.status == "PROXQP_SOLVED"
+        assert warm.found and warm.status in ("PROXQP_SOLVED", "ACTIVE_SET")
         assert warm.warm == (k > 0)
-        np.testing.assert_allclose(warm.x, cold.x, atol=1e-6)
+        assert warm.exact and cold.exact
+        np.testing.assert_allclose(warm.x, cold.x, atol=1e-9)
+        statuses.add(warm.status)
+    assert "ACTIVE_SET" in statuses
 
 
 def test_warm_started_sequence_with_equality_constraints():
