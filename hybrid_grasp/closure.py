@@ -39,6 +39,12 @@ from .subspaces import RankDecision, canonical_signs, intersect_with_null, svd_s
 DEFAULT_RTOL = 1e-9
 
 
+#: J's and G_O's largest entries must lie within [1 / MAX_ENTRY, MAX_ENTRY] (or the matrix be 0):
+#: then every product and pseudo-inverse the decomposition forms stays finite and its relative
+#: rank decisions stay exact (beyond, e.g. G_O * 1e160, they would silently change).
+MAX_ENTRY = 1e100
+
+
 def _identity(basis: np.ndarray) -> np.ndarray:
     return basis
 
@@ -389,8 +395,9 @@ def _fmt(vector: np.ndarray) -> str:
 
 
 def _check_inputs(J, G_O) -> tuple[np.ndarray, np.ndarray]:
-    J = np.array(J, dtype=float, ndmin=2)
-    G_O = np.array(G_O, dtype=float, ndmin=2)
+    J = np.array(validation.array(J, "J", finite=False, what="a matrix of numbers"), ndmin=2)
+    G_O = np.array(validation.array(G_O, "G_O", finite=False, what="a matrix of numbers"),
+                   ndmin=2)
     if J.ndim != 2 or G_O.ndim != 2:
         raise ShapeError(f"J and G_O must be matrices, got shapes {J.shape} and {G_O.shape}")
     D, Ld = G_O.shape
@@ -410,6 +417,11 @@ def _check_inputs(J, G_O) -> tuple[np.ndarray, np.ndarray]:
         if not np.all(np.isfinite(A)):
             bad = np.argwhere(~np.isfinite(A))[0]
             raise ShapeError(f"{name} has a non-finite entry at {tuple(int(i) for i in bad)}")
+        largest = float(np.abs(A).max())
+        if largest > MAX_ENTRY or 0.0 < largest < 1.0 / MAX_ENTRY:
+            raise ShapeError(f"{name}'s largest entry is {largest:.3e}: outside [{1 / MAX_ENTRY:g}, "
+                             f"{MAX_ENTRY:g}] the decomposition's products leave floating-point "
+                             "range (express lengths in metres)")
     return J, G_O
 
 

@@ -67,7 +67,7 @@ class Contact:
         try:
             if not isinstance(self.link, str) or not self.link:
                 raise ConfigurationError("link", self.link, "a link name (a non-empty string)")
-            point = validation.vector(self.point, "point", (2, 3),
+            point = validation.vector(self.point, "point", (2, 3), bound=validation.MAX_LENGTH,
                                       what="a finite 2- or 3-vector [m]")
             normal = validation.vector(self.normal, "normal", point.size,
                                        what=f"a finite {point.size}-vector like the point")

@@ -8,12 +8,13 @@ its URDF file (``allegro_right_hand``, ``finger_edu``, ...).
 
 from __future__ import annotations
 
+import difflib
 import functools
 import importlib.metadata
 import importlib.resources
 from pathlib import Path
 
-from .exceptions import RobotNotFound
+from .exceptions import ModelError, RobotNotFound
 
 #: The project's own hand models, shipped in ``urdf/``.
 PROJECT_HANDS = ("two_finger_planar", "three_link_planar")
@@ -22,7 +23,7 @@ PROJECT_HANDS = ("two_finger_planar", "three_link_planar")
 def project_urdf(name: str) -> Path:
     """Path of one of the project's own URDFs (``urdf/<name>.urdf``)."""
     if name not in PROJECT_HANDS:
-        raise RobotNotFound(name, PROJECT_HANDS)
+        raise RobotNotFound(name, _closest(name, PROJECT_HANDS))
     return Path(str(importlib.resources.files("hybrid_grasp.urdf").joinpath(f"{name}.urdf")))
 
 
@@ -36,7 +37,7 @@ def example_robot_data_root() -> Path:
         if marker in text:
             prefix = text[: text.index(marker) + len(marker)]
             return Path(str(dist.locate_file(prefix))).resolve()
-    raise RobotNotFound("<any>", [])  # pragma: no cover - a broken installation
+    raise ModelError("example-robot-data is installed without its robots folder")  # pragma: no cover
 
 
 @functools.cache
@@ -50,7 +51,7 @@ def example_robot_urdf(name: str) -> Path:
     """Path of the example-robot-data URDF named ``name`` (its file stem)."""
     urdfs = example_robot_urdfs()
     if name not in urdfs:
-        raise RobotNotFound(name, sorted(urdfs))
+        raise RobotNotFound(name, _closest(name, urdfs))
     return urdfs[name]
 
 
@@ -68,15 +69,24 @@ def package_dirs_for(urdf: Path) -> list[str]:
 def resolve_hand(name_or_path: str | Path) -> Path:
     """A URDF path from a file path, a project hand name or an example-robot-data name."""
     text = str(name_or_path)
-    if text.endswith(".urdf") or Path(text).exists():
-        path = Path(text)
+    path = Path(text)
+    if text.endswith(".urdf") or "/" in text or path.exists():
         if not path.is_file():
-            raise RobotNotFound(f"{text} (no such file: {path.resolve()})",
-                                [*PROJECT_HANDS, "or an example-robot-data name"])
+            raise ModelError(f"no URDF file {text} (looked for {path.resolve()})")
         return path
     if text in PROJECT_HANDS:
         return project_urdf(text)
     urdfs = example_robot_urdfs()
     if text in urdfs:
         return urdfs[text]
-    raise RobotNotFound(text, [*PROJECT_HANDS, *sorted(urdfs)])
+    raise RobotNotFound(text, _closest(text, available_hands()))
+
+
+def available_hands() -> list[str]:
+    """Every hand name :func:`resolve_hand` knows: the project's, then example-robot-data's."""
+    return [*PROJECT_HANDS, *sorted(example_robot_urdfs())]
+
+
+def _closest(name: str, names) -> list[str]:
+    """Up to three known names close to a misspelled one."""
+    return difflib.get_close_matches(name, list(names), n=3, cutoff=0.6)

@@ -33,14 +33,22 @@ class LinkNotFound(HybridGraspError):
 
 
 class RobotNotFound(HybridGraspError):
-    """An example-robot-data name that is not installed; lists the names that are."""
+    """A hand name that is neither a project hand nor an installed example-robot-data robot;
+    suggests the closest names.
 
-    def __init__(self, name: str, available: Sequence[str]):
+    Attributes:
+        name: the name asked for.
+        suggestions: the closest known names (may be empty).
+    """
+
+    def __init__(self, name: str, suggestions: Sequence[str]):
         self.name = name
-        self.available = list(available)
+        self.suggestions = list(suggestions)
+        hint = (f"; did you mean {' or '.join(repr(s) for s in self.suggestions)}?"
+                if self.suggestions else "")
         super().__init__(
-            f"no robot description {name!r} in example-robot-data; "
-            f"known: {', '.join(self.available)}"
+            f"no hand {name!r}: not a URDF file, a project hand or an example-robot-data "
+            f"robot{hint} (hybrid_grasp.descriptions.available_hands() lists them all)"
         )
 
 

@@ -1,8 +1,9 @@
 """The hand: a fixed-base URDF loaded into Pinocchio, in planar or spatial mode.
 
-This is the one module that builds Pinocchio models from URDF files. After loading it checks the
-physics that Pinocchio accepts silently (mass, inertia, joint axes) and raises a
-:class:`~hybrid_grasp.exceptions.ModelError` naming the link or joint at fault.
+This is the one module that builds Pinocchio models from URDF files. The file is checked first
+(:mod:`hybrid_grasp.urdf_checks`: structure, a fixed base, finite and bounded numbers); after loading,
+the bodies Pinocchio built are checked for the physics it accepts silently (mass, inertia, joint
+axes). Both raise a :class:`~hybrid_grasp.exceptions.ModelError` naming the link or joint at fault.
 
 Modes:
     ``"planar"``: motion in the world x-y plane; D = 3 (v_x, v_y, omega_z), d = 2 (f_x, f_y). Every
@@ -16,52 +17,18 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-import yourdfpy
 
 from . import validation
 from .descriptions import resolve_hand
-from .exceptions import LinkNotFound, ModelError, ShapeError
+from .exceptions import LinkNotFound, ModelError
 from .inertia import check_inertia
 from .spatial import Mode, twist_dimension
+from .urdf_checks import check_urdf
 
 #: Default gravity [m/s^2] in world axes: in-plane for planar hands, -z for spatial ones.
 DEFAULT_GRAVITY = {"planar": (0.0, -9.81, 0.0), "spatial": (0.0, 0.0, -9.81)}
 
-_AXIS_TOL = 1e-6
 _PLANE_TOL = 1e-10
-
-
-def validate_urdf(path: Path) -> None:
-    """Check every link's mass and every joint's axis in a URDF file.
-
-    The inertias are checked in full on the bodies Pinocchio builds (links merged across fixed
-    joints), by :class:`HandModel`.
-    """
-    try:
-        robot = yourdfpy.URDF.load(
-            str(path), build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False
-        )
-    except Exception as exc:  # yourdfpy raises plain exceptions for malformed files
-        raise ModelError(f"cannot read URDF {path}: {exc}") from exc
-    for link in robot.robot.links:
-        if link.inertial is None:
-            continue
-        mass = link.inertial.mass if link.inertial.mass is not None else 0.0
-        inertia = link.inertial.inertia if link.inertial.inertia is not None else np.zeros((3, 3))
-        check_inertia(
-            link.name, float(mass), np.asarray(inertia, float), allow_massless=True, strict=False
-        )
-    for joint in robot.robot.joints:
-        if joint.type in ("fixed", "floating", "planar"):
-            continue
-        axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), float)
-        norm = float(np.linalg.norm(axis))
-        if norm == 0.0 or abs(norm - 1.0) > _AXIS_TOL:
-            raise ModelError(
-                f"joint {joint.name!r}: axis must be a unit vector, got {axis.tolist()} "
-                f"(norm {norm:.6g})",
-                element=joint.name,
-            )
 
 
 class HandModel:
@@ -91,9 +58,8 @@ class HandModel:
         self.model = model.copy()
         self.mode: Mode = mode
         self.urdf_path = urdf_path
-        g = np.asarray(DEFAULT_GRAVITY[mode] if gravity is None else gravity, float)
-        if g.shape != (3,) or not np.all(np.isfinite(g)):
-            raise ShapeError(f"gravity must be a finite 3-vector [m/s^2], got {g}")
+        g = validation.vector(DEFAULT_GRAVITY[mode] if gravity is None else gravity, "gravity", 3,
+                              bound=validation.MAX_GRAVITY, what="a finite 3-vector [m/s^2]")
         if mode == "planar" and g[2] != 0.0:
             raise ModelError(f"planar hands need gravity in the x-y plane, got {g.tolist()}")
         self.gravity = g
@@ -116,7 +82,7 @@ class HandModel:
         ``HandModel.from_urdf("allegro_right_hand")``, ``HandModel.from_urdf("my_hand.urdf")``.
         """
         path = resolve_hand(source)
-        validate_urdf(path)
+        check_urdf(path)
         try:
             model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:

@@ -55,6 +55,9 @@ from .qp import QPSolution, QPSolver
 
 CRITERIA = ("force", "torque", "margin")
 CONE_MODELS = ("pyramid", "exact")
+#: Most facets accepted for an inscribed friction pyramid (64 already approximates the cone to
+#: 0.1 %).
+MAX_FACETS = 1024
 
 #: Regularisation added to the criterion's Hessian so every QP is strictly convex.
 _REGULARISATION = 1e-10
@@ -194,7 +197,8 @@ class InternalForceSettings:
                                                 nonnegative=True, unit="[N]"),
             "max_normal_force": validation.real(self.max_normal_force, "max_normal_force",
                                                 positive=True, unit="[N]"),
-            "facets": validation.integer(self.facets, "facets", minimum=3),
+            "facets": validation.integer(self.facets, "facets", minimum=3,
+                                         maximum=MAX_FACETS),
             "fallback": validation.boolean(self.fallback, "fallback"),
         }
         if not fields["min_normal_force"] < fields["max_normal_force"]:

@@ -36,10 +36,14 @@ import numpy as np
 from proxsuite import proxqp
 from scipy.linalg import lapack
 
-from .exceptions import SolverError
+from . import validation
+from .exceptions import ConfigurationError, SolverError
 
 #: ProxSuite's own infinity for bounds is sqrt(DBL_MAX); a smaller value keeps the scaling sane.
 _INFINITY = 1e20
+#: Largest problem dimension of the dense solver, and largest iteration cap accepted.
+_MAX_SIZE = 10_000
+_MAX_ITERATIONS = 10**6
 #: A multiplier counts as non-zero (its row active) above this [units of the rows' duals]; in the
 #: KKT check, a multiplier of the wrong sign below this relative size is round-off.
 _ACTIVE_TOL = 1e-9
@@ -89,13 +93,17 @@ class QPSolver:
 
     def __init__(self, n: int, n_eq: int = 0, n_in: int = 0, *, eps_abs: float = 1e-8,
                  max_iter: int = 200, max_iter_in: int = 50, feasibility_tol: float = 1e-7):
-        self.n, self.n_eq, self.n_in = int(n), int(n_eq), int(n_in)
-        self.feasibility_tol = float(feasibility_tol)
+        self.n = validation.integer(n, "n", minimum=1, maximum=_MAX_SIZE)
+        self.n_eq = validation.integer(n_eq, "n_eq", minimum=0, maximum=_MAX_SIZE)
+        self.n_in = validation.integer(n_in, "n_in", minimum=0, maximum=_MAX_SIZE)
+        self.feasibility_tol = validation.real(feasibility_tol, "feasibility_tol", positive=True)
         qp = proxqp.dense.QP(self.n, self.n_eq, self.n_in)
-        qp.settings.eps_abs = float(eps_abs)
+        qp.settings.eps_abs = validation.real(eps_abs, "eps_abs", positive=True)
         qp.settings.eps_rel = 0.0
-        qp.settings.max_iter = int(max_iter)
-        qp.settings.max_iter_in = int(max_iter_in)
+        qp.settings.max_iter = validation.integer(max_iter, "max_iter", minimum=1,
+                                                  maximum=_MAX_ITERATIONS)
+        qp.settings.max_iter_in = validation.integer(max_iter_in, "max_iter_in", minimum=1,
+                                                     maximum=_MAX_ITERATIONS)
         qp.settings.verbose = False
         self._qp = qp
         self._ready = False  # initialised, and its last result is a good warm start
@@ -175,12 +183,18 @@ class QPSolver:
 
     def _checked(self, H, g, A, b, C, l, u):
         n, n_eq, n_in = self.n, self.n_eq, self.n_in
-        H = np.asarray(H, float)
-        g = np.asarray(g, float)
         self._upper_given = u is not None
-        if n_in:
-            l = -self._no_upper if l is None else np.asarray(l, float)
-            u = self._no_upper if u is None else np.asarray(u, float)
+        try:
+            H = np.asarray(H, float)
+            g = np.asarray(g, float)
+            if n_eq:
+                A, b = np.asarray(A, float), np.asarray(b, float)
+            if n_in:
+                C = np.asarray(C, float)
+                l = -self._no_upper if l is None else np.asarray(l, float)
+                u = self._no_upper if u is None else np.asarray(u, float)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise SolverError(f"QP data must be real arrays ({exc})") from exc
         shapes_ok = (H.shape == (n, n) and g.shape == (n,)
                      and (n_eq == 0 or (np.shape(A) == (n_eq, n) and np.shape(b) == (n_eq,)))
                      and (n_in == 0 or (np.shape(C) == (n_in, n) and l.shape == (n_in,)
@@ -257,10 +271,25 @@ def solve_qp(H: np.ndarray, g: np.ndarray, *, A: np.ndarray | None = None,
              b: np.ndarray | None = None, C: np.ndarray | None = None,
              l: np.ndarray | None = None, u: np.ndarray | None = None,
              **settings) -> QPSolution:
-    """Solve one QP cold (a fresh :class:`QPSolver`; ``settings`` are its keyword arguments)."""
-    n = np.shape(g)[0] if np.ndim(g) == 1 else -1
-    if n < 0:
-        raise SolverError(f"g must be a vector, got shape {np.shape(g)}")
-    solver = QPSolver(n, 0 if A is None else np.shape(A)[0], 0 if C is None else np.shape(C)[0],
-                      **settings)
-    return solver.solve(H, g, A=A, b=b, C=C, l=l, u=u)
+    """Solve one QP cold (a fresh :class:`QPSolver`; ``settings`` are its keyword arguments).
+
+    The data are checked first (:mod:`hybrid_grasp.validation`: real, finite, of consistent
+    shapes; infinite bounds are written as +-1e20); see :meth:`QPSolver.solve` for their shapes.
+    """
+    g = validation.array(g, "g", shape=(None,))
+    n = g.size
+    H = validation.array(H, "H", shape=(n, n))
+    rows = {}
+    for matrix, rhs, names in ((A, (b,), ("A", "b")), (C, (l, u), ("C", "l", "u"))):
+        if matrix is None:
+            if any(v is not None for v in rhs):
+                raise ConfigurationError(names[1], rhs[0], f"None when {names[0]} is None")
+            continue
+        matrix = validation.array(matrix, names[0], shape=(None, n))
+        rows[names[0]] = matrix
+        for name, value in zip(names[1:], rhs, strict=True):
+            if value is not None:
+                rows[name] = validation.array(value, name, shape=(matrix.shape[0],))
+    solver = QPSolver(n, rows["A"].shape[0] if "A" in rows else 0,
+                      rows["C"].shape[0] if "C" in rows else 0, **settings)
+    return solver.solve(H, g, **rows)

@@ -23,7 +23,8 @@ from .spatial import Mode, cross, rotation_about_z, skew, twist_dimension
 
 def _point(value, name: str) -> np.ndarray:
     """A 2- or 3-vector [m] as (3,) (a 2-vector lies in the x-y plane)."""
-    v = validation.vector(value, name, (2, 3), what="a finite 2- or 3-vector [m]")
+    v = validation.vector(value, name, (2, 3), bound=validation.MAX_LENGTH,
+                          what="a finite 2- or 3-vector [m]")
     return np.append(v, 0.0) if v.size == 2 else v
 
 
@@ -83,7 +84,8 @@ class RigidObject:
             rotation: body axes in the world: an angle about z [rad] or a 3x3 rotation matrix.
             frame_origin: world position of Sigma_O's origin [m]; defaults to G.
         """
-        mass = validation.real(mass, "mass", positive=True, unit="[kg]")
+        mass = validation.real(mass, "mass", positive=True, high=validation.MAX_MASS,
+                               unit="[kg]")
         p_G = _point(center_of_gravity, "center_of_gravity")
         p_O = p_G if frame_origin is None else _point(frame_origin, "frame_origin")
         R = _rotation(rotation)
@@ -94,7 +96,8 @@ class RigidObject:
             raise ConfigurationError("size", size, "positive box sides [m] (the third may be 0: "
                                      "a thin plate)")
         I = box_inertia(mass, box) if inertia is None else validation.array(
-            inertia, "inertia", shape=(3, 3), what="a 3x3 matrix [kg m^2]")
+            inertia, "inertia", shape=(3, 3), bound=validation.MAX_MASS,
+            what="a 3x3 matrix [kg m^2]")
         check_inertia("object", mass, I)
         I = 0.5 * (I + I.T)
         I.setflags(write=False)

@@ -126,7 +126,13 @@ class Scenario:
 
 def check_timing(controller: ControllerSettings, simulation: SimulationSettings) -> None:
     """The rules that tie the control period to the simulation: a whole multiple of dt, and not
-    longer than the run. Raises ScenarioError naming ``controller.period``."""
+    longer than the run, and a run of at most MAX_STEPS steps. Raises ScenarioError naming
+    ``controller.period`` or ``simulation.dt``."""
+    steps = simulation.duration / simulation.dt
+    if steps > validation.MAX_STEPS:
+        raise ScenarioError("simulation.dt", f"must give at most {validation.MAX_STEPS:.0e} steps "
+                            f"over simulation.duration = {simulation.duration} s, got "
+                            f"{simulation.dt} ({steps:.3g} steps)")
     ratio = controller.period / simulation.dt
     if ratio < 1 - _MULTIPLE_RTOL or abs(ratio - round(ratio)) > _MULTIPLE_RTOL * ratio:
         raise ScenarioError("controller.period", f"must be a whole multiple of simulation.dt = "

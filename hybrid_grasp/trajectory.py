@@ -61,7 +61,7 @@ class MotionSettings:
             object.__setattr__(self, name, validation.real(getattr(self, name), name,
                                                            unit="[deg]"))
         for name in ("start_translation", "end_translation"):
-            value = validation.vector(getattr(self, name), name, 3,
+            value = validation.vector(getattr(self, name), name, 3, bound=validation.MAX_LENGTH,
                                       what="a finite 3-vector [m]")
             object.__setattr__(self, name, tuple(value.tolist()))
 

@@ -24,6 +24,19 @@ from .exceptions import ConfigurationError
 #: Longest time span accepted for durations and periods [s]: keeps every derived count and time
 #: finite (1e6 s is eleven days of simulated time).
 MAX_TIME = 1e6
+#: Shortest time step accepted [s]: a nanosecond (shorter steps only accumulate round-off).
+MIN_TIME_STEP = 1e-9
+#: Most time steps in one run (a run of MAX_TIME at MIN_TIME_STEP would never end).
+MAX_STEPS = 10**9
+#: Largest distance accepted for positions and sizes [m]: a hand and its object fit in a metre,
+#: and a kilometre keeps every product of lengths far from overflow.
+MAX_LENGTH = 1e3
+#: Largest mass [kg] and moment of inertia [kg m^2] accepted.
+MAX_MASS = 1e6
+#: Largest gravity accepted [m/s^2] (a hundred times the Earth's).
+MAX_GRAVITY = 1e3
+#: Largest integer option accepted (counts of iterations, facets, steps): fits a C int.
+MAX_INTEGER = 2**31 - 1
 #: Numeric dtype kinds of arrays accepted as vectors: signed, unsigned integers and floats.
 _NUMERIC_KINDS = "iuf"
 
@@ -84,12 +97,19 @@ def duration(value, name: str) -> float:
     return real(value, name, positive=True, high=MAX_TIME, unit="[s]")
 
 
-def integer(value, name: str, *, minimum: int | None = None) -> int:
-    """An integer (Python or numpy; bool rejected, ``3.0`` rejected), optionally >= minimum."""
-    allowed = "an integer" + ("" if minimum is None else f" >= {minimum}")
+def time_step(value, name: str) -> float:
+    """A time step [s]: a finite number in [MIN_TIME_STEP, 1]."""
+    return real(value, name, low=MIN_TIME_STEP, high=1.0, unit="[s]")
+
+
+def integer(value, name: str, *, minimum: int | None = None,
+            maximum: int = MAX_INTEGER) -> int:
+    """An integer (Python or numpy; bool rejected, ``3.0`` rejected) in [minimum, maximum]."""
+    allowed = "an integer" + (f" <= {maximum}" if minimum is None
+                              else f" in [{minimum}, {maximum}]")
     if not isinstance(value, numbers.Integral) or isinstance(value, bool | np.bool_):
         raise ConfigurationError(name, value, allowed)
-    if minimum is not None and int(value) < minimum:
+    if (minimum is not None and int(value) < minimum) or int(value) > maximum:
         raise ConfigurationError(name, value, allowed)
     return int(value)
 
@@ -110,7 +130,7 @@ def choice(value, name: str, choices: Sequence[str]) -> str:
 
 def array(value, name: str, *, shape: tuple[int | None, ...] | None = None,
           shapes: Sequence[tuple[int, ...]] | None = None, finite: bool = True,
-          what: str = "") -> np.ndarray:
+          bound: float | None = None, what: str = "") -> np.ndarray:
     """A real array as a new float64 numpy array, checked element by element.
 
     Args:
@@ -119,10 +139,12 @@ def array(value, name: str, *, shape: tuple[int | None, ...] | None = None,
         shape: the required shape; ``None`` entries match any size.
         shapes: alternatively, a list of allowed shapes.
         finite: reject NaN and inf.
+        bound: if given, every entry's magnitude must be at most this.
         what: a description of what is expected, for the message (default from the shape).
     Raises:
         ConfigurationError: wrong types (strings, booleans, mappings), ragged nesting, a number
-            too large for a float, non-finite entries, or the wrong shape.
+            too large for a float, non-finite entries, entries beyond ``bound``, or the wrong
+            shape.
     """
     expected = what or _shape_text(shape, shapes)
     if isinstance(value, np.ndarray):
@@ -137,6 +159,8 @@ def array(value, name: str, *, shape: tuple[int | None, ...] | None = None,
             raise ConfigurationError(name, value, expected) from exc
     if finite and not np.all(np.isfinite(out)):
         raise ConfigurationError(name, value, expected + ", finite")
+    if bound is not None and out.size and float(np.abs(out).max()) > bound:
+        raise ConfigurationError(name, value, f"{expected}, with entries within +-{bound:g}")
     if shape is not None and not _matches(out.shape, shape):
         raise ConfigurationError(name, value, expected)
     if shapes is not None and not any(_matches(out.shape, s) for s in shapes):
@@ -145,15 +169,17 @@ def array(value, name: str, *, shape: tuple[int | None, ...] | None = None,
 
 
 def vector(value, name: str, size: int | Sequence[int], *, finite: bool = True,
-           what: str = "") -> np.ndarray:
-    """A 1-D real array of one of the given sizes."""
-    if (type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1
+           bound: float | None = None, what: str = "") -> np.ndarray:
+    """A 1-D real array of one of the given sizes (``bound``: see :func:`array`)."""
+    if (bound is None and type(value) is np.ndarray and value.dtype == np.float64
+            and value.ndim == 1
             and (value.shape[0] == size if isinstance(size, int) else value.shape[0] in size)
             and (not finite or math.isfinite(value.dot(value)))):
         return value.copy()  # the common case on hot paths (an overflowing dot falls through)
     sizes = (size,) if isinstance(size, int) else tuple(size)
     text = what or ("a " + " or ".join(str(s) for s in sizes) + "-vector of numbers")
-    return array(value, name, shapes=[(s,) for s in sizes], finite=finite, what=text)
+    return array(value, name, shapes=[(s,) for s in sizes], finite=finite, bound=bound,
+                 what=text)
 
 
 def gain(value, name: str) -> float | np.ndarray:

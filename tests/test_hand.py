@@ -18,6 +18,7 @@ import yourdfpy
 from hybrid_grasp import Grasp, HandModel, HybridGraspError
 from hybrid_grasp.descriptions import (
     PROJECT_HANDS,
+    available_hands,
     example_robot_data_root,
     example_robot_urdf,
     package_dirs_for,
@@ -29,7 +30,6 @@ from hybrid_grasp.exceptions import (
     LinkNotFound,
     ModelError,
     RobotNotFound,
-    ShapeError,
 )
 from hybrid_grasp.inertia import check_inertia
 from hybrid_grasp.problems import random_configuration
@@ -139,24 +139,30 @@ def test_load_from_a_path(tmp_path):
         assert hand.joint_names == ["j1"]
 
 
-def test_unknown_robot_name_lists_the_known_names():
+def test_a_misspelled_hand_name_gets_the_closest_names():
     with pytest.raises(RobotNotFound) as info:
-        HandModel.from_urdf("shadow_hand")
+        HandModel.from_urdf("allegro_rigth_hand")
     error = info.value
-    assert error.name == "shadow_hand"
-    assert {"two_finger_planar", "allegro_right_hand", "allegro_left_hand", "finger_edu"} <= set(
-        error.available)
-    message = str(error)
-    assert message.startswith("no robot description 'shadow_hand' in example-robot-data; known: ")
-    assert "two_finger_planar" in message and "allegro_right_hand" in message
-    assert "finger_edu" in message
+    assert error.name == "allegro_rigth_hand"
+    assert error.suggestions[0] == "allegro_right_hand"
+    assert len(error.suggestions) <= 3
+    assert str(error).startswith("no hand 'allegro_rigth_hand': not a URDF file, a project hand "
+                                 "or an example-robot-data robot; did you mean 'allegro_right_hand'")
     assert isinstance(error, HybridGraspError)
+    with pytest.raises(RobotNotFound) as info:
+        HandModel.from_urdf("zzzz")
+    assert info.value.suggestions == []
+    assert "did you mean" not in str(info.value)
+    assert {"two_finger_planar", "allegro_right_hand", "finger_edu"} <= set(available_hands())
 
 
-def test_missing_urdf_file_raises_robot_not_found(tmp_path):
+def test_missing_urdf_file_is_named(tmp_path):
     missing = tmp_path / "missing.urdf"
-    with pytest.raises(RobotNotFound, match="no robot description '.*missing.urdf \\(no such file"):
+    with pytest.raises(ModelError) as info:
         HandModel.from_urdf(missing)
+    assert str(info.value) == f"no URDF file {missing} (looked for {missing.resolve()})"
+    with pytest.raises(ModelError, match="no URDF file hands/mine"):
+        HandModel.from_urdf("hands/mine")
 
 
 # ---------------------------------------------------------------------- descriptions
@@ -184,12 +190,13 @@ def test_resolve_hand_by_name(source, expected):
 
 def test_unknown_project_and_example_names():
     assert PROJECT_HANDS == ("two_finger_planar", "three_link_planar")
-    with pytest.raises(RobotNotFound, match="known: two_finger_planar, three_link_planar$"):
-        project_urdf("three_finger")
+    with pytest.raises(RobotNotFound) as info:
+        project_urdf("three_lnk_planar")
+    assert info.value.suggestions[0] == "three_link_planar"
     with pytest.raises(RobotNotFound) as info:
         example_robot_urdf("allegro_hand")
-    assert "allegro_right_hand" in info.value.available
-    assert "two_finger_planar" not in info.value.available
+    assert "allegro_right_hand" in info.value.suggestions
+    assert "two_finger_planar" not in info.value.suggestions  # not an example-robot-data name
 
 
 # ---------------------------------------------------------------------- physics validation of URDFs
@@ -200,7 +207,7 @@ def test_unknown_project_and_example_names():
         (dict(mass="0"), "link 'arm': mass must be > 0 kg, got 0.0", "arm"),
         (dict(mass="0", inertia=("0", "0", "0")), "mass must be > 0 kg, got 0.0",
          "arm (body of joint j1)"),
-        (dict(mass="nan"), "link 'arm': mass or inertia is not finite", "arm"),
+        (dict(mass="nan"), "link 'arm': <mass value=\"nan\"> must be 1 finite number", "arm"),
         (dict(inertia=("-1e-4", "1e-4", "1e-4")), "inertia is not positive definite",
          "arm (body of joint j1)"),
         (dict(inertia=("1e-4", "1e-4", "0")), "inertia is not positive definite",
@@ -241,10 +248,9 @@ def test_physical_inertias_are_accepted(tmp_path, inertia):
 def test_unreadable_urdf_raises_model_error(tmp_path):
     path = tmp_path / "broken.urdf"
     path.write_text("<robot name='broken'><link name='a'>")
-    with pytest.raises(ModelError) as info:  # from yourdfpy or, if it recovers, from Pinocchio
+    with pytest.raises(ModelError) as info:
         HandModel.from_urdf(path)
-    assert str(path) in str(info.value)
-    assert "cannot read URDF" in str(info.value) or "cannot build a model" in str(info.value)
+    assert str(info.value).startswith(f"{path}: not well-formed XML (no element found: line 1")
 
 
 @pytest.mark.parametrize(
@@ -313,8 +319,8 @@ def test_invalid_mode():
 @pytest.mark.parametrize(
     ("mode", "gravity", "error", "fragment"),
     [
-        ("spatial", [0.0, -9.81], ShapeError, "gravity must be a finite 3-vector"),
-        ("spatial", [0.0, math.nan, 0.0], ShapeError, "gravity must be a finite 3-vector"),
+        ("spatial", [0.0, -9.81], ConfigurationError, "gravity must be a finite 3-vector"),
+        ("spatial", [0.0, math.nan, 0.0], ConfigurationError, "gravity must be a finite 3-vector"),
         ("planar", [0.0, -9.81, -1.0], ModelError,
          "planar hands need gravity in the x-y plane, got [0.0, -9.81, -1.0]"),
     ],

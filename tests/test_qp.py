@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybrid_grasp.exceptions import SolverError
+from hybrid_grasp.exceptions import ConfigurationError, SolverError
 from hybrid_grasp.qp import QPSolution, QPSolver, solve_qp
 
 # min ||x - (1, 2)||^2 = 1/2 x^T (2 I) x - 2 (1, 2) x + const, with the constraints of each row.
@@ -137,8 +137,11 @@ def test_non_finite_data_raise(field, value):
             "C": np.array([[1.0, 0.0]]), "l": np.array([0.0]), "u": np.array([5.0])}
     data[field] = value
     H, g = data.pop("H"), data.pop("g")
-    with pytest.raises(SolverError):
+    with pytest.raises(ConfigurationError) as info:  # the one-shot entry names the argument
         solve_qp(H, g, **data)
+    assert str(info.value).startswith(f"{field} must be ")
+    with pytest.raises(SolverError, match="non-finite values"):  # the persistent solver's check
+        QPSolver(2, 1, 1).solve(H, g, **data)
 
 
 # ---------------------------------------------------------------------- persistent warm start

@@ -132,12 +132,16 @@ def test_paper_object():
                                rtol=0.0, atol=EXACT)
 
 
+MASS_RULE = "mass must be a finite number in (0, 1e+06] [kg], "
+
+
 @pytest.mark.parametrize(
     ("kwargs", "error", "fragment"),
     [
-        (dict(mass=0.0), ConfigurationError, "mass must be a finite number > 0 [kg], got 0.0"),
-        (dict(mass=-1.0), ConfigurationError, "mass must be a finite number > 0 [kg], got -1.0"),
-        (dict(mass=math.nan), ConfigurationError, "mass must be a finite number > 0 [kg], got nan"),
+        (dict(mass=0.0), ConfigurationError, MASS_RULE + "got 0.0"),
+        (dict(mass=-1.0), ConfigurationError, MASS_RULE + "got -1.0"),
+        (dict(mass=math.nan), ConfigurationError, MASS_RULE + "got nan"),
+        (dict(mass=2e6), ConfigurationError, MASS_RULE + "got 2000000.0"),
         (dict(size=None), ModelError, "give exactly one of inertia and size"),
         (dict(inertia=np.eye(3)), ModelError, "give exactly one of inertia and size"),
         (dict(size=None, inertia=np.eye(2)), ConfigurationError,

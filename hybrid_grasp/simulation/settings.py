@@ -29,7 +29,7 @@ class SimulationSettings:
 
     def __post_init__(self):
         values = {
-            "dt": validation.real(self.dt, "dt", positive=True, high=1.0, unit="[s]"),
+            "dt": validation.time_step(self.dt, "dt"),
             "duration": validation.duration(self.duration, "duration"),
             "gravity": validation.boolean(self.gravity, "gravity"),
             "stop_on_slip": validation.boolean(self.stop_on_slip, "stop_on_slip"),

@@ -40,8 +40,6 @@ DEFAULT_DT = 1e-4
 RUNAWAY_SPEED = 1e6
 #: Relative tolerance on "period is a multiple of dt".
 PERIOD_RTOL = 1e-9
-#: Most simulation steps one run may take.
-MAX_STEPS = 10**9
 
 
 class Simulator:
@@ -65,11 +63,12 @@ class Simulator:
                  proximal_mu: float = 1e-12, max_iterations: int = 20):
         if not isinstance(grasp, Grasp):
             raise SimulationError(f"expected a Grasp, got {type(grasp).__name__}")
-        self.dt = validation.real(dt, "dt", positive=True, high=1.0, unit="[s]")
+        self.dt = validation.time_step(dt, "dt")
         self.integrator = validation.choice(integrator, "integrator", INTEGRATORS)
         proximal_mu = validation.real(proximal_mu, "proximal_mu", positive=True, high=1e-3,
                                       high_open=True)
-        max_iterations = validation.integer(max_iterations, "max_iterations", minimum=1)
+        max_iterations = validation.integer(max_iterations, "max_iterations", minimum=1,
+                                            maximum=10_000)
         self.grasp = grasp
         self.mode = grasp.mode
         self.L, self.d, self.D, self.M = grasp.L, grasp.d, grasp.D, grasp.M
@@ -233,9 +232,9 @@ class Simulator:
         duration = validation.duration(duration, "duration")
         n_ctrl = max(1, math.ceil(duration / period - 1e-9))
         n_steps = n_ctrl * per
-        if n_steps > MAX_STEPS:
+        if n_steps > validation.MAX_STEPS:
             raise SimulationError(f"duration {duration} s needs {n_steps} steps of dt = "
-                                  f"{self.dt} s; at most {MAX_STEPS} are allowed")
+                                  f"{self.dt} s; at most {validation.MAX_STEPS} are allowed")
         dt, contacts, grasp = self.dt, self.contacts, self.grasp
         if state0 is None:
             state0 = self.initial_state()
