@@ -10,7 +10,8 @@ import warnings
 import numpy as np
 
 from .closure import decompose
-from .exceptions import HybridGraspError
+from .exceptions import HybridGraspError, RunInterrupted
+from .files import check_new_folder
 from .scenario import DEFAULT_SCENARIO, builtin_scenarios, load_scenario
 
 
@@ -62,57 +63,94 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from .experiment import run_scenario
 
+    if args.out is not None:  # before anything long, and named as the user typed it
+        check_new_folder(args.out, "--out")
     scenario = load_scenario(args.scenario)
     print(f"running {scenario.name} ({scenario.source}): {scenario.description}", flush=True)
     out = run_scenario(scenario, args.out, duration=args.duration, lambda_choice=args.lambda_choice,
                        control_period=args.period, html=args.html,
                        progress=False if args.no_progress else None)
     s = out.summary
-    d = s["dims"]
-    lines = [
-        f"dims: M={d['M']} Ld={d['Ld']} D={d['D']} a={d['a']} a~={d['a_tilde']} p={d['p']} "
-        f"b={d['b']} b'={d['b_ext']} (Lambda = {s['lambda']}, {s['design_mode']} design)",
-        f"orthogonality residual {s['orthogonality_residual']:.2e}; decoupling residuals "
-        f"motion {s['decoupling_residual_motion']:.2e}, force {s['decoupling_residual_force']:.2e}",
-        f"max constraint violation {s['max_constraint_violation_m']:.2e} m; min friction margin "
-        f"{s['min_friction_margin_N']:+.4f} N (after 0.2 s: "
-        f"{_fmt_optional(s['min_friction_margin_after_0.2s_N'])} N); "
-        f"slip events: {len(s['slip_events'])}"
-        + (" -- FRICTION VIOLATED (the no-sliding assumption fails)" if s["friction_violated"]
-           else ""),
-    ]
-    if s["stopped_early"]:
-        lines.append("stopped early at the first slip (simulation.stop_on_slip = true)")
-    if s["internal_force_fallback_steps"]:
-        lines.append(f"no feasible internal force at {s['internal_force_fallback_steps']} control "
-                     "steps: the maximum-margin one was used")
-    if s["desired_motion_outside_safc"] > 1e-6:
-        lines.append(f"the desired motion leaves the SAFC (up to "
-                     f"{s['desired_motion_outside_safc']:.2e} of its twist): only its SAFC part "
-                     "is tracked")
-    lines.append(
-        f"active coordinates vs analytic error dynamics: max "
-        f"{s['max_active_error_vs_analytic']:.2e}, after 0.1 s "
-        f"{_fmt_optional(s['max_active_error_vs_analytic_after_0.1s'], '.2e')} [rad or m]")
-    if "max_phi_error_vs_analytic_deg" in s:
-        lines.append(
-            f"phi vs analytic error dynamics: max {s['max_phi_error_vs_analytic_deg']:.4f} deg, "
-            f"after 0.1 s {_fmt_optional(s['max_phi_error_vs_analytic_after_0.1s_deg'])} deg; "
-            f"phi(end) = {s['phi_end_deg']:.4f} deg"
-        )
-    settling = ", ".join("never" if x is None else f"{x * 1e3:.1f}"
-                         for x in s["f_tilde_settling_1pct_s"]) or "n/a (b = 0)"
-    lines.append(f"internal-force errors below 1 % of their value before control after "
-                 f"{settling} ms")
-    lines.append(f"simulated {s['duration_s']:.3f} s in {s['wall_time_s']:.2f} s wall "
-                 f"(real-time factor {s['real_time_factor']:.2f})")
-    print("\n".join("  " + line for line in lines))
+    print("\n".join("  " + line for line in run_report(s)))
     print(f"files in {out.out_dir}/: " + ", ".join(p.name for p in out.files.values()))
     return 0
 
 
-def _fmt_optional(value, spec: str = ".4f") -> str:
-    return "n/a" if value is None else format(value, spec)
+def _verdict(value: float, bar: float, *, at_least: bool = False) -> str:
+    met = value >= bar if at_least else value <= bar
+    return f"({'>=' if at_least else '<='} {bar:g}: {'met' if met else 'NOT MET'})"
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def run_report(s: dict) -> list[str]:
+    """The lines ``hybrid-grasp run`` prints for a run's summary, with verdicts against the bars
+    of :data:`hybrid_grasp.experiment.BARS`."""
+    from .experiment import BARS  # the main job's module (matplotlib): only when running
+
+    d = s["dims"]
+    unit = s["active_coordinates_unit"]
+    lines = [
+        f"dims: M={d['M']} Ld={d['Ld']} D={d['D']} a={d['a']} a~={d['a_tilde']} p={d['p']} "
+        f"b={d['b']} b'={d['b_ext']} (Lambda = {s['lambda']}, {s['design_mode']} design)",
+        "condition numbers: " + ", ".join(f"{name} {value:.3g}" for name, value in
+                                          s["condition_numbers"].items()),
+        f"orthogonality residual {s['orthogonality_residual']:.2e}; decoupling residuals "
+        f"motion {s['decoupling_residual_motion']:.2e}, force {s['decoupling_residual_force']:.2e} "
+        + _verdict(max(s["decoupling_residual_motion"], s["decoupling_residual_force"]),
+                   BARS["decoupling_residual"]),
+        f"max constraint violation {s['max_constraint_violation_m']:.2e} m "
+        + _verdict(s["max_constraint_violation_m"], BARS["max_constraint_violation_m"]),
+    ]
+    late = s["min_friction_margin_after_0.2s_N"]
+    lines.append(
+        f"min friction margin {s['min_friction_margin_N']:+.4f} N"
+        + (f", after 0.2 s {late:+.4f} N" if late is not None else
+           " (the run is shorter than 0.2 s)")
+        + f"; {_plural(len(s['slip_events']), 'slip event')}"
+        + (" -- FRICTION VIOLATED (the no-sliding assumption fails)" if s["friction_violated"]
+           else " (friction held)"))
+    for event in s["other_events"]:
+        lines.append(f"{event['kind']}: {event['message']}")
+    if s["stopped_early"]:
+        lines.append(f"stopped early at t = {s['duration_s']:.4f} s")
+    fallback = s["internal_force_fallback_steps"]
+    if fallback:
+        lines.append(f"no feasible internal force at {_plural(fallback, 'control step')} (first "
+                     f"at t = {s['internal_force_fallback_first_t_s']:.4f} s): the maximum-margin "
+                     "one was used")
+    outside = max(s["desired_motion_outside_safc"], s["desired_motion_outside_safc_in_run"])
+    if outside > 1e-6:
+        lines.append(f"the desired motion leaves the SAFC (up to {outside:.2e} of its twist, "
+                     f"relative): only its SAFC part is tracked")
+    after = s["max_active_error_vs_analytic_after_0.1s"]
+    lines.append(
+        f"active coordinates vs analytic error dynamics: max "
+        f"{s['max_active_error_vs_analytic']:.2e} {unit}"
+        + (f", after 0.1 s {after:.2e} {unit}" if after is not None else ""))
+    if "max_phi_error_vs_analytic_deg" in s:
+        phi, phi_late = s["max_phi_error_vs_analytic_deg"], \
+            s["max_phi_error_vs_analytic_after_0.1s_deg"]
+        lines.append(
+            f"phi vs analytic error dynamics: max {phi:.4f} deg "
+            + _verdict(phi, BARS["max_phi_error_vs_analytic_deg"])
+            + (f", after 0.1 s {phi_late:.4f} deg "
+               + _verdict(phi_late, BARS["max_phi_error_vs_analytic_after_0.1s_deg"])
+               if phi_late is not None else "")
+            + f"; phi(end) = {s['phi_end_deg']:.4f} deg")
+    settling = s["f_tilde_settling_1pct_s"]
+    if settling:
+        parts = [f"f~_{i + 1} " + ("not within the run" if x is None else f"{x * 1e3:.1f} ms")
+                 for i, x in enumerate(settling)]
+        lines.append("internal-force errors below 1 % of their value before control: "
+                     + ", ".join(parts))
+    else:
+        lines.append("no internal-force components (b = 0)")
+    lines.append(f"simulated {s['duration_s']:.3f} s in {s['wall_time_s']:.2f} s wall "
+                 f"(real-time factor {s['real_time_factor']:.2f})")
+    return lines
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -137,7 +175,9 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="simulate a scenario under the hybrid closure controller")
     run.add_argument("scenario", nargs="?", default=None,
                      help=f"built-in name or TOML path (default {DEFAULT_SCENARIO})")
-    run.add_argument("--out", default=None, help="output folder (default runs/<date>-<name>)")
+    run.add_argument("--out", default=None,
+                     help="output folder, new or empty (default runs/YYYYMMDD-HHMMSS-<name>); it "
+                          "appears only when the run is complete")
     run.add_argument("--duration", type=float, default=None,
                      help="override simulation.duration [s]")
     run.add_argument("--lambda", dest="lambda_choice", choices=("ext", "paper"), default=None,
@@ -152,31 +192,57 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 class _WarningPrinter:
-    """Warnings as one line for people, 'hybrid-grasp: warning: ...', the first of each kind only
-    (a control loop would repeat them every step; the summary counts them)."""
+    """Warnings as one line for people, ``hybrid-grasp: warning: ...``: each distinct warning
+    (category and text) once, when it first happens; :meth:`tally` then says how often each one
+    repeated (a control loop would repeat them every step)."""
 
     def __init__(self):
-        self.shown: set[type] = set()
+        self.counts: dict[tuple[type, str], int] = {}
 
     def __call__(self, message, category, filename, lineno, file=None, line=None) -> None:
-        if category in self.shown:
-            return
-        self.shown.add(category)
-        print(f"hybrid-grasp: warning: {message} ({category.__name__}; further ones not shown)",
-              file=sys.stderr)
+        key = (category, str(message))
+        self.counts[key] = self.counts.get(key, 0) + 1
+        if self.counts[key] == 1:
+            print(f"hybrid-grasp: warning: {message} ({category.__name__})", file=sys.stderr)
+
+    def tally(self) -> None:
+        for (category, message), count in self.counts.items():
+            if count > 1:
+                print(f"hybrid-grasp: warning: {category.__name__} repeated {count} times in all: "
+                      f"{_shorten(message)}", file=sys.stderr)
+
+
+def _shorten(text: str, limit: int = 100) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _interrupted(exc: KeyboardInterrupt, args: argparse.Namespace) -> str:
+    """The one line printed on Ctrl-C: what was interrupted, how far, what was written."""
+    what = f"{args.command} interrupted"
+    if isinstance(exc, RunInterrupted):
+        what += f" at simulated t = {exc.t:.4f} s of {exc.duration:g} s"
+    written = ("; nothing was written (a run folder appears only when complete)"
+               if args.command == "run" else "")
+    return f"hybrid-grasp: {what}{written}"
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    printer = _WarningPrinter()
     with warnings.catch_warnings():
         warnings.simplefilter("always")
-        warnings.showwarning = _WarningPrinter()
+        warnings.showwarning = printer
         try:
             return args.func(args)
         except HybridGraspError as exc:
             print(f"hybrid-grasp: error: {exc}", file=sys.stderr)
             return 2
+        except KeyboardInterrupt as exc:
+            print(_interrupted(exc, args), file=sys.stderr)
+            return 130
+        finally:
+            printer.tally()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import validation
-from .exceptions import DecompositionError, RankWarning, ShapeError
+from .exceptions import ConditioningWarning, DecompositionError, RankWarning, ShapeError
 from .subspaces import RankDecision, canonical_signs, intersect_with_null, svd_subspaces
 
 #: Default relative tolerance of every rank decision (relative to the norm of J, G_O or G_OJ).
@@ -43,6 +43,10 @@ DEFAULT_RTOL = 1e-9
 #: then every product and pseudo-inverse the decomposition forms stays finite and its relative
 #: rank decisions stay exact (beyond, e.g. G_O * 1e160, they would silently change).
 MAX_ENTRY = 1e100
+#: Condition numbers (of J on its range, G_O, E~_P2 G_OJ) above this draw a ConditioningWarning:
+#: at 1e4 a 1e-4 relative error in a torque or a force becomes an error of the size of the
+#: quantity itself.
+CONDITION_WARNING = 1e4
 
 
 def _identity(basis: np.ndarray) -> np.ndarray:
@@ -118,6 +122,7 @@ class ClosureDecomposition:
         E_P2_tilde = sign(passive.left_null).T  # (a~, D)
         self._set(
             J=_readonly(J), G_O=_readonly(G_O), rtol=rtol, D=D, _sign=sign, _V_J=V_J,
+            _J_singular_values=J_sub.singular_values,
             _N_JT=N_JT, _J_decision=J_sub.decision, _passive=passive,
             passive_force_map=_readonly(N_JT @ passive.pinv()),
             J_T_pinv=_readonly(J_T_pinv), G_OJ=_readonly(G_OJ),
@@ -272,6 +277,27 @@ class ClosureDecomposition:
         top = np.hstack([self.E_P11, np.zeros((self.E_P11.shape[0], D))])
         return np.vstack([top, np.hstack([self.E_P1_tilde, self.E_P2_tilde])])
 
+    @functools.cached_property
+    def condition_numbers(self) -> dict[str, float | None]:
+        """sigma_max / sigma_min over the kept singular values of J (on its range), G_O and
+        E~_P2 G_OJ (the map from torques to SAFC wrenches): how much a torque or force error is
+        amplified. ``None`` for a zero matrix (rank 0)."""
+        spectra = {"J": self._J_singular_values,
+                   "G_O": self._G_O_subspaces.singular_values,
+                   "E~_P2 G_OJ": self._K_on_image.singular_values}
+        return {name: float(s[0] / s[-1]) if s.size else None for name, s in spectra.items()}
+
+    def warn_if_ill_conditioned(self, stacklevel: int = 2) -> None:
+        """A :class:`~hybrid_grasp.exceptions.ConditioningWarning` for each condition number
+        above :data:`CONDITION_WARNING`."""
+        for name, value in self.condition_numbers.items():
+            if value is not None and value > CONDITION_WARNING:
+                warnings.warn(
+                    f"{name} is ill-conditioned: condition number {value:.3g} > "
+                    f"{CONDITION_WARNING:g}; torques and forces are amplified by about that "
+                    "factor (a grasp near a singular configuration)",
+                    ConditioningWarning, stacklevel=stacklevel + 1)
+
     @property
     def safc_fully_driven(self) -> bool:
         """Whether E~_P2 G_OJ has full row rank a~ (eq. (39)): every SAFC direction is driven by
@@ -337,6 +363,7 @@ class ClosureDecomposition:
         """Plain-data view for JSON: dims, residuals, classes, rank decisions and the bases."""
         return {
             "dims": self.dims,
+            "condition_numbers": self.condition_numbers,
             "orthogonality_residual": self.orthogonality_residual,
             "rank_Xi_E_P2": self.rank_Xi_E_P2,
             "classes": self.classes.to_dict(),
@@ -380,6 +407,9 @@ class ClosureDecomposition:
             f"rank [Xi, E~_P2^T] = {self.rank_Xi_E_P2} (D = {D})",
             "  classes: " + ", ".join(f"{k}={v}" for k, v in c.to_dict().items()),
         ]
+        lines.append("  condition numbers: " + ", ".join(
+            f"{name} {'-' if value is None else format(value, '.3g')}"
+            for name, value in self.condition_numbers.items()))
         unclear = [r for r in self.rank_decisions if not r.clear_cut]
         lines.append(
             "  rank decisions: all clear-cut" if not unclear
@@ -433,7 +463,9 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
         J: (Ld, M) hand Jacobian, world-aligned contact-point velocities.
         G_O: (D, Ld) grasp matrix about Sigma_O; D = 3 (planar) or 6 (spatial).
         rtol: relative tolerance of every rank decision (see :mod:`hybrid_grasp.subspaces`).
-        warn: emit a :class:`~hybrid_grasp.exceptions.RankWarning` when a decision is not clear-cut.
+        warn: emit a :class:`~hybrid_grasp.exceptions.RankWarning` when a decision is not
+            clear-cut, and a :class:`~hybrid_grasp.exceptions.ConditioningWarning` for a
+            condition number above :data:`CONDITION_WARNING`.
         canonical: make every basis's signs deterministic
             (:func:`~hybrid_grasp.subspaces.canonical_signs`);
             a controller that aligns bases to the previous step's skips it.
@@ -449,6 +481,7 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
         rtol = validation.real(rtol, "rtol", low=0.0, high=1.0, low_open=True, high_open=True)
     dec = ClosureDecomposition(J, G_O, rtol, canonical)
     if warn:
+        dec.warn_if_ill_conditioned(stacklevel=2)
         for r in dec.rank_decisions:
             if not r.clear_cut:
                 warnings.warn(

@@ -45,6 +45,7 @@ from .dynamics import ReducedDynamics, reduced_dynamics
 from .exceptions import (
     ConfigurationError,
     DecompositionError,
+    GraspDimensionChange,
     HyperstaticGraspError,
     UnreachableMotionWarning,
 )
@@ -171,10 +172,8 @@ def evaluate_state(grasp: Grasp, q, v, object_pose: pin.SE3, v_O, *, lambda_choi
     E11 = dec.E_P11
     if previous is not None:
         if E2.shape != previous.E_P2.shape or Lambda.shape != previous.Lambda.shape:
-            raise DecompositionError(
-                f"the grasp changed its dimensions (a~ {previous.E_P2.shape[0]} -> {E2.shape[0]}, "
-                f"b {previous.Lambda.shape[1]} -> {Lambda.shape[1]}): a singular configuration"
-            )
+            raise GraspDimensionChange((previous.E_P2.shape[0], previous.Lambda.shape[1]),
+                                       (E2.shape[0], Lambda.shape[1]))
         E2 = align_basis(E2.T, previous.E_P2.T).T
         Lambda = align_basis(Lambda, previous.Lambda)
         # E_P11 enters the law only through E_P11^T d_zeta_d with d_zeta_d = E_P11 (...): a

@@ -121,6 +121,25 @@ class DecompositionError(HybridGraspError):
     """The closure decomposition cannot be formed (e.g. an assumption of the paper fails)."""
 
 
+class GraspDimensionChange(DecompositionError):
+    """The grasp's subspace dimensions changed between two control steps (a singular
+    configuration): the bases of the law cannot be continued. A simulation stops there with a
+    ``"dimension_change"`` event.
+
+    Attributes:
+        before: the dimensions (a~, b) at the previous step.
+        after: the dimensions (a~, b) now.
+    """
+
+    def __init__(self, before: tuple[int, int], after: tuple[int, int]):
+        self.before = before
+        self.after = after
+        super().__init__(
+            f"the grasp changed its dimensions (a~ {before[0]} -> {after[0]}, b {before[1]} -> "
+            f"{after[1]}): a singular configuration; the controller cannot continue its bases"
+        )
+
+
 class HyperstaticGraspError(HybridGraspError):
     """Contact forces are not unique: ker J^T and ker G_O intersect (a hyperstatic grasp)."""
 
@@ -183,6 +202,21 @@ class SimulationError(HybridGraspError):
         self.time = time
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT) during a simulation, with how far it got. A KeyboardInterrupt, not a
+    HybridGraspError, so that ``except Exception`` does not swallow it.
+
+    Attributes:
+        t: simulated time reached [s] (from the run's start).
+        duration: simulated time requested [s].
+    """
+
+    def __init__(self, t: float, duration: float):
+        self.t = t
+        self.duration = duration
+        super().__init__(f"interrupted at simulated t = {t:.4f} s of {duration:g} s")
+
+
 class VisualizationError(HybridGraspError):
     """The meshcat server could not be started or did not answer, or the scene is closed."""
 
@@ -194,6 +228,12 @@ class ContactGeometryWarning(UserWarning):
 
 class RankWarning(UserWarning):
     """A rank decision was not clear-cut: a singular value lies close to the threshold."""
+
+
+class ConditioningWarning(UserWarning):
+    """A grasp matrix is ill-conditioned (condition number above
+    :data:`hybrid_grasp.closure.CONDITION_WARNING`): torques and forces are amplified by about
+    that factor."""
 
 
 class UnreachableMotionWarning(UserWarning):

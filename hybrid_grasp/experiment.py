@@ -15,6 +15,7 @@ resulting zeta~'' and f~ are compared with the commanded u_p and u_I.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime as _dt
 import math
@@ -26,14 +27,24 @@ import numpy as np
 
 from .closure import ClosureDecomposition, decompose
 from .controller import HybridClosureController
-from .exceptions import ConfigurationError
-from .files import write_csv, write_json
+from .files import staged_folder, write_csv, write_json
 from .internal_forces import InternalForceOptimizer
 from .plots import figure3, friction_figure, hand_skeleton, object_outline
 from .scenario import Scenario, check_timing
 from .simulation import SLIP, SimState, SimulationResult, Simulator
 from .spatial import planar_angle
 from .trajectory import DesiredMotion
+
+
+#: The acceptance bars of the built-in scenario (docs: the main job), against which ``hybrid-grasp
+#: run`` prints its verdicts: decoupling residuals and constraint violation (properties of the
+#: exact simulation, any scenario) and phi against the analytic error dynamics (the paper's).
+BARS = {
+    "decoupling_residual": 1e-8,
+    "max_constraint_violation_m": 1e-9,
+    "max_phi_error_vs_analytic_deg": 0.05,
+    "max_phi_error_vs_analytic_after_0.1s_deg": 0.005,
+}
 
 
 class DecouplingMonitor:
@@ -155,6 +166,23 @@ def _after(reduce, values: np.ndarray, t: np.ndarray, start: float) -> float | N
     return float(reduce(values[late])) if late.any() else None
 
 
+def _first_time(flags: np.ndarray | None, t: np.ndarray) -> float | None:
+    """The first time a (T, 1) flag column is set, or None."""
+    if flags is None:
+        return None
+    hits = np.flatnonzero(np.nan_to_num(flags[:, 0]) > 0.5)
+    return float(t[hits[0]]) if hits.size else None
+
+
+def _active_unit(E2: np.ndarray, mode: str) -> str:
+    """The unit of the active coordinates zeta~ = E~_P2 (pose coordinates): rad when the SAFC
+    holds only rotations, m when only translations, else both."""
+    translation = slice(0, 2) if mode == "planar" else slice(0, 3)
+    rotation = slice(2, 3) if mode == "planar" else slice(3, 6)
+    moves = [bool(np.abs(E2[:, part]).max(initial=0.0) > 1e-9) for part in (rotation, translation)]
+    return {(True, False): "rad", (False, True): "m"}.get(tuple(moves), "rad or m (mixed)")
+
+
 def _is_pure_rotation(E2: np.ndarray, mode: str) -> bool:
     return mode == "planar" and E2.shape[0] == 1 and abs(abs(E2[0, 2]) - 1.0) < 1e-9
 
@@ -223,11 +251,15 @@ def summarise(scenario: Scenario, result: SimulationResult, controller: HybridCl
         "f_tilde_settling_1pct_s": [_settling_time(f_err[:, i], t, 0.01)
                                     for i in range(f_err.shape[1])],
         "desired_motion_outside_safc": controller.motion_outside_safc,
+        "desired_motion_outside_safc_in_run": float(np.max(c["motion_outside_safc"])),
+        "condition_numbers": decomposition.condition_numbers,
+        "active_coordinates_unit": _active_unit(decomposition.E_P2_tilde, result.mode),
         "stopped_early": result.stopped_early,
         "friction_violated": bool(np.min(margins) < 0.0) or any(
             ev.kind == SLIP for ev in result.events),
         "internal_force_fallback_steps": int(np.nansum(c["design_fallback"]))
         if "design_fallback" in c else 0,
+        "internal_force_fallback_first_t_s": _first_time(c.get("design_fallback"), t),
         "slip_events": [ev.to_dict() for ev in result.events if ev.kind == SLIP],
         "other_events": [ev.to_dict() for ev in result.events if ev.kind != SLIP],
         "duration_s": duration,
@@ -265,7 +297,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
 
     Args:
         scenario: a loaded scenario.
-        out_dir: folder for the files (default ``runs/<date>-<time>-<name>``); created if needed.
+        out_dir: folder for the files (default ``runs/YYYYMMDD-HHMMSS-<name>`` in the current
+            folder); it must not exist or be empty, is checked before the simulation starts, and
+            appears only when every file is written (:func:`~hybrid_grasp.files.staged_folder`).
         duration: overrides ``simulation.duration`` [s].
         lambda_choice: overrides ``controller.lambda``.
         control_period: overrides ``controller.period`` [s] (checked by the same rules as the
@@ -275,8 +309,6 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
         write: write the files (False: only compute the summary).
     """
     out = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
-    if write and out.exists() and not out.is_dir():
-        raise ConfigurationError("out_dir", str(out), "a folder (it is a file)")
     sim_settings = scenario.simulation
     if duration is not None:
         sim_settings = dataclasses.replace(sim_settings, duration=duration)
@@ -288,17 +320,18 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
     decomposition = decompose(initial.J, initial.G_O)
     simulator = Simulator(grasp, dt=sim_settings.dt, integrator=sim_settings.integrator)
     monitor = DecouplingMonitor(controller, simulator)
-    started = time.perf_counter()
-    result = simulator.run(monitor, sim_settings.duration, stop_on_slip=sim_settings.stop_on_slip,
-                           progress=progress)
-    wall = time.perf_counter() - started
-    summary = summarise(scenario, result, controller, decomposition, wall)
     files: dict[str, Path] = {}
-    if write:
-        out.mkdir(parents=True, exist_ok=True)
-        files = write_outputs(scenario, grasp, result, summary, out, html=html,
-                              decomposition=decomposition)
-    return RunOutput(summary, result, out, files)
+    # the folder is checked and staged before the simulation, and appears only when complete
+    with staged_folder(out) if write else contextlib.nullcontext() as staging:
+        started = time.perf_counter()
+        result = simulator.run(monitor, sim_settings.duration,
+                               stop_on_slip=sim_settings.stop_on_slip, progress=progress)
+        wall = time.perf_counter() - started
+        summary = summarise(scenario, result, controller, decomposition, wall)
+        if write:
+            files = write_outputs(scenario, grasp, result, summary, staging, html=html,
+                                  decomposition=decomposition)
+    return RunOutput(summary, result, out, {key: out / p.name for key, p in files.items()})
 
 
 def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: dict, out: Path,

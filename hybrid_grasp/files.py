@@ -1,10 +1,17 @@
-"""Writing files that are never half-written: atomic writes, CSV tables, JSON documents.
+"""Writing files that are never half-written: atomic writes, CSV tables, JSON documents, and
+folders that appear only when complete.
 
 Every file the library writes goes through :func:`atomic_write`: the bytes go to a temporary file in
 the target's folder, which then replaces the target with :func:`os.replace`. An error (or a signal)
 while writing leaves the previous target (or no target), and the temporary file is removed; a
 process killed outright (SIGKILL) can leave a hidden ``.<name>.*.tmp`` file, which
 :func:`remove_stale_temporaries` cleans.
+
+A folder of results (a run's) is written by :func:`staged_folder`: into a hidden sibling
+``.<name>.partial-<pid>``, renamed to ``<name>`` once everything is in it. A folder with its
+final name is therefore complete; an interrupted run leaves at most a ``.partial-<pid>`` folder
+(none after Ctrl-C or an error; one after SIGKILL), which the next staged write in the same parent
+folder removes once that process no longer exists.
 """
 
 from __future__ import annotations
@@ -13,15 +20,20 @@ import contextlib
 import csv
 import json
 import os
+import shutil
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import IO
 
 import numpy as np
 
+from .exceptions import ConfigurationError
+
 #: Suffix of the temporary files of :func:`atomic_write`.
 TEMPORARY_SUFFIX = ".tmp"
+#: Marker of a folder being written by :func:`staged_folder`: ``.<name>.partial-<pid>``.
+PARTIAL_MARKER = ".partial-"
 
 
 def atomic_write(
@@ -99,3 +111,92 @@ def remove_stale_temporaries(folder: str | os.PathLike) -> list[Path]:
             candidate.unlink()
             removed.append(candidate)
     return removed
+
+
+def check_new_folder(target: str | os.PathLike, name: str = "out_dir") -> Path:
+    """Check, before any long work, that ``target`` can become a new folder of results: it does
+    not exist (or is an empty folder) and its parent can be created and written.
+
+    Raises:
+        ConfigurationError: naming ``name``, the path and the reason.
+    """
+    target = Path(target)
+    if target.exists() and not target.is_dir():
+        raise ConfigurationError(name, str(target), "a folder (it is a file)")
+    if target.is_dir() and any(target.iterdir()):
+        raise ConfigurationError(name, str(target), "a new or empty folder (it holds files, of "
+                                 "another run perhaps: choose another or remove it)")
+    for ancestor in target.parents:
+        if ancestor.exists():
+            if not ancestor.is_dir():
+                raise ConfigurationError(name, str(target), f"a folder that can be created "
+                                         f"({ancestor} is a file)")
+            break
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigurationError(name, str(target), f"a folder that can be created "
+                                 f"({exc.strerror}: {exc.filename})") from None
+    if not os.access(target.parent, os.W_OK | os.X_OK):
+        raise ConfigurationError(name, str(target), f"a folder that can be created (cannot "
+                                 f"write in {target.parent})")
+    return target
+
+
+@contextlib.contextmanager
+def staged_folder(target: str | os.PathLike, name: str = "out_dir") -> Iterator[Path]:
+    """A folder that appears under its name only when complete (see the module docstring).
+
+    Yields the hidden staging folder to write into; on a normal exit it is renamed to ``target``
+    (which must not exist, or be an empty folder); on any exception (Ctrl-C included) it is
+    removed and the exception propagates. Stale staging folders of dead processes in the same
+    parent are removed first.
+
+    Raises:
+        ConfigurationError: ``target`` cannot be created (see :func:`check_new_folder`).
+    """
+    target = check_new_folder(target, name)
+    remove_stale_partials(target.parent)
+    staging = target.parent / f".{target.name}{PARTIAL_MARKER}{os.getpid()}"
+    try:
+        staging.mkdir()
+    except OSError as exc:
+        raise ConfigurationError(name, str(target), f"a folder that can be created "
+                                 f"({exc.strerror}: {exc.filename})") from None
+    try:
+        yield staging
+        with contextlib.suppress(FileNotFoundError):
+            target.rmdir()  # an empty folder given as the target
+        os.replace(staging, target)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+
+
+def remove_stale_partials(folder: str | os.PathLike) -> list[Path]:
+    """Remove the staging folders of :func:`staged_folder` in ``folder`` whose process no longer
+    runs (a SIGKILLed run's).
+
+    Returns:
+        The folders removed.
+    """
+    removed = []
+    for candidate in Path(folder).glob(f".*{PARTIAL_MARKER}*"):
+        pid_text = candidate.name.rsplit(PARTIAL_MARKER, 1)[1]
+        if not candidate.is_dir() or not pid_text.isdigit() or _process_exists(int(pid_text)):
+            continue
+        shutil.rmtree(candidate, ignore_errors=True)
+        removed.append(candidate)
+    return removed
+
+
+def _process_exists(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True

@@ -154,13 +154,19 @@ def builtin_scenarios() -> dict[str, Path]:
 
 
 def load_scenario(source: str | Path | None = None) -> Scenario:
-    """Load a scenario by built-in name (default ``paper-sec8``) or from a TOML file path."""
+    """Load a scenario by built-in name (default ``paper-sec8``) or from a TOML file path.
+
+    A bare file name that is not in the current folder but is a built-in scenario's file
+    (``paper-sec8.toml``) loads the built-in one.
+    """
     source = DEFAULT_SCENARIO if source is None else source
     if not isinstance(source, str | Path):
         raise ScenarioError("", f"a scenario is a built-in name or a file path, got "
                             f"{shown(source)}")
     builtins = builtin_scenarios()
     path = builtins.get(str(source), Path(source))
+    if not path.is_file() and path.parent == Path(".") and path.suffix == ".toml":
+        path = builtins.get(path.stem, path)
     if not path.is_file():
         close = difflib.get_close_matches(str(source), list(builtins), n=3, cutoff=0.5)
         hint = f" (did you mean {', '.join(close)}?)" if close else ""

@@ -29,7 +29,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hybrid_grasp.closure import DEFAULT_RTOL, ClosureDecomposition, decompose
-from hybrid_grasp.exceptions import DecompositionError, HybridGraspError, RankWarning, ShapeError
+from hybrid_grasp.exceptions import (
+    ConditioningWarning,
+    DecompositionError,
+    HybridGraspError,
+    RankWarning,
+    ShapeError,
+)
 from hybrid_grasp.problems import load_problem
 from hybrid_grasp.subspaces import projector
 from tests.random_grasps import (
@@ -156,9 +162,11 @@ def assert_small(A: np.ndarray, scale: float, what: str, tol: float = RES_TOL) -
 
 
 def decompose_strict(J: np.ndarray, G_O: np.ndarray) -> ClosureDecomposition:
-    """decompose() with RankWarning turned into an error: random grasps are clear-cut."""
+    """decompose() with RankWarning turned into an error: random grasps are clear-cut (some are
+    ill-conditioned, which is reported, not an error)."""
     with warnings.catch_warnings():
         warnings.simplefilter("error", RankWarning)
+        warnings.simplefilter("ignore", ConditioningWarning)
         return decompose(J, G_O)
 
 
@@ -304,6 +312,46 @@ IDENTITY_CHECKS = (
 @given(grasp=random_grasps())
 def test_identities_on_random_grasps(check, grasp):
     check(decompose_strict(grasp.J, grasp.G_O), Reference(grasp.J, grasp.G_O))
+
+
+def _condition(A: np.ndarray, scale: float | None = None) -> float | None:
+    """sigma_max / sigma_min over the singular values above the decomposition's threshold
+    (rtol times ``scale``, default sigma_max), from numpy's SVD (the reference)."""
+    s = np.linalg.svd(A, compute_uv=False)
+    scale = (s[0] if s.size else 0.0) if scale is None else scale
+    kept = s[s > DEFAULT_RTOL * scale] if scale > 0 else s[:0]
+    return float(kept[0] / kept[-1]) if kept.size else None
+
+
+@PROPERTY_SETTINGS
+@given(grasp=random_grasps())
+def test_condition_numbers_match_numpy(grasp):
+    dec = decompose_strict(grasp.J, grasp.G_O)
+    expected = {"J": _condition(grasp.J), "G_O": _condition(grasp.G_O),
+                # its rank is decided relative to ||G_OJ||_F (see ClosureDecomposition)
+                "E~_P2 G_OJ": _condition(dec.E_P1_tilde, np.linalg.norm(dec.G_OJ))}
+    for name, value in dec.condition_numbers.items():
+        if expected[name] is None:
+            assert value is None, name
+        else:
+            assert value == pytest.approx(expected[name], rel=1e-8), name
+
+
+def test_an_ill_conditioned_grasp_warns_with_its_condition_number():
+    """The paper's J with its smallest singular value set to 1e-5 of the largest."""
+    grasp = load_problem("paper")
+    s = grasp.initial_state()
+    J = s.J.copy()
+    U, sv, Vt = np.linalg.svd(J, full_matrices=False)
+    sv[-1] = sv[0] * 1e-5  # the same subspaces, sigma_min / sigma_max = 1e-5
+    with pytest.warns(ConditioningWarning, match=r"^J is ill-conditioned: condition number "
+                                                 r"1e\+05 > 10000"):
+        dec = decompose((U * sv) @ Vt, s.G_O)
+    assert dec.condition_numbers["J"] == pytest.approx(1e5, rel=1e-9)
+    assert dec.to_dict()["condition_numbers"]["J"] == dec.condition_numbers["J"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert decompose(s.J, s.G_O).condition_numbers["J"] < 1e4  # the paper's grasp: quiet
 
 
 # Grasps built through hybrid_grasp (Pinocchio, URDF written from the random chain at q = 0).

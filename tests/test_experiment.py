@@ -5,13 +5,14 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 
 import numpy as np
 import pytest
 
-from hybrid_grasp import load_scenario
-from hybrid_grasp.cli import main
-from hybrid_grasp.exceptions import FrictionFallbackWarning
+from hybrid_grasp import decompose, load_scenario
+from hybrid_grasp.cli import main, run_report
+from hybrid_grasp.exceptions import FrictionFallbackWarning, HybridGraspError
 from hybrid_grasp.experiment import analytic_error, run_scenario
 
 
@@ -97,6 +98,48 @@ def test_paper_lambda_runs_and_reports_the_friction_violation():
     assert s["internal_force_fallback_steps"] > 0
     assert s["min_friction_margin_N"] < 0.0
     assert s["slip_events"], "the slip must be listed"
+    # the fallback is counted with its first instant (the design is infeasible from the start)
+    assert s["internal_force_fallback_first_t_s"] == 0.0
+    lines = run_report(s)
+    assert any(line.startswith(f"no feasible internal force at "
+                               f"{s['internal_force_fallback_steps']} control steps (first at "
+                               "t = 0.0000 s)") for line in lines)
+    assert any(line.endswith("-- FRICTION VIOLATED (the no-sliding assumption fails)")
+               for line in lines)
+
+
+def test_the_summary_reports_conditioning_units_and_the_motion_outside_the_safc(paper_run):
+    s = paper_run.summary
+    state = load_scenario().grasp().initial_state()
+    assert s["condition_numbers"] == decompose(state.J, state.G_O).condition_numbers
+    assert s["active_coordinates_unit"] == "rad"  # the paper's SAFC is the rotation about z
+    # the desired motion is a rotation about Sigma_O, inside the SAFC before and during the run
+    assert s["desired_motion_outside_safc"] <= 1e-12
+    assert 0.0 <= s["desired_motion_outside_safc_in_run"] <= 1e-9
+    assert s["internal_force_fallback_first_t_s"] is None
+
+
+def test_the_printed_report_gives_units_and_verdicts(paper_run):
+    lines = run_report(paper_run.summary)
+    assert lines[1] == "condition numbers: J 2.5, G_O 15.4, E~_P2 G_OJ 1"
+    assert lines[3].startswith("max constraint violation ") and lines[3].endswith(
+        " m (<= 1e-09: met)")
+    assert "; 0 slip events (friction held)" in lines[4]
+    phi = next(line for line in lines if line.startswith("phi vs analytic"))
+    assert phi.count(": met)") == 2 and "NOT MET" not in phi
+    assert "rad, after 0.1 s" in next(line for line in lines if line.startswith("active"))
+    assert lines[-2] == ("internal-force errors below 1 % of their value before control: "
+                         "f~_1 1.0 ms, f~_2 1.0 ms, f~_3 1.0 ms")
+
+
+def test_a_short_run_says_what_it_cannot_report(paper_run):
+    short = dict(paper_run.summary, **{"min_friction_margin_after_0.2s_N": None,
+                                       "f_tilde_settling_1pct_s": [None, 0.001]})
+    lines = run_report(short)
+    assert "(the run is shorter than 0.2 s)" in lines[4]
+    assert lines[-2].endswith("f~_1 not within the run, f~_2 1.0 ms")
+    assert run_report(dict(short, f_tilde_settling_1pct_s=[]))[-2] == (
+        "no internal-force components (b = 0)")
 
 
 @pytest.mark.parametrize(
@@ -127,6 +170,14 @@ def test_cli_run_writes_the_files(tmp_path, capsys):
         assert (tmp_path / "run" / name).is_file()
 
 
+def test_a_builtin_file_name_is_found_from_any_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert load_scenario("paper-sec8.toml").name == "paper-sec8"
+    (tmp_path / "paper-sec8.toml").write_text('name = "mine"\n')  # a local file comes first
+    with pytest.raises(HybridGraspError, match="mine|hand"):
+        load_scenario("paper-sec8.toml")
+
+
 def test_cli_run_unknown_scenario_is_an_error(capsys):
     assert main(["run", "no-such-scenario"]) == 2
     assert "no scenario" in capsys.readouterr().err
@@ -153,3 +204,21 @@ def test_allegro_envelope_run_meets_the_fidelity_bars(tmp_path):
     assert max(s["f_tilde_settling_1pct_s"]) <= 0.050
     for key in ("trajectory", "summary", "figure3", "friction", "result"):
         assert out.files[key].is_file()
+
+
+def test_cli_warnings_once_each_then_a_tally(tmp_path, capsys):
+    """Each distinct warning is printed once, when it first happens; repeats are counted."""
+    code = main(["run", "--lambda", "paper", "--duration", "0.05", "--out", str(tmp_path / "r"),
+                 "--no-progress"])
+    assert code == 0
+    err = capsys.readouterr().err.splitlines()
+    first = [line for line in err if line.startswith("hybrid-grasp: warning: internal forces "
+                                                     "infeasible")]
+    assert first and len(first) == len(set(first))  # no line twice
+    tally = [line for line in err if " repeated " in line]
+    assert tally and all(re.match(r"hybrid-grasp: warning: \w+ repeated \d+ times in all: ", line)
+                         for line in tally)
+    counts = sum(int(re.search(r"repeated (\d+) times", line)[1]) for line in tally
+                 if "FrictionFallbackWarning" in line)
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert counts <= summary["internal_force_fallback_steps"]

@@ -1,15 +1,28 @@
-"""Tests of hybrid_grasp.files: CSV and JSON documents written atomically."""
+"""Tests of hybrid_grasp.files: CSV and JSON documents written atomically, folders that appear
+only when complete."""
 
 from __future__ import annotations
 
 import csv
 import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
-from hybrid_grasp.files import remove_stale_temporaries, write_csv, write_json
+from hybrid_grasp.exceptions import ConfigurationError
+from hybrid_grasp.files import (
+    PARTIAL_MARKER,
+    check_new_folder,
+    remove_stale_partials,
+    remove_stale_temporaries,
+    staged_folder,
+    write_csv,
+    write_json,
+)
 
 
 def test_csv_round_trips_exactly(tmp_path):
@@ -38,3 +51,53 @@ def test_stale_temporaries_are_removed(tmp_path):
     removed = remove_stale_temporaries(tmp_path)
     assert [p.name for p in removed] == [".summary.json.abc123.tmp"]
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
+
+
+# ---------------------------------------------------------------------- staged folders
+def test_a_staged_folder_appears_only_when_complete(tmp_path):
+    target = tmp_path / "runs" / "one"
+    with staged_folder(target) as staging:
+        assert staging.parent == target.parent and staging.name.startswith(".one.partial-")
+        (staging / "a.txt").write_text("a")
+        assert not target.exists()  # nothing under the final name while writing
+    assert sorted(p.name for p in target.iterdir()) == ["a.txt"]
+    assert [p.name for p in target.parent.iterdir()] == ["one"]
+
+
+@pytest.mark.parametrize("error", [KeyboardInterrupt, RuntimeError])
+def test_an_interrupted_staged_folder_leaves_nothing(tmp_path, error):
+    target = tmp_path / "two"
+    with pytest.raises(error), staged_folder(target) as staging:
+        (staging / "half.csv").write_text("t\n0\n")
+        raise error()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_used_folder_or_one_under_a_file_is_refused_before_any_work(tmp_path):
+    used = tmp_path / "used"
+    used.mkdir()
+    (used / "summary.json").write_text("{}")
+    with pytest.raises(ConfigurationError, match="out_dir must be a new or empty folder"):
+        check_new_folder(used)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ConfigurationError) as info:
+        check_new_folder(tmp_path / "file" / "sub" / "run", "--out")
+    assert str(info.value) == (f"--out must be a folder that can be created ({tmp_path / 'file'} "
+                               f"is a file), got '{tmp_path / 'file' / 'sub' / 'run'}'")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with staged_folder(empty) as staging:  # an empty folder may be the target
+        (staging / "x").write_text("x")
+    assert (empty / "x").read_text() == "x"
+
+
+def test_stale_partials_of_dead_processes_are_removed(tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)
+    stale = tmp_path / f".old{PARTIAL_MARKER}{int(dead.stdout)}"
+    alive = tmp_path / f".other{PARTIAL_MARKER}{os.getppid()}"  # a live process's: kept
+    for folder in (stale, alive):
+        folder.mkdir()
+        (folder / "trajectory.csv").write_text("t\n")
+    assert remove_stale_partials(tmp_path) == [stale]
+    assert not stale.exists() and alive.exists()

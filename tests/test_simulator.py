@@ -20,9 +20,16 @@ from scipy.linalg import null_space
 from scipy.optimize import linprog
 
 from hybrid_grasp import Grasp, HandModel, RigidObject
-from hybrid_grasp.exceptions import ConfigurationError, ShapeError, SimulationError
+from hybrid_grasp.exceptions import (
+    ConfigurationError,
+    GraspDimensionChange,
+    RunInterrupted,
+    ShapeError,
+    SimulationError,
+)
 from hybrid_grasp.problems import ALLEGRO_Q0, grasp_at_link_points, load_problem
 from hybrid_grasp.simulation import (
+    DIMENSION_CHANGE,
     ConstantTorque,
     Controller,
     SimState,
@@ -507,3 +514,45 @@ def test_an_early_stop_at_a_control_instant_adds_no_duplicate_row():
     result = sim.run(ZeroTorque(period=sim.dt), 0.01, stop_on_slip=True)  # slips at once
     assert result.stopped_early
     assert np.all(np.diff(result.t) > 0)
+
+
+class _SingularAt(ZeroTorque):
+    """Zero torque until ``t_singular``, then the controller meets a dimension change."""
+
+    def __init__(self, t_singular: float, period: float):
+        super().__init__(period=period)
+        self.t_singular = t_singular
+
+    def __call__(self, t, state, f_measured):
+        if t >= self.t_singular - 1e-12:
+            raise GraspDimensionChange((1, 3), (0, 4))
+        return super().__call__(t, state, f_measured)
+
+
+def test_a_dimension_change_stops_the_run_with_an_event(paper_sim):
+    result = paper_sim.run(_SingularAt(3e-3, period=1e-3), 0.01)
+    assert result.stopped_early
+    (event,) = [e for e in result.events if e.kind != "slip"]  # (zero torque slips, too)
+    assert (event.kind, event.step, event.value) == (DIMENSION_CHANGE, 30, 0.0)
+    assert result.events[-1] is event
+    assert event.t == pytest.approx(3e-3, abs=1e-15)
+    assert event.message == ("at t = 0.0030 s: the grasp changed its dimensions (a~ 1 -> 0, "
+                             "b 3 -> 4): a singular configuration; the controller cannot "
+                             "continue its bases")
+    # rows at 0, 1, 2 ms from the controller, and the state where the run stopped (no controller)
+    np.testing.assert_allclose(result.t, [0.0, 1e-3, 2e-3, 3e-3], atol=1e-15)
+    assert np.all(np.isfinite(result.q))
+
+
+def test_ctrl_c_during_a_run_says_how_far_it_got(paper_sim):
+    class Interrupting(ZeroTorque):
+        def __call__(self, t, state, f_measured):
+            if t >= 2e-3 - 1e-12:
+                raise KeyboardInterrupt
+            return super().__call__(t, state, f_measured)
+
+    with pytest.raises(RunInterrupted) as info:
+        paper_sim.run(Interrupting(period=1e-3), 0.01)
+    assert isinstance(info.value, KeyboardInterrupt)
+    assert (info.value.t, info.value.duration) == (pytest.approx(2e-3, abs=1e-15), 0.01)
+    assert str(info.value) == "interrupted at simulated t = 0.0020 s of 0.01 s"

@@ -15,7 +15,7 @@
 
 from .controllers import ConstantTorque, Controller, ZeroTorque
 from .integrators import INTEGRATORS
-from .results import SINGULAR_CONSTRAINT, SLIP, Event, SimulationResult
+from .results import DIMENSION_CHANGE, SINGULAR_CONSTRAINT, SLIP, Event, SimulationResult
 from .settings import SimulationSettings
 from .simulator import DEFAULT_DT, Simulator
 from .state import SimState
@@ -23,6 +23,7 @@ from .state import SimState
 __all__ = [
     "DEFAULT_DT",
     "INTEGRATORS",
+    "DIMENSION_CHANGE",
     "SINGULAR_CONSTRAINT",
     "SLIP",
     "ConstantTorque",

@@ -32,6 +32,7 @@ _FORMAT_VERSION = 2
 #: Event kinds.
 SLIP = "slip"
 SINGULAR_CONSTRAINT = "singular_constraint"
+DIMENSION_CHANGE = "dimension_change"
 
 
 def _readonly(a: Any, dtype=float) -> np.ndarray:
@@ -48,12 +49,15 @@ class Event:
         kind: ``"slip"`` (a contact force left its friction cone: margin mu f_n - |f_t| < 0,
             reported once per episode, i.e. again only after the force came back inside) or
             ``"singular_constraint"`` (the rank of the constraint Jacobian A_O dropped below its
-            initial rank; reported once per episode, checked at control instants).
+            initial rank; reported once per episode, checked at control instants) or
+            ``"dimension_change"`` (the controller met a configuration where the grasp's
+            subspace dimensions changed; the run stops there).
         t: time [s] of the simulation step at which it was detected.
         step: index of that simulation step (t = step * dt).
         contact: contact index (``None`` for a constraint singularity).
         contact_name: the contact's name (``None`` for a constraint singularity).
-        value: the friction margin [N] (slip) or the rank of A_O (singular constraint).
+        value: the friction margin [N] (slip), the rank of A_O (singular constraint) or the new
+            a~ (dimension change).
         message: a sentence for people.
     """
 

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import validation
-from ..exceptions import ShapeError, SimulationError
+from ..exceptions import GraspDimensionChange, RunInterrupted, ShapeError, SimulationError
 from ..grasp import Grasp
 from ..progress import Progress
 from ..spatial import body_velocity, world_acceleration
@@ -31,7 +31,7 @@ from .bilateral import BilateralContacts
 from .controllers import Controller, check_period
 from .integrators import INTEGRATORS, STEPPERS
 from .recorder import Recorder
-from .results import SLIP, Event, SimulationResult
+from .results import DIMENSION_CHANGE, SLIP, Event, SimulationResult
 from .state import SimState
 
 #: Default simulation time step [s].
@@ -219,9 +219,14 @@ class Simulator:
                 longer than a few seconds; ``True``: whenever stderr is a terminal; ``False``:
                 never.
 
+        A controller that raises :class:`~hybrid_grasp.exceptions.GraspDimensionChange` (a
+        singular configuration) ends the run there with a ``"dimension_change"`` event
+        (``stopped_early``), like a slip with ``stop_on_slip``.
+
         Raises:
             SimulationError: non-finite torque, non-finite or runaway state (naming step and time),
                 invalid period or duration.
+            RunInterrupted: Ctrl-C, with the simulated time reached.
         """
         period = check_period(getattr(controller, "period", None))
         ratio = period / self.dt
@@ -255,44 +260,56 @@ class Simulator:
         k = 0
         t = t0
         a1 = lam = None
-        with Progress(n_steps, "simulating", show=progress) as bar:
-            while True:
-                t = t0 + k * dt
-                if k % per == 0:
-                    # A control instant (the end of the run included): sample, hold the new
-                    # torque, record; every row is the state, the controller's torque at it and
-                    # the forces that torque produces there.
-                    contacts.accelerations(q, v, tau_held)
-                    f_measured = contacts.forces().reshape(-1)
-                    state = SimState(t, q, v, grasp=grasp)
-                    tau_full = self._torque(controller(t, state, f_measured), step=k, t=t)
-                    a1 = contacts.accelerations(q, v, tau_full)
-                    lam = contacts.data.lambda_c.copy()
-                    recorder.record(t, k, q, v, tau_full[: self.M], contacts.forces(lam),
-                                    controller.report())
-                    tau_held = tau_full
-                if k == n_steps:
-                    break
-                if contacts.may_slip(lam):
-                    margins = contacts.friction_margins(lam)
-                    outside = margins < 0.0
-                    for i in np.flatnonzero(outside & ~in_slip):
-                        events.append(Event(
-                            SLIP, t, k, int(i), names[i], float(margins[i]),
-                            f"contact {names[i]} (index {i}) left its friction cone: margin "
-                            f"{margins[i]:+.4g} N (mu = {contacts.mu[i]:g})"))
-                    in_slip = outside
-                    if stop_on_slip and outside.any():
-                        stopped_early = True
+        sampled = False  # whether the row of the current step is recorded
+        try:
+            with Progress(n_steps, "simulating", show=progress) as bar:
+                while True:
+                    t = t0 + k * dt
+                    if k % per == 0:
+                        # A control instant (the end of the run included): sample, hold the new
+                        # torque, record; every row is the state, the controller's torque at it
+                        # and the forces that torque produces there.
+                        contacts.accelerations(q, v, tau_held)
+                        f_measured = contacts.forces().reshape(-1)
+                        state = SimState(t, q, v, grasp=grasp)
+                        try:
+                            tau = controller(t, state, f_measured)
+                        except GraspDimensionChange as exc:
+                            events.append(Event(DIMENSION_CHANGE, t, k, None, None,
+                                                float(exc.after[0]), f"at t = {t:.4f} s: {exc}"))
+                            stopped_early, sampled = True, False
+                            break
+                        tau_full = self._torque(tau, step=k, t=t)
+                        a1 = contacts.accelerations(q, v, tau_full)
+                        lam = contacts.data.lambda_c.copy()
+                        recorder.record(t, k, q, v, tau_full[: self.M], contacts.forces(lam),
+                                        controller.report())
+                        tau_held, sampled = tau_full, True
+                    if k == n_steps:
                         break
-                elif in_slip.any():
-                    in_slip = np.zeros(self.L, dtype=bool)
-                k += 1
-                q, v, a1, lam = self._advance(q, v, tau_held, a1, k, t0 + k * dt)
-                if (k & 255) == 0:
-                    bar.update(k, f"t = {t0 + k * dt:.3f} s")
-            bar.update(k)
-        if stopped_early and k % per != 0:  # (at a control instant the row exists already)
+                    if contacts.may_slip(lam):
+                        margins = contacts.friction_margins(lam)
+                        outside = margins < 0.0
+                        for i in np.flatnonzero(outside & ~in_slip):
+                            events.append(Event(
+                                SLIP, t, k, int(i), names[i], float(margins[i]),
+                                f"contact {names[i]} (index {i}) left its friction cone: margin "
+                                f"{margins[i]:+.4g} N (mu = {contacts.mu[i]:g})"))
+                        in_slip = outside
+                        if stop_on_slip and outside.any():
+                            stopped_early = True
+                            break
+                    elif in_slip.any():
+                        in_slip = np.zeros(self.L, dtype=bool)
+                    k += 1
+                    sampled = False
+                    q, v, a1, lam = self._advance(q, v, tau_held, a1, k, t0 + k * dt)
+                    if (k & 255) == 0:
+                        bar.update(k, f"t = {t0 + k * dt:.3f} s")
+                bar.update(k)
+        except KeyboardInterrupt:
+            raise RunInterrupted(k * dt, duration) from None
+        if stopped_early and not sampled:
             # The state where the run stopped, under the torque held; the controller was not
             # sampled there, so its columns are NaN in this row.
             contacts.accelerations(q, v, tau_held)
