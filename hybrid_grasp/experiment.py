@@ -346,7 +346,7 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
     c = result.controller
     hand_nq = grasp.hand.nq
     picks = np.unique(np.linspace(0, result.t.size - 1, 5).round().astype(int))
-    snapshots = [(hand_skeleton(grasp, result.q[k, :hand_nq]),
+    snapshots = [(float(result.t[k]), hand_skeleton(grasp, result.q[k, :hand_nq]),
                   object_outline(grasp, result.pose_at(k))) for k in picks]
     planar = result.mode == "planar"
     if planar and _is_pure_rotation(decomposition.E_P2_tilde, "planar"):
@@ -354,12 +354,14 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
         active, active_d, label = (named["phi_deg"][:, None], named["phi_d_deg"][:, None],
                                    "phi [deg]")
     else:
-        active, active_d, label = c["zeta"], c["zeta_d"], "active coordinates zeta~"
+        active, active_d, label = (c["zeta"], c["zeta_d"],
+                                   f"active coordinates zeta~ [{summary['active_coordinates_unit']}]")
     files["figure3"] = figure3(
         out / "figure3.png", times=result.t, active=active, active_d=active_d,
         f_tilde=c["f_tilde"], f_tilde_d=c["f_tilde_d"], active_label=label, snapshots=snapshots,
         title=f"{scenario.name}: Lambda = {summary['lambda']}", planar=planar,
         f_tilde_before=c["f_tilde_measured"][0],
+        friction_violated=np.min(result.friction_margins, axis=1) < 0.0,
     )
     files["friction"] = friction_figure(result, out / "friction.png",
                                         title=f"{scenario.name}, Lambda = {summary['lambda']}")

@@ -71,9 +71,10 @@ def save_png(fig: Figure, path: str | os.PathLike, dpi: int = 110) -> Path:
 
 def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d: np.ndarray,
             f_tilde: np.ndarray, f_tilde_d: np.ndarray, active_label: str,
-            snapshots: Sequence[tuple[list[np.ndarray], np.ndarray | None]] = (),
+            snapshots: Sequence[tuple[float, list[np.ndarray], np.ndarray | None]] = (),
             title: str = "", planar: bool = True,
-            f_tilde_before: np.ndarray | None = None) -> Path:
+            f_tilde_before: np.ndarray | None = None,
+            friction_violated: np.ndarray | None = None) -> Path:
     """Panels like Fig. 3: (a) outlines of hand and object, (b) the active coordinate(s) and their
     desired values, (c)... one panel per internal-force component f~_i with f~_d,i.
 
@@ -85,11 +86,18 @@ def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d
         f_tilde: (N, b) internal-force components.
         f_tilde_d: (N, b) their desired values.
         active_label: the title of panel (b).
-        snapshots: (hand segments, object outline) at a few instants, drawn in the x-y plane (a
-            projection when ``planar`` is False).
+        snapshots: (t [s], hand segments, object outline) at a few instants, drawn in the x-y
+            plane (a projection when ``planar`` is False), one colour per instant (legend).
         title: the figure's title.
         planar: whether the grasp is planar.
         f_tilde_before: (b,) the reading at t_0 before any command, drawn as a marker.
+        friction_violated: (N,) whether some contact force is outside its friction cone at each
+            time: those intervals are shaded red in every time panel and the title says so (the
+            bilateral simulation holds the object regardless; the curves are then not what a real
+            hand would do).
+
+    The desired curves are drawn dashed on top of the actual ones: where tracking is exact the
+    dashes lie on the solid line.
     """
     b = f_tilde.shape[1]
     n_panels = 2 + b
@@ -99,11 +107,14 @@ def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d
     axes = fig.subplots(rows, cols, squeeze=False).ravel()
     ax = axes[0]
     colours = colormaps["viridis"](np.linspace(0.0, 0.9, max(len(snapshots), 1)))
-    for (segments, outline), colour in zip(snapshots, colours, strict=False):
-        for seg in segments:
-            ax.plot(seg[:, 0], seg[:, 1], "-o", color=colour, lw=2, ms=3)
+    for (t, segments, outline), colour in zip(snapshots, colours, strict=False):
+        for j, seg in enumerate(segments):
+            ax.plot(seg[:, 0], seg[:, 1], "-o", color=colour, lw=2, ms=3,
+                    label=f"t = {t:.2f} s" if j == 0 else None)
         if outline is not None:
             ax.plot(outline[:, 0], outline[:, 1], "-", color=colour, lw=1.2)
+    if snapshots:
+        ax.legend(fontsize=7, title="hand and object at", title_fontsize=7)
     ax.set_aspect("equal")
     ax.set_title("(a) motion of the object" + ("" if planar else " (x-y projection)"))
     ax.set_xlabel("x [m]")
@@ -112,28 +123,46 @@ def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d
     ax = axes[1]
     for k in range(active.shape[1]):
         suffix = f" {k + 1}" if active.shape[1] > 1 else ""
-        ax.plot(times, active_d[:, k], "--", color=f"C{2 * k + 1}", label=f"desired{suffix}")
-        ax.plot(times, active[:, k], "-", color=f"C{2 * k}", label=f"actual{suffix}")
+        ax.plot(times, active[:, k], "-", color=f"C{2 * k}", lw=2.5, alpha=0.6,
+                label=f"actual{suffix}")
+        ax.plot(times, active_d[:, k], "--", color=f"C{2 * k + 1}", lw=1.2,
+                label=f"desired{suffix} (dashed, on top)")
     ax.set_title(f"(b) {active_label}")
     ax.set_xlabel("t [s]")
-    ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
+    time_axes = [ax]
     for i in range(b):
         ax = axes[2 + i]
-        ax.plot(times, f_tilde_d[:, i], "--", color="C1", label="desired f~_d")
-        ax.plot(times, f_tilde[:, i], "-", color="C0", label="actual f~")
+        ax.plot(times, f_tilde[:, i], "-", color="C0", lw=2.5, alpha=0.6, label="actual f~")
+        ax.plot(times, f_tilde_d[:, i], "--", color="C1", lw=1.2,
+                label="desired f~_d (dashed, on top)")
         if f_tilde_before is not None:
             ax.plot(times[0], f_tilde_before[i], "o", color="C3", ms=4, label="before control")
         ax.set_title(f"({chr(ord('c') + i)}) f~_{i + 1}")
         ax.set_ylabel("[N m]")
         ax.set_xlabel("t [s]")
-        ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
+        time_axes.append(ax)
+    violated = friction_violated is not None and bool(np.any(friction_violated))
+    for ax in time_axes:
+        if violated:
+            _shade(ax, times, np.asarray(friction_violated, bool))
+        ax.legend(fontsize=7)
     for ax in axes[n_panels:]:
         ax.axis("off")
+    if violated:
+        title = (f"{title}: " if title else "") + "FRICTION VIOLATED in the shaded intervals"
     if title:
-        fig.suptitle(title)
+        fig.suptitle(title, color="C3" if violated else "black")
     return save_png(fig, path)
+
+
+def _shade(ax, times: np.ndarray, mask: np.ndarray) -> None:
+    """Shade the intervals of ``times`` where ``mask`` holds (one legend entry)."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    for j, (start, stop) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+        ax.axvspan(times[start], times[min(stop, times.size - 1)], color="C3", alpha=0.15, lw=0,
+                   label="friction violated" if j == 0 else None)
 
 
 def friction_figure(result: SimulationResult, path: str | os.PathLike, title: str = "") -> Path:
@@ -146,11 +175,13 @@ def friction_figure(result: SimulationResult, path: str | os.PathLike, title: st
         ax_margin.plot(result.t, result.friction_margins[:, i],
                        label=f"{name} (mu = {result.mu[i]:g})")
     ax_margin.axhline(0.0, color="k", lw=0.8)
-    for e in result.slip_events:
-        ax_margin.axvline(e.t, color="r", lw=0.8, ls=":")
+    for j, e in enumerate(result.slip_events):
+        ax_margin.axvline(e.t, color="r", lw=0.8, ls=":",
+                          label="slip event (a force leaves its cone)" if j == 0 else None)
     ax_margin.set_ylabel("friction margin\nmu f_n - |f_t| [N]")
     if result.contact_names:
         ax_margin.legend(loc="best", fontsize="small")
+    ax_margin.set_title("friction margins (below 0: outside the cone)", fontsize="medium")
     floor = 1e-18
     ax_violation.semilogy(result.t, np.maximum(result.position_violation, floor),
                           label="position [m]")
