@@ -74,6 +74,7 @@ nav:
   - "The main job: reproducing Sec. VIII": main-job.md
   - Scenario files: scenario-files.md
   - Spatial hands and pictures: spatial-hands.md
+  - "Errors, warnings and complete results": errors.md
   - Notes on the paper: paper-notes.md
   - Benchmarks: benchmarks.md
   - Architecture and layout: architecture.md
@@ -82,6 +83,7 @@ nav:
       - Model:
           - hybrid_grasp.hand: api/hand.md
           - hybrid_grasp.descriptions: api/descriptions.md
+          - hybrid_grasp.urdf_checks: api/urdf_checks.md
           - hybrid_grasp.rigid_object: api/rigid_object.md
           - hybrid_grasp.contacts: api/contacts.md
           - hybrid_grasp.grasp: api/grasp.md
