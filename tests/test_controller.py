@@ -402,3 +402,37 @@ def test_controller_option_types(kwargs, ok):
     else:
         with pytest.raises(ConfigurationError):
             HybridClosureController(grasp, motion, **kwargs)
+
+
+def test_reset_checks_the_grasp_at_the_given_state(monkeypatch):
+    """reset(state) decomposes the grasp at that state, not at q0 and the initial pose."""
+    grasp, motion = _paper_setup()
+    controller = HybridClosureController(grasp, motion)
+    q1 = grasp.q0 + np.array([0.01, -0.02, 0.0, 0.01])
+    pose1 = pin.SE3(grasp.object_pose0.rotation, grasp.object_pose0.translation + [1e-3, 0, 0])
+    calls = []
+    original = grasp.state
+
+    def recording(q, pose, *args):
+        calls.append((np.array(q), pose.copy()))
+        return original(q, pose, *args)
+
+    monkeypatch.setattr(grasp, "state", recording)
+    controller.reset(SimpleNamespace(hand_q=q1, object_pose=pose1))
+    np.testing.assert_array_equal(calls[0][0], q1)
+    assert calls[0][1].isApprox(pose1, 0.0)
+
+
+def test_an_overlong_period_is_refused_on_the_command_line_as_in_a_file(capsys):
+    from hybrid_grasp.cli import main
+
+    assert main(["run", "--period", "1", "--duration", "0.01", "--no-progress"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "hybrid-grasp: error: controller.period: must not exceed simulation.duration = 0.01, "
+        "got 1.0")
+
+
+def test_the_package_exposes_the_main_job():
+    import hybrid_grasp
+
+    assert callable(hybrid_grasp.experiment.run_scenario)
