@@ -449,9 +449,9 @@ def _check_inputs(J, G_O) -> tuple[np.ndarray, np.ndarray]:
             raise ShapeError(f"{name} has a non-finite entry at {tuple(int(i) for i in bad)}")
         largest = float(np.abs(A).max())
         if largest > MAX_ENTRY or 0.0 < largest < 1.0 / MAX_ENTRY:
-            raise ShapeError(f"{name}'s largest entry is {largest:.3e}: outside [{1 / MAX_ENTRY:g}, "
-                             f"{MAX_ENTRY:g}] the decomposition's products leave floating-point "
-                             "range (express lengths in metres)")
+            raise ShapeError(f"{name}'s largest entry is {largest:.3e}: outside "
+                             f"[{1 / MAX_ENTRY:g}, {MAX_ENTRY:g}] the decomposition's products "
+                             "leave floating-point range (express lengths in metres)")
     return J, G_O
 
 

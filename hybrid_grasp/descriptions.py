@@ -37,7 +37,8 @@ def example_robot_data_root() -> Path:
         if marker in text:
             prefix = text[: text.index(marker) + len(marker)]
             return Path(str(dist.locate_file(prefix))).resolve()
-    raise ModelError("example-robot-data is installed without its robots folder")  # pragma: no cover
+    # pragma: no cover - a broken installation
+    raise ModelError("example-robot-data is installed without its robots folder")
 
 
 @functools.cache

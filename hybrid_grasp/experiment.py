@@ -35,7 +35,6 @@ from .simulation import SLIP, SimState, SimulationResult, Simulator
 from .spatial import planar_angle
 from .trajectory import DesiredMotion
 
-
 #: The acceptance bars of the built-in scenario (docs: the main job), against which ``hybrid-grasp
 #: run`` prints its verdicts: decoupling residuals and constraint violation (properties of the
 #: exact simulation, any scenario) and phi against the analytic error dynamics (the paper's).
@@ -354,8 +353,8 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
         active, active_d, label = (named["phi_deg"][:, None], named["phi_d_deg"][:, None],
                                    "phi [deg]")
     else:
-        active, active_d, label = (c["zeta"], c["zeta_d"],
-                                   f"active coordinates zeta~ [{summary['active_coordinates_unit']}]")
+        unit = summary["active_coordinates_unit"]
+        active, active_d, label = c["zeta"], c["zeta_d"], f"active coordinates zeta~ [{unit}]"
     files["figure3"] = figure3(
         out / "figure3.png", times=result.t, active=active, active_d=active_d,
         f_tilde=c["f_tilde"], f_tilde_d=c["f_tilde_d"], active_label=label, snapshots=snapshots,

@@ -1,9 +1,10 @@
 """The hand: a fixed-base URDF loaded into Pinocchio, in planar or spatial mode.
 
 This is the one module that builds Pinocchio models from URDF files. The file is checked first
-(:mod:`hybrid_grasp.urdf_checks`: structure, a fixed base, finite and bounded numbers); after loading,
-the bodies Pinocchio built are checked for the physics it accepts silently (mass, inertia, joint
-axes). Both raise a :class:`~hybrid_grasp.exceptions.ModelError` naming the link or joint at fault.
+(:mod:`hybrid_grasp.urdf_checks`: structure, a fixed base, finite and bounded numbers); after
+loading, the bodies Pinocchio built are checked for the physics it accepts silently (mass,
+inertia, joint axes). Both raise a :class:`~hybrid_grasp.exceptions.ModelError` naming the link
+or joint at fault.
 
 Modes:
     ``"planar"``: motion in the world x-y plane; D = 3 (v_x, v_y, omega_z), d = 2 (f_x, f_y). Every

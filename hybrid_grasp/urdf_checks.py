@@ -142,6 +142,19 @@ def _check_joint(joint: ET.Element, name: str, links: dict[str, ET.Element]) -> 
     return ends[0], ends[1]
 
 
+def _named_elements(root: ET.Element, tag: str, path: Path) -> dict[str, ET.Element]:
+    """The ``<tag>`` children of the robot by name; each must have a name, used once."""
+    elements: dict[str, ET.Element] = {}
+    for element in root.findall(tag):
+        name = element.get("name")
+        if not name:
+            raise ModelError(f"{path}: a <{tag}> has no name")
+        if name in elements:
+            raise ModelError(f"{path}: {tag} {name!r} is defined twice", element=name)
+        elements[name] = element
+    return elements
+
+
 def _named(path: Path, check, *args):
     """Run a link's or joint's check; its errors are prefixed with the file's path."""
     try:
@@ -165,26 +178,13 @@ def check_urdf(path: str | Path) -> None:
         raise ModelError(f"{path}: cannot be read ({exc})") from exc
     if root.tag != "robot":
         raise ModelError(f"{path}: the root element must be <robot>, got <{root.tag}>")
-    links: dict[str, ET.Element] = {}
-    for link in root.findall("link"):
-        name = link.get("name")
-        if not name:
-            raise ModelError(f"{path}: a <link> has no name")
-        if name in links:
-            raise ModelError(f"{path}: link {name!r} is defined twice", element=name)
-        links[name] = link
+    links = _named_elements(root, "link", path)
+    for name, link in links.items():
         _named(path, _check_link, link, name)
     if not links:
         raise ModelError(f"{path}: the robot has no link")
     parent_of: dict[str, tuple[str, str]] = {}
-    joint_names: set[str] = set()
-    for joint in root.findall("joint"):
-        name = joint.get("name")
-        if not name:
-            raise ModelError(f"{path}: a <joint> has no name")
-        if name in joint_names:
-            raise ModelError(f"{path}: joint {name!r} is defined twice", element=name)
-        joint_names.add(name)
+    for name, joint in _named_elements(root, "joint", path).items():
         parent, child = _named(path, _check_joint, joint, name, links)
         if child in parent_of:
             raise ModelError(f"{path}: link {child!r} is the child of two joints "

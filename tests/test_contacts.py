@@ -110,20 +110,12 @@ def configuration(grasp: Grasp, q0: np.ndarray, seed: int | None) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- the paper's grasp (VIII)
-def test_paper_J_matches_hand_derivation(paper_grasp):
-    grasp, q0 = paper_grasp, paper_grasp.q0.copy()
-    answers = rp.paper_known_answers()
-    J = kinematics(grasp, q0).J
-    assert J.shape == (6, 4)
-    np.testing.assert_allclose(J, answers.J, rtol=0.0, atol=EXACT)
-
-
-def test_paper_G_O_matches_hand_derivation(paper_grasp):
-    grasp, q0 = paper_grasp, paper_grasp.q0.copy()
-    answers = rp.paper_known_answers()
-    G_O = kinematics(grasp, q0).G_O
-    assert G_O.shape == (3, 6)
-    np.testing.assert_allclose(G_O, answers.G_O, rtol=0.0, atol=EXACT)
+@pytest.mark.parametrize(("name", "shape"), [("J", (6, 4)), ("G_O", (3, 6))])
+def test_paper_matrices_match_the_hand_derivation(paper_grasp, name, shape):
+    matrix = getattr(kinematics(paper_grasp, paper_grasp.q0.copy()), name)
+    assert matrix.shape == shape
+    np.testing.assert_allclose(matrix, getattr(rp.paper_known_answers(), name), rtol=0.0,
+                               atol=EXACT)
 
 
 def test_paper_ranks(paper_grasp):
@@ -312,14 +304,19 @@ def _random_pose(mode: str, seed: int | None) -> pin.SE3 | None:
     return pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3))
 
 
+def _grasp_at(problem: str, seed: int | None, pose_seed: int | None):
+    """A registry grasp, its kinematic state at a random configuration and object pose, and
+    p_O (3,) [m]."""
+    grasp, q0 = problem_grasp(problem)
+    pose = _random_pose(grasp.mode, pose_seed)
+    kin = kinematics(grasp, configuration(grasp, q0, seed), pose)
+    return grasp, kin, (grasp.object.pose if pose is None else pose).translation
+
+
 @pytest.mark.parametrize(("problem", "seed", "pose_seed"), GO_CASES)
 def test_G_O_satisfies_virtual_work(problem, seed, pose_seed):
     """f^T G_O^T v_O = sum_i f_i . (v + omega x (p_i - p_O)) for random forces and twists."""
-    grasp, q0 = problem_grasp(problem)
-    q = configuration(grasp, q0, seed)
-    pose = _random_pose(grasp.mode, pose_seed)
-    kin = kinematics(grasp, q, pose)
-    p_O = (grasp.object.pose if pose is None else pose).translation
+    grasp, kin, p_O = _grasp_at(problem, seed, pose_seed)
     rng = np.random.default_rng(99)
     d, D = grasp.d, grasp.D
     for _ in range(5):
@@ -332,11 +329,7 @@ def test_G_O_satisfies_virtual_work(problem, seed, pose_seed):
 
 @pytest.mark.parametrize(("problem", "seed", "pose_seed"), GO_CASES)
 def test_G_O_f_is_the_resultant_wrench_about_O(problem, seed, pose_seed):
-    grasp, q0 = problem_grasp(problem)
-    q = configuration(grasp, q0, seed)
-    pose = _random_pose(grasp.mode, pose_seed)
-    kin = kinematics(grasp, q, pose)
-    p_O = (grasp.object.pose if pose is None else pose).translation
+    grasp, kin, p_O = _grasp_at(problem, seed, pose_seed)
     d = grasp.d
     f = np.random.default_rng(98).normal(size=grasp.Ld)
     forces = [np.append(f[d * i : d * i + d], [0.0] * (3 - d)) for i in range(grasp.L)]
@@ -460,6 +453,15 @@ SPATIAL_OK = Contact("link_3.0", [0.0, 0.0, 0.02], [1.0, 0.0, 0.0], 0.3, frame="
 # A Contact validates itself on construction (its index in a grasp is not known yet): the error
 # names the field. What depends on the grasp (the mode's sizes, z = 0 in planar mode, the link) is
 # checked by the grasp, whose errors name the contact and its index.
+def _grasp_with_a_good_contact(mode: str):
+    """A grasp of the mode, its q0 and a valid contact to declare before a bad one."""
+    if mode == "planar":
+        grasp, q0 = problem_grasp("paper")
+        return grasp, q0, PLANAR_OK
+    grasp = load_problem("allegro-links", contacts=1)
+    return grasp, grasp.q0, SPATIAL_OK
+
+
 @pytest.mark.parametrize(
     ("mode", "link", "point", "normal", "mu", "frame", "field", "fragment"),
     [
@@ -505,13 +507,7 @@ SPATIAL_OK = Contact("link_3.0", [0.0, 0.0, 0.02], [1.0, 0.0, 0.0], 0.3, frame="
 )
 def test_invalid_contact_raises_contact_error(mode, link, point, normal, mu, frame, field,
                                               fragment):
-    if mode == "planar":
-        grasp, q0 = problem_grasp("paper")
-        good = PLANAR_OK
-    else:
-        grasp = load_problem("allegro-links", contacts=1)
-        q0 = grasp.q0
-        good = SPATIAL_OK
+    grasp, q0, good = _grasp_with_a_good_contact(mode)
     with pytest.raises(ContactError) as info:
         bad = Contact(link, point, normal, mu, frame=frame)
         Grasp(grasp.hand, grasp.object, [good, bad], q0)
@@ -535,13 +531,7 @@ def test_invalid_contact_raises_contact_error(mode, link, point, normal, mu, fra
 )
 def test_contact_invalid_for_the_grasp_raises_contact_error_with_its_index(mode, link, point,
                                                                             normal, fragment):
-    if mode == "planar":
-        grasp, q0 = problem_grasp("paper")
-        good = PLANAR_OK
-    else:
-        grasp = load_problem("allegro-links", contacts=1)
-        q0 = grasp.q0
-        good = SPATIAL_OK
+    grasp, q0, good = _grasp_with_a_good_contact(mode)
     bad = Contact(link, point, normal, 0.3, frame="world" if mode == "planar" else "link")
     with pytest.raises(ContactError) as info:
         Grasp(grasp.hand, grasp.object, [good, bad], q0)

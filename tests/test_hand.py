@@ -146,8 +146,9 @@ def test_a_misspelled_hand_name_gets_the_closest_names():
     assert error.name == "allegro_rigth_hand"
     assert error.suggestions[0] == "allegro_right_hand"
     assert len(error.suggestions) <= 3
-    assert str(error).startswith("no hand 'allegro_rigth_hand': not a URDF file, a project hand "
-                                 "or an example-robot-data robot; did you mean 'allegro_right_hand'")
+    assert str(error).startswith("no hand 'allegro_rigth_hand': not a URDF file, a project "
+                                 "hand or an example-robot-data robot; did you mean "
+                                 "'allegro_right_hand'")
     assert isinstance(error, HybridGraspError)
     with pytest.raises(RobotNotFound) as info:
         HandModel.from_urdf("zzzz")

@@ -173,12 +173,17 @@ def test_invalid_object(kwargs, error, fragment):
     assert fragment in str(info.value)
 
 
+def _object_at(name: str, pose_seed: int):
+    """One of OBJECTS, its mode and a random pose of it."""
+    make, mode = OBJECTS[name]
+    obj = make()
+    return obj, mode, random_pose(mode, pose_seed, obj)
+
+
 # ---------------------------------------------------------------------- D_GO, eq. (1) and (5)
 @pytest.mark.parametrize(("name", "pose_seed"), CASES)
 def test_D_GO_maps_the_twist_of_O_to_the_velocity_of_G(name, pose_seed):
-    make, mode = OBJECTS[name]
-    obj = make()
-    pose = random_pose(mode, pose_seed, obj)
+    obj, mode, pose = _object_at(name, pose_seed)
     D = obj.D_GO(pose, mode)
     r = pose.rotation @ obj.com  # p_G - p_O in world axes
     rng = np.random.default_rng(7)
@@ -213,9 +218,7 @@ def test_D_GO_by_hand():
 # ---------------------------------------------------------------------- M_Or, eq. (13)
 @pytest.mark.parametrize(("name", "pose_seed"), CASES)
 def test_M_Or_gives_the_kinetic_energy(name, pose_seed):
-    make, mode = OBJECTS[name]
-    obj = make()
-    pose = random_pose(mode, pose_seed, obj)
+    obj, mode, pose = _object_at(name, pose_seed)
     M = obj.M_Or(pose, mode)
     np.testing.assert_allclose(M, M.T, rtol=0.0, atol=1e-15 * np.abs(M).max())  # to rounding
     assert np.linalg.eigvalsh(M)[0] > 0.0
@@ -232,9 +235,7 @@ def test_M_Or_gives_the_kinetic_energy(name, pose_seed):
 
 @pytest.mark.parametrize(("name", "pose_seed"), [c for c in CASES if OBJECTS[c[0]][1] == "spatial"])
 def test_M_Or_is_pinocchios_spatial_inertia_at_O_in_world_axes(name, pose_seed):
-    make, mode = OBJECTS[name]
-    obj = make()
-    pose = random_pose(mode, pose_seed, obj)
+    obj, mode, pose = _object_at(name, pose_seed)
     world_aligned_at_O = pin.SE3(pose.rotation, np.zeros(3))
     expected = world_aligned_at_O.act(obj.spatial_inertia()).matrix()
     np.testing.assert_allclose(obj.M_Or(pose, mode), expected, rtol=0.0, atol=1e-14)
@@ -273,9 +274,7 @@ GRAVITIES = {"planar": np.array([0.0, -9.81, 0.0]), "spatial": np.array([0.0, 0.
 
 @pytest.mark.parametrize(("name", "pose_seed"), CASES)
 def test_h_Or_matches_newton_euler(name, pose_seed):
-    make, mode = OBJECTS[name]
-    obj = make()
-    pose = random_pose(mode, pose_seed, obj)
+    obj, mode, pose = _object_at(name, pose_seed)
     rng = np.random.default_rng(9)
     gravities = [GRAVITIES[mode], np.zeros(3)]
     gravities.append(np.append(rng.normal(size=2), 0.0) if mode == "planar" else rng.normal(size=3))

@@ -1,4 +1,5 @@
-"""Tests of hybrid_grasp.urdf_checks: URDF files that are not fixed-base hands are refused by name."""
+"""Tests of hybrid_grasp.urdf_checks: URDF files that are not fixed-base hands are refused, by
+name."""
 
 from __future__ import annotations
 
