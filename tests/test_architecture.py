@@ -22,7 +22,7 @@ import hybrid_grasp
 
 PACKAGE = Path(hybrid_grasp.__file__).parent
 UTILITIES = {"exceptions", "validation", "spatial", "inertia", "files", "progress",
-             "descriptions", "subspaces", "qp", "conic"}
+             "descriptions", "urdf_checks", "subspaces", "qp", "conic"}
 
 
 def _module_name(path: Path) -> str:
