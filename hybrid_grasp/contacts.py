@@ -11,9 +11,12 @@ Conventions:
     * f (Ld,) stacks the forces applied **by the fingers on the object** [N], world axes.
     * G_O (D, Ld): w_O = G_O f is the wrench on the object about Sigma_O's origin (world axes), and
       G_O^T v_O stacks the velocities of the object's material points at the contacts.
-    * Each contact's normal points from the finger into the object (inward); it is fixed to the
-      finger link. The tangents complete a right-handed orthonormal frame (spatial: n, t1, t2),
-      chosen at q0 and fixed to the link too (:func:`tangent_basis`).
+    * Each contact's normal points from the finger into the object (inward). It is fixed to the
+      body whose smooth surface the contact lies on (``normal_on``): the finger link (the default:
+      an object corner on a link) or the object (a fingertip on a face of the object), and turns
+      with that body at every later configuration. The tangents complete a right-handed
+      orthonormal frame (spatial: n, t1, t2), chosen at q0 and fixed to the same body
+      (:func:`tangent_basis`).
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ from .spatial import cross
 
 DeclarationFrame = Literal["world", "link"]
 DECLARATION_FRAMES: tuple[DeclarationFrame, ...] = ("world", "link")
+NormalBody = Literal["link", "object"]
+NORMAL_BODIES: tuple[NormalBody, ...] = ("link", "object")
 
 #: A declared normal may differ from unit length by this much (it is then normalised), so that
 #: hand-typed values such as (0.7071, 0.7071) are accepted.
@@ -50,6 +55,8 @@ class Contact:
         mu: Coulomb friction coefficient, > 0.
         frame: ``"world"`` or ``"link"``.
         name: a label for reports (default ``"C<index>"``, given by the grasp).
+        normal_on: the body the normal is fixed to, ``"link"`` (default) or ``"object"`` (see the
+            module docstring); either way the point is declared on the link.
 
     Raises:
         ContactError: naming the field (``point``, ``normal``, ``mu``, ``frame``, ``link``,
@@ -62,6 +69,7 @@ class Contact:
     mu: float
     frame: DeclarationFrame = "world"
     name: str | None = None
+    normal_on: NormalBody = "link"
 
     def __post_init__(self):
         try:
@@ -73,6 +81,7 @@ class Contact:
                                        what=f"a finite {point.size}-vector like the point")
             mu = validation.real(self.mu, "mu", positive=True)
             validation.choice(self.frame, "frame", DECLARATION_FRAMES)
+            validation.choice(self.normal_on, "normal_on", NORMAL_BODIES)
             if self.name is not None and (not isinstance(self.name, str) or not self.name):
                 raise ConfigurationError("name", self.name, "a non-empty string")
         except ConfigurationError as exc:

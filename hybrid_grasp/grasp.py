@@ -119,8 +119,10 @@ class GraspState:
 class Grasp:
     """A hand, an object and point contacts declared at an initial configuration.
 
-    Contact points and normals are stored in their link's frame and the object's contact points in
-    Sigma_O, so the grasp can be evaluated at any later state (:meth:`state`).
+    Contact points are stored in their link's frame, the object's contact points in Sigma_O, and
+    each normal and its tangents in the axes of the body they are fixed to (the link, or the
+    object for ``normal_on = "object"``), so the grasp can be evaluated at any later state
+    (:meth:`state`).
 
     Args:
         hand: the hand model (its mode fixes D and d, its gravity the model's).
@@ -142,6 +144,12 @@ class Grasp:
         Ld: number of contact-force components, L d.
         nq: size of the whole model's configuration (hand, then the object's joint).
         nv: size of the whole model's velocity, M + D.
+        points_in_link: (L, 3) contact points in their link's frame [m].
+        points_in_object: (L, 3) the object's material points at the contacts, in Sigma_O [m].
+        normal_on: (L,) ``"link"`` or ``"object"`` per contact; ``normal_on_object`` the same as
+            a boolean array.
+        normals_local: (L, 3) unit normals in the axes of the body each is fixed to.
+        tangents_local: (L, d - 1, 3) unit tangents in the same axes.
     """
 
     def __init__(self, hand: HandModel, obj: RigidObject, contacts: Sequence[Contact], q0):
@@ -162,6 +170,7 @@ class Grasp:
         self._declare_contacts(contacts)
         self.L = len(self.links)
         self.Ld = self.L * self.d
+        self._any_on_object = bool(self.normal_on_object.any())
         self.nq, self.nv = self.model.nq, self.model.nv
         self._check_geometry()
 
@@ -192,8 +201,8 @@ class Grasp:
         model, hand = self.model, self.hand
         data = model.createData()
         pin.framesForwardKinematics(model, data, self.configuration(self.q0, self.object_pose0))
-        links, points, normals, tangents, object_points, mus, names, frame_ids = (
-            [] for _ in range(8))
+        links, points, normals, tangents, object_points, mus, names, frame_ids, on_object = (
+            [] for _ in range(9))
         for i, contact in enumerate(contacts):
             if not isinstance(contact, Contact):
                 raise ContactError(f"expected a Contact, got {type(contact).__name__}", index=i)
@@ -220,9 +229,14 @@ class Grasp:
                 f"contact_{i}", parent.parentJoint, frame_id, placement, pin.FrameType.OP_FRAME)))
             links.append(contact.link)
             points.append(p_link)
-            normals.append(n_link)
-            # tangents chosen once, at q0 in the world, then carried by the link
-            tangents.append(tangent_basis(link_pose.rotation @ n_link, hand.d) @ link_pose.rotation)
+            # the normal and the tangents, chosen once at q0 in the world, then carried by the body
+            # the normal is fixed to (its rotation at q0: R_body)
+            R_body = (self.object_pose0.rotation if contact.normal_on == "object"
+                      else link_pose.rotation)
+            n_world = link_pose.rotation @ n_link
+            normals.append(R_body.T @ n_world)
+            tangents.append(tangent_basis(n_world, hand.d) @ R_body)
+            on_object.append(contact.normal_on == "object")
             object_points.append(self.object_pose0.actInv(link_pose.act(p_link)))
             mus.append(contact.mu)
             names.append(name)
@@ -233,8 +247,11 @@ class Grasp:
         self.frame_ids = tuple(frame_ids)
         self.mu = _readonly(np.array(mus))
         self.points_in_link = _readonly(np.array(points))
-        self.normals_in_link = _readonly(np.array(normals))
-        self.tangents_in_link = _readonly(np.array(tangents))  # (L, d - 1, 3)
+        self.normal_on = tuple("object" if o else "link" for o in on_object)
+        self.normal_on_object = np.array(on_object, dtype=bool)
+        self.normal_on_object.setflags(write=False)
+        self.normals_local = _readonly(np.array(normals))  # (L, 3) in the normal's body axes
+        self.tangents_local = _readonly(np.array(tangents))  # (L, d - 1, 3), the same axes
         self.points_in_object = _readonly(np.array(object_points))
 
     def _declared_vectors(self, contact: Contact, i: int, name: str
@@ -344,10 +361,13 @@ class Grasp:
                     model, data, frame_id, world).linear[:d]
         rotations, points = frames[:, :3, :3], np.ascontiguousarray(frames[:, :3, 3])
         r = points - p_O
+        if self._any_on_object:  # normals fixed to the object turn with it
+            rotations = rotations.copy()
+            rotations[self.normal_on_object] = R_O
         arrays = dict(J=J, G_O=grasp_matrix(r, d), points=points,
                       object_points=self.points_in_object @ R_O.T + p_O,
-                      normals=(rotations @ self.normals_in_link[:, :, None])[:, :, 0],
-                      tangents=self.tangents_in_link @ rotations.transpose(0, 2, 1))
+                      normals=(rotations @ self.normals_local[:, :, None])[:, :, 0],
+                      tangents=self.tangents_local @ rotations.transpose(0, 2, 1))
         if dynamics:
             M_Or, h_Or = self.object.inertia_terms(R_O, object_twist, self.hand.gravity, mode)
             arrays.update(Jdot_qdot=Jdot_qdot,
@@ -376,8 +396,8 @@ class Grasp:
 
     # ------------------------------------------------------------------ reports
     def contact_table(self, state: GraspState | None = None) -> list[dict]:
-        """The contacts as plain data: name, link, point and normal in world axes, mu (at a state;
-        default the initial one)."""
+        """The contacts as plain data: name, link, point and normal in world axes, the body the
+        normal is fixed to, mu (at a state; default the initial one)."""
         s = self.initial_state() if state is None else state
         d = self.d
         return [
@@ -386,6 +406,7 @@ class Grasp:
                 "link": self.links[i],
                 "point": s.points[i, :d].tolist(),
                 "normal": s.normals[i, :d].tolist(),
+                "normal_on": self.normal_on[i],
                 "mu": float(self.mu[i]),
             }
             for i in range(self.L)

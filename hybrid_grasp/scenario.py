@@ -190,7 +190,7 @@ _TOP = ("name", "description", "hand", "object", "contacts", "controller", "inte
         "motion", "simulation")
 _HAND = ("urdf", "mode", "gravity", "q0", "q0_deg")
 _OBJECT = ("mass", "size", "inertia", "center_of_gravity", "rotation_deg", "frame_origin")
-_CONTACT = ("name", "link", "point", "normal", "mu", "frame")
+_CONTACT = ("name", "link", "point", "normal", "mu", "frame", "normal_on")
 _CONTROLLER = ("K_P", "K_V", "K_I", "period", "lambda", "posture_stiffness", "posture_damping",
                "least_norm")
 _INTERNAL = ("mode", "criterion", "safety", "min_normal_force", "max_normal_force", "facets",
@@ -322,7 +322,8 @@ def _contacts(raw) -> tuple[Contact, ...]:
         t = _Table(f"contacts[{i}]", entry, _CONTACT)
         try:
             contacts.append(Contact(t.get("link"), t.get("point"), t.get("normal"), t.get("mu"),
-                                    t.get("frame", "world"), t.get("name", f"C{i}")))
+                                    t.get("frame", "world"), t.get("name", f"C{i}"),
+                                    t.get("normal_on", "link")))
         except ContactError as exc:
             raise ScenarioError(t.key(exc.field) if exc.field else t.path, exc.detail) from exc
     return tuple(contacts)

@@ -84,12 +84,12 @@ LINK_SURFACES = [
 def test_contact_lies_on_the_palmar_surface_of_its_link(grasp, name, axes, values, palmar):
     i = grasp.names.index(name)
     np.testing.assert_allclose(grasp.points_in_link[i][list(axes)], values, atol=TOL)
-    assert grasp.normals_in_link[i][0] >= palmar - TOL
+    assert grasp.normals_local[i][0] >= palmar - TOL
 
 
 def test_thumb_contact_is_on_the_pad_side_of_its_fingertip_sphere(grasp):
     i = grasp.names.index("thumb_distal")
-    p_link, n_link = grasp.points_in_link[i], grasp.normals_in_link[i]
+    p_link, n_link = grasp.points_in_link[i], grasp.normals_local[i]
     assert abs(np.linalg.norm(p_link) - 0.012) <= TOL  # sphere of radius 12 mm at the tip frame
     np.testing.assert_allclose(p_link / 0.012, n_link, atol=1e-6)  # the normal is radial
     assert n_link[0] >= 0.5 and n_link[2] >= 0.0  # pad side, on the spherical cap

@@ -26,7 +26,10 @@ from hybrid_grasp.exceptions import (
     ContactGeometryWarning,
     LinkNotFound,
 )
+from hybrid_grasp.friction import friction_margins
 from hybrid_grasp.problems import load_problem, random_configuration
+from hybrid_grasp.simulation import Simulator
+from hybrid_grasp.spatial import planar_angle
 from tests import reference_problems as rp
 
 FD_STEP = 1e-5  # [rad or m] central-difference step along the manifold
@@ -162,11 +165,11 @@ def test_paper_contacts_declared_in_link_frames_give_the_same_grasp(paper_grasp)
         Contact("finger1_link1", [0.025, 0.0], [0.0, -1.0], 0.3, frame="link"),
         Contact("finger1_link2", [0.075, 0.0], [0.0, -1.0], 0.3, frame="link"),
         Contact("finger2_tip", [0.0, 0.0], [math.cos(tip_angle), math.sin(tip_angle)], 0.3,
-                frame="link"),
+                frame="link", normal_on="object"),  # declared in the link, fixed to the face
     ]
     in_links = Grasp(grasp.hand, grasp.object, contacts, q0)
     np.testing.assert_allclose(in_links.points_in_link, grasp.points_in_link, rtol=0.0, atol=EXACT)
-    np.testing.assert_allclose(in_links.normals_in_link, grasp.normals_in_link, rtol=0.0,
+    np.testing.assert_allclose(in_links.normals_local, grasp.normals_local, rtol=0.0,
                                atol=EXACT)
     for seed in (None, 3):
         q = configuration(grasp, q0, seed)
@@ -381,14 +384,16 @@ def test_A_O_is_J_beside_minus_G_O_transpose():
 # ---------------------------------------------------------------------- contact frames
 @pytest.mark.parametrize(("problem", "seed"),
                          [("paper", 5), ("allegro-13", 5), ("mixed-joints", 5)])
-def test_normals_are_fixed_to_the_links_and_tangents_complete_a_frame(problem, seed):
+def test_normals_are_fixed_to_their_bodies_and_tangents_complete_a_frame(problem, seed):
+    """(The paper's C21 is fixed to the object's face, the other contacts to their links.)"""
     grasp, q0 = problem_grasp(problem)
     q = configuration(grasp, q0, seed)
     kin = kinematics(grasp, q)
     for i, link in enumerate(grasp.links):
-        rotation = grasp.hand.link_pose(q, link).rotation
+        rotation = (kin.object_pose.rotation if grasp.normal_on[i] == "object"
+                    else grasp.hand.link_pose(q, link).rotation)
         n = kin.normals[i]
-        np.testing.assert_allclose(n, rotation @ grasp.normals_in_link[i], rtol=0.0, atol=1e-14)
+        np.testing.assert_allclose(n, rotation @ grasp.normals_local[i], rtol=0.0, atol=1e-14)
         frame = np.vstack([n, kin.tangents[i]])  # rows n, t (planar) or n, t1, t2 (spatial)
         if grasp.d == 2:
             np.testing.assert_allclose(kin.tangents[i][0], np.cross([0, 0, 1.0], n), atol=1e-15)
@@ -435,12 +440,12 @@ def test_nearly_unit_normal_is_accepted_and_normalised():
     grasp, q0 = problem_grasp("paper")
     contact = Contact("finger1_link1", [-0.0177, 0.0177], [0.6, 0.8 + 5e-7], 0.3)
     g = Grasp(grasp.hand, grasp.object, [contact], q0)
-    assert np.linalg.norm(g.normals_in_link[0]) == pytest.approx(1.0, abs=1e-15)
+    assert np.linalg.norm(g.normals_local[0]) == pytest.approx(1.0, abs=1e-15)
 
 
 def test_stored_arrays_are_read_only():
     grasp, _ = problem_grasp("paper")
-    for array in (grasp.mu, grasp.points_in_link, grasp.normals_in_link, grasp.points_in_object):
+    for array in (grasp.mu, grasp.points_in_link, grasp.normals_local, grasp.points_in_object):
         with pytest.raises(ValueError, match="read-only"):
             array[0] = 1.0
 
@@ -640,3 +645,82 @@ def test_builtin_scenarios_have_believable_contacts(name):
     with warnings.catch_warnings():
         warnings.simplefilter("error", ContactGeometryWarning)
         scenario.grasp()
+
+
+# ---------------------------------------------------------------------- normal_on
+def _with_normals_on(grasp: Grasp, on: dict[int, str]) -> Grasp:
+    """The same grasp with some contacts' normals fixed to another body."""
+    contacts = [Contact(c.link, c.point, c.normal, c.mu, c.frame, c.name,
+                        on.get(i, c.normal_on)) for i, c in enumerate(grasp.contacts)]
+    return Grasp(grasp.hand, grasp.object, contacts, grasp.q0)
+
+
+def _random_state(grasp: Grasp, seed: int):
+    rng = np.random.default_rng(seed)
+    q = grasp.q0 + 0.2 * rng.normal(size=grasp.hand.nq)
+    if grasp.mode == "planar":
+        R = pin.utils.rotate("z", rng.uniform(-1, 1))
+    else:
+        R = pin.exp3(rng.normal(size=3))
+    pose = pin.SE3(R @ grasp.object_pose0.rotation,
+                   grasp.object_pose0.translation + 0.01 * rng.normal(size=3) * (
+                       [1, 1, 0] if grasp.mode == "planar" else 1))
+    return grasp.state(q, pose)
+
+
+@pytest.mark.parametrize(("problem", "on"), [("paper", {2: "object"}),
+                                             ("allegro-4", {1: "object", 3: "object"})])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_normals_follow_the_body_they_are_fixed_to(problem, on, seed):
+    """At q0 nothing changes; at any other state an object-fixed normal and its tangents are
+    the initial ones turned by the object's rotation, a link-fixed one by its link's."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        base = load_problem(problem)
+        grasp = _with_normals_on(base, on)
+    assert grasp.normal_on == tuple(on.get(i, "link") for i in range(grasp.L))
+    s0, b0 = grasp.initial_state(), base.initial_state()
+    for name in ("J", "G_O", "normals", "tangents"):
+        np.testing.assert_allclose(getattr(s0, name), getattr(b0, name), rtol=0, atol=1e-15)
+    s = _random_state(grasp, seed)
+    link_state = base.state(s.q, s.object_pose)
+    R_rel = s.object_pose.rotation @ grasp.object_pose0.rotation.T  # the object's turn since q0
+    for i in range(grasp.L):
+        if i in on:
+            np.testing.assert_allclose(s.normals[i], R_rel @ s0.normals[i], rtol=0, atol=1e-14)
+            np.testing.assert_allclose(s.tangents[i], s0.tangents[i] @ R_rel.T, rtol=0,
+                                       atol=1e-14)
+        else:
+            np.testing.assert_array_equal(s.normals[i], link_state.normals[i])
+            np.testing.assert_array_equal(s.tangents[i], link_state.tangents[i])
+        frame = np.vstack([s.tangents[i], s.normals[i]])
+        np.testing.assert_allclose(frame @ frame.T, np.eye(grasp.d), rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(s.J, link_state.J)  # J and G_O do not depend on the normals
+    np.testing.assert_array_equal(s.G_O, link_state.G_O)
+    assert [row["normal_on"] for row in grasp.contact_table()] == list(grasp.normal_on)
+
+
+def test_the_simulator_checks_object_fixed_normals_in_its_constraint_frames():
+    """The simulator's margins (from lambda in the link-fixed constraint frames) equal the
+    records' (from the grasp state's world normals) along a run where the object turns."""
+    grasp = _with_normals_on(load_problem("paper"), {2: "object"})
+    sim = Simulator(grasp)
+    state = sim.initial_state(object_twist=[0.0, 0.0, 2.0])
+    contacts = sim.contacts
+    for _ in range(3):
+        for _ in range(100):
+            state = sim.step(state, np.zeros(grasp.M))
+        contacts.accelerations(state.q, state.v, np.zeros(grasp.nv))
+        lam = contacts.data.lambda_c.copy()
+        world = grasp.state(state.hand_q, state.object_pose)
+        f = contacts.forces(lam)
+        expected = friction_margins(world.normals, world.tangents, f, grasp.mu)
+        np.testing.assert_allclose(contacts.friction_margins(lam), expected, rtol=0, atol=1e-12)
+        assert contacts.may_slip(lam) == bool(expected.min() < 0.0)
+    assert planar_angle(state.object_pose) > 0.04  # the object did turn (2.6 deg)
+
+
+def test_a_bad_normal_on_is_named():
+    with pytest.raises(ContactError) as info:
+        Contact("palm", [0.0, 0.0], [1.0, 0.0], 0.3, normal_on="face")
+    assert str(info.value) == "normal_on must be one of 'link', 'object', got 'face'"

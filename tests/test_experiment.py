@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import re
@@ -10,10 +11,11 @@ import re
 import numpy as np
 import pytest
 
-from hybrid_grasp import decompose, load_scenario
+from hybrid_grasp import Grasp, decompose, load_scenario
 from hybrid_grasp.cli import main, run_report
 from hybrid_grasp.exceptions import FrictionFallbackWarning, HybridGraspError
 from hybrid_grasp.experiment import analytic_error, run_scenario
+from hybrid_grasp.friction import friction_margins
 
 
 @pytest.fixture(scope="module")
@@ -222,3 +224,22 @@ def test_cli_warnings_once_each_then_a_tally(tmp_path, capsys):
                  if "FrictionFallbackWarning" in line)
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert counts <= summary["internal_force_fallback_steps"]
+
+
+def test_the_fingertip_takes_the_face_normal(paper_run):
+    """C21 (finger 2's tip on the object's right face) has its normal fixed to the object: after
+    the 10 deg turn its friction margin is 0.329 N, where a normal fixed to the tip link would say
+    0.400 N (the tip turns 14.8 deg relative to the face); the other figures do not change."""
+    grasp = load_scenario().grasp()
+    assert grasp.normal_on == ("link", "link", "object")
+    margins = paper_run.result.friction_margins[-1]
+    assert margins[2] == pytest.approx(0.3290, abs=5e-4)
+    contacts = [dataclasses.replace(c, normal_on="link") for c in grasp.contacts]
+    link_fixed = Grasp(grasp.hand, grasp.object, contacts, grasp.q0)
+    last = paper_run.result
+    s = link_fixed.state(last.q[-1, :grasp.hand.nq], last.pose_at(last.t.size - 1))
+    f = last.forces[-1]
+    assert friction_margins(s.normals, s.tangents, f, grasp.mu)[2] == pytest.approx(
+        0.3998, abs=5e-4)
+    tip = last.pose_at(last.t.size - 1).rotation.T @ s.normals[2]  # the link normal, in Sigma_O
+    assert math.degrees(math.atan2(tip[1], -tip[0])) == pytest.approx(14.8, abs=0.1)

@@ -227,7 +227,7 @@ ERRORS = [
     (("contacts", 0, "mu"), DELETE, "contacts[0].mu", "contacts[0].mu: is required"),
     (("contacts", 2, "link"), DELETE, "contacts[2].link", "contacts[2].link: is required"),
     (("contacts", 0, "colour"), "red", "contacts[0]", "contacts[0]: unknown key 'colour' "
-     "(known keys: name, link, point, normal, mu, frame)"),
+     "(known keys: name, link, point, normal, mu, frame, normal_on)"),
     (("contacts", 1), 3, "contacts[1]", "contacts[1]: must be a table, got 3"),
     (("contacts",), [], "contacts", "contacts: must be a non-empty array of tables"),
     (("contacts",), {"link": "palm"}, "contacts", "contacts: must be a non-empty array of tables"),
@@ -452,4 +452,4 @@ def test_hand_typed_normals_are_accepted_and_normalised():
     data = tomllib.loads(builtin_scenarios()["paper-sec8"].read_text())
     data["contacts"][0]["normal"] = [0.7071, 0.7071]  # norm 0.99999
     grasp = parse_scenario(data).grasp()
-    assert np.linalg.norm(grasp.normals_in_link[0]) == pytest.approx(1.0, abs=1e-15)
+    assert np.linalg.norm(grasp.normals_local[0]) == pytest.approx(1.0, abs=1e-15)

@@ -15,7 +15,9 @@ attached to the finger link and world-aligned at the initial configuration; the 
 finger** (joint 1 of the constraint). Hence the force by finger i on the object, world axes, is
 f_i = -R_ci lambda_i, R_ci the constraint frame's rotation (verified against an independent KKT
 solve in the tests). The frames being fixed to the links, each link-fixed contact normal is
-constant in its frame, so the per-step friction check is one matrix product on lambda.
+constant in its frame, so the per-step friction check is one matrix product on lambda; a normal
+fixed to the object (``normal_on = "object"``) turns in the link's frame, R_c^T R_O n_O, and its
+contact is checked exactly at every step.
 
 **Projection.** The integrators preserve the constraint only to their truncation error. After each
 step the state is projected back: one Gauss-Newton step on the point coincidence,
@@ -93,7 +95,8 @@ class BilateralContacts:
         pin.initConstraintDynamics(model, self.data, self.models, self.datas)
         self._settings = pin.ProximalSettings(1e-13, float(proximal_mu), int(max_iterations))
         self.mu = np.array(grasp.mu, float)
-        self._normals_c = np.array(normals_c)  # (L, 3)
+        self._on_object = np.array(grasp.normal_on_object, bool)
+        self._normals_c = np.array(normals_c)  # (L, 3), at q0 (the link-fixed ones for good)
         self._tangents_c = np.array(tangents_c)  # (L, d - 1, 3)
         # The cheap check: f = -lambda in the constraint frames; planar lambda rows are (x, y, z).
         pyramid = pyramid_constraints(self._normals_c, self._tangents_c, self.mu,
@@ -121,13 +124,26 @@ class BilateralContacts:
         return f[:, : self.d]
 
     def may_slip(self, lam: np.ndarray) -> bool:
-        """Whether some force may be outside its cone (inscribed-pyramid check on lambda (3L,))."""
+        """Whether some force may be outside its cone (inscribed-pyramid check on lambda (3L,),
+        or the exact check when some normals are fixed to the object and turn in the constraint
+        frames)."""
+        if self._on_object.any():
+            return bool(self.friction_margins(lam).min() < 0.0)
         return bool((self._check_rows @ lam).min() < 0.0)
 
     def friction_margins(self, lam: np.ndarray) -> np.ndarray:
-        """Exact margins mu f_n - |f_t| (L,) [N] from lambda (3L,) in the constraint frames."""
+        """Exact margins mu f_n - |f_t| (L,) [N] from lambda (3L,) in the constraint frames of the
+        latest :meth:`accelerations` state."""
         f_c = -lam.reshape(self.L, 3)[:, : self.d]
-        return friction_margins(self._normals_c, self._tangents_c, f_c, self.mu)
+        normals, tangents = self._normals_c, self._tangents_c
+        if self._on_object.any():  # object-fixed axes, seen from the link's constraint frame
+            normals, tangents = normals.copy(), tangents.copy()
+            R_O = self.data.oMi[self.grasp.object_joint].rotation
+            for i in np.flatnonzero(self._on_object):
+                R = self._cdatas[i].oMc1.rotation.T @ R_O
+                normals[i] = R @ self.grasp.normals_local[i]
+                tangents[i] = self.grasp.tangents_local[i] @ R.T
+        return friction_margins(normals, tangents, f_c, self.mu)
 
     def project(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray):
         """Project (q, v) onto the constraint (see the module docstring).
