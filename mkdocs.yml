@@ -84,6 +84,7 @@ nav:
           - hybrid_grasp.hand: api/hand.md
           - hybrid_grasp.descriptions: api/descriptions.md
           - hybrid_grasp.urdf_checks: api/urdf_checks.md
+          - hybrid_grasp.shapes: api/shapes.md
           - hybrid_grasp.rigid_object: api/rigid_object.md
           - hybrid_grasp.contacts: api/contacts.md
           - hybrid_grasp.grasp: api/grasp.md

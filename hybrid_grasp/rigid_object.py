@@ -17,7 +17,8 @@ import pinocchio as pin
 
 from . import validation
 from .exceptions import ConfigurationError, ModelError
-from .inertia import box_inertia, check_inertia
+from .inertia import check_inertia
+from .shapes import Box, Shape
 from .spatial import Mode, cross, rotation_about_z, skew, twist_dimension
 
 
@@ -54,6 +55,8 @@ class RigidObject:
         com: (3,) position of G in Sigma_O coordinates, p_G - p_O in body axes [m].
         pose: world placement of Sigma_O at the initial configuration.
         size: (3,) box sides [m] if the object is a box (used for drawing), else ``None``.
+        shape: its :class:`~hybrid_grasp.shapes.Shape`, centred on G in the body axes, if known
+            (``None`` for an object given by its inertia alone).
     """
 
     mass: float
@@ -61,6 +64,7 @@ class RigidObject:
     com: np.ndarray
     pose: pin.SE3
     size: np.ndarray | None = field(default=None)
+    shape: Shape | None = field(default=None)
 
     @classmethod
     def create(
@@ -70,6 +74,7 @@ class RigidObject:
         center_of_gravity,
         inertia=None,
         size=None,
+        shape: Shape | None = None,
         rotation=None,
         frame_origin=None,
     ) -> RigidObject:
@@ -78,9 +83,12 @@ class RigidObject:
         Args:
             mass: [kg].
             center_of_gravity: world position of G [m] (2- or 3-vector).
-            inertia: (3, 3) inertia about G in body axes [kg m^2];
-                or give ``size`` for a uniform box.
-            size: box sides [m] (2-vector: a thin plate in the x-y plane).
+            inertia: (3, 3) inertia about G in body axes [kg m^2]; by default the shape's at
+                uniform density.
+            size: box sides [m] (2-vector: a thin plate in the x-y plane): short for
+                ``shape=Box(size)``.
+            shape: the object's :class:`~hybrid_grasp.shapes.Shape`, its centroid at G, its axes
+                the body axes.
             rotation: body axes in the world: an angle about z [rad] or a 3x3 rotation matrix.
             frame_origin: world position of Sigma_O's origin [m]; defaults to G.
         """
@@ -89,13 +97,18 @@ class RigidObject:
         p_G = _point(center_of_gravity, "center_of_gravity")
         p_O = p_G if frame_origin is None else _point(frame_origin, "frame_origin")
         R = _rotation(rotation)
-        if (inertia is None) == (size is None):
-            raise ModelError("give exactly one of inertia and size for the object")
-        box = None if size is None else _point(size, "size")
-        if box is not None and (min(box[0], box[1]) <= 0 or box[2] < 0):
-            raise ConfigurationError("size", size, "positive box sides [m] (the third may be 0: "
-                                     "a thin plate)")
-        I = box_inertia(mass, box) if inertia is None else validation.array(
+        if size is not None and shape is not None:
+            raise ModelError("give size (a box) or shape for the object, not both")
+        if size is not None:
+            try:
+                shape = Box(_point(size, "size"))
+            except ConfigurationError as exc:  # named with the value as given
+                raise ConfigurationError("size", size, exc.allowed) from None
+        if shape is not None and not isinstance(shape, Shape):
+            raise ConfigurationError("shape", shape, "a hybrid_grasp.shapes.Shape")
+        if inertia is None and shape is None:
+            raise ModelError("give the object's inertia, its size (a box) or its shape")
+        I = shape.inertia(mass) if inertia is None else validation.array(
             inertia, "inertia", shape=(3, 3), bound=validation.MAX_MASS,
             what="a 3x3 matrix [kg m^2]")
         check_inertia("object", mass, I)
@@ -103,9 +116,10 @@ class RigidObject:
         I.setflags(write=False)
         com = R.T @ (p_G - p_O)
         com.setflags(write=False)
+        box = np.array(shape.size) if isinstance(shape, Box) else None
         if box is not None:
             box.setflags(write=False)
-        return cls(mass, I, com, pin.SE3(R, p_O), box)
+        return cls(mass, I, com, pin.SE3(R, p_O), box, shape)
 
     # ------------------------------------------------------------------ Pinocchio
     def spatial_inertia(self) -> pin.Inertia:

@@ -40,6 +40,7 @@ from .grasp import Grasp
 from .hand import HandModel
 from .internal_forces import InternalForceSettings
 from .rigid_object import RigidObject
+from .shapes import Shape, shape_from_table
 from .simulation.settings import SimulationSettings
 from .trajectory import MotionSettings
 
@@ -189,7 +190,8 @@ def load_scenario(source: str | Path | None = None) -> Scenario:
 _TOP = ("name", "description", "hand", "object", "contacts", "controller", "internal_forces",
         "motion", "simulation")
 _HAND = ("urdf", "mode", "gravity", "q0", "q0_deg")
-_OBJECT = ("mass", "size", "inertia", "center_of_gravity", "rotation_deg", "frame_origin")
+_OBJECT = ("mass", "shape", "size", "radius", "length", "mesh", "mesh_scale", "inertia",
+           "center_of_gravity", "rotation_deg", "frame_origin")
 _CONTACT = ("name", "link", "point", "normal", "mu", "frame", "normal_on")
 _CONTROLLER = ("K_P", "K_V", "K_I", "period", "lambda", "posture_stiffness", "posture_damping",
                "least_norm")
@@ -213,7 +215,7 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     name = _string(top, "name", Path(source).stem)
     description = _string(top, "description", "")
     hand, q0 = _hand(top.table("hand", _HAND), source, required=top.has("hand"))
-    obj = _object(top.table("object", _OBJECT), hand.mode, required=top.has("object"))
+    obj = _object(top.table("object", _OBJECT), hand.mode, source, required=top.has("object"))
     contacts = _contacts(top.get("contacts"))
 
     ctrl_t = top.table("controller", _CONTROLLER)
@@ -285,7 +287,7 @@ def _hand(t: _Table, source: str, required: bool) -> tuple[HandModel, np.ndarray
     return hand, np.radians(q0) if key == "q0_deg" else q0
 
 
-def _object(t: _Table, mode: str, required: bool) -> RigidObject:
+def _object(t: _Table, mode: str, source: str, required: bool) -> RigidObject:
     if not required:
         raise ScenarioError("object", "is required")
     rotation = None
@@ -302,9 +304,16 @@ def _object(t: _Table, mode: str, required: bool) -> RigidObject:
                 raise ConfigurationError("rotation_deg", value, "an angle about z [deg]")
         except ConfigurationError as exc:
             raise ScenarioError(t.key("rotation_deg"), exc.detail) from exc
-    values = {k: t.get(k, None) for k in ("size", "inertia", "frame_origin")}
-    if values["size"] is None and values["inertia"] is None:
-        raise ScenarioError(t.path, "give exactly one of size and inertia")
+    values = {k: t.get(k, None) for k in ("inertia", "frame_origin")}
+    if t.has("shape"):
+        values["shape"] = _shape(t, source)
+    else:
+        for key in ("radius", "length", "mesh", "mesh_scale"):
+            if t.has(key):
+                raise ScenarioError(t.key(key), "belongs to a shape: give object.shape too")
+        values["size"] = t.get("size", None)
+    if all(values.get(k) is None for k in ("size", "shape", "inertia")):
+        raise ScenarioError(t.path, "give the object's size (a box), shape or inertia")
     mass, center = t.get("mass"), t.get("center_of_gravity")
     try:
         return RigidObject.create(mass, center_of_gravity=center, rotation=rotation, **values)
@@ -312,6 +321,22 @@ def _object(t: _Table, mode: str, required: bool) -> RigidObject:
         raise ScenarioError(t.key(exc.name), exc.detail) from exc
     except HybridGraspError as exc:
         raise ScenarioError(t.path, str(exc)) from exc
+
+
+def _shape(t: _Table, source: str) -> Shape:
+    """``object.shape`` with its dimensions; a relative ``mesh`` path is read next to the file."""
+    dims = {k: t.get(k, None) for k in ("size", "radius", "length", "mesh")}
+    if isinstance(dims["mesh"], str) and not Path(dims["mesh"]).is_absolute():
+        dims["mesh"] = str(Path(source).parent / dims["mesh"])
+    elif dims["mesh"] is not None and not isinstance(dims["mesh"], str):
+        raise ScenarioError(t.key("mesh"), f"must be a file path, got {shown(dims['mesh'])}")
+    try:
+        return shape_from_table(t.get("shape"), scale=t.get("mesh_scale", 1.0), **dims)
+    except ConfigurationError as exc:
+        key = {"shape": "shape", "scale": "mesh_scale"}.get(exc.name, exc.name)
+        raise ScenarioError(t.key(key), exc.detail) from exc
+    except HybridGraspError as exc:
+        raise ScenarioError(t.key("mesh" if dims["mesh"] else "shape"), str(exc)) from exc
 
 
 def _contacts(raw) -> tuple[Contact, ...]:

@@ -17,6 +17,7 @@ from hybrid_grasp import RigidObject
 from hybrid_grasp.exceptions import ConfigurationError, ModelError
 from hybrid_grasp.inertia import box_inertia
 from hybrid_grasp.problems import load_problem
+from hybrid_grasp.shapes import Sphere
 from hybrid_grasp.spatial import skew
 from tests import reference_problems as rp
 
@@ -142,8 +143,11 @@ MASS_RULE = "mass must be a finite number in (0, 1e+06] [kg], "
         (dict(mass=-1.0), ConfigurationError, MASS_RULE + "got -1.0"),
         (dict(mass=math.nan), ConfigurationError, MASS_RULE + "got nan"),
         (dict(mass=2e6), ConfigurationError, MASS_RULE + "got 2000000.0"),
-        (dict(size=None), ModelError, "give exactly one of inertia and size"),
-        (dict(inertia=np.eye(3)), ModelError, "give exactly one of inertia and size"),
+        (dict(size=None), ModelError, "give the object's inertia, its size (a box) or its shape"),
+        (dict(shape=Sphere(0.1)), ModelError, "give size (a box) or shape for the object, not "
+                                              "both"),
+        (dict(size=None, shape="ball"), ConfigurationError,
+         "shape must be a hybrid_grasp.shapes.Shape, got 'ball'"),
         (dict(size=None, inertia=np.eye(2)), ConfigurationError,
          "inertia must be a 3x3 matrix [kg m^2], got array("),
         (dict(size=None, inertia=np.diag([1.0, -1.0, 1.0])), ModelError, "not positive definite"),

@@ -263,17 +263,24 @@ ERRORS = [
     (("object", "size"), [0.1, -1], "object.size",
      "object.size: must be positive box sides [m] (the third may be 0: a thin plate), got "
      "[0.1, -1]"),
-    (("object", "size"), DELETE, "object", "object: give exactly one of size and inertia"),
-    (("object", "inertia"), [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "object",
-     "object: give exactly one of inertia and size"),
-    # the paper's object has a size: giving an inertia too is the first error found
-    (("object", "inertia"), "abc", "object", "object: give exactly one of inertia and size"),
+    (("object", "size"), DELETE, "object", "object: give the object's size (a box), shape or "
+     "inertia"),
+    (("object", "inertia"), "abc", "object.inertia",
+     "object.inertia: must be a 3x3 matrix [kg m^2], got 'abc'"),
+    (("object", "shape"), "cone", "object.shape",
+     "object.shape: must be one of 'box', 'cylinder', 'sphere', 'capsule', 'mesh', got 'cone'"),
+    (("object", "shape"), "cylinder", "object.shape",
+     "object.shape: must be given with exactly its dimensions (a cylinder needs length, radius; "
+     "got size), got 'cylinder'"),
+    (("object", "radius"), 0.03, "object.radius",
+     "object.radius: belongs to a shape: give object.shape too"),
     (("object", "center_of_gravity"), DELETE, "object.center_of_gravity",
      "object.center_of_gravity: is required"),
     (("object", "rotation_deg"), [1, 2, 3], "object.rotation_deg",
      "object.rotation_deg: must be an angle about z [deg], got [1, 2, 3]"),
     (("object", "density"), 1000, "object", "object: unknown key 'density' (known keys: mass, "
-     "size, inertia, center_of_gravity, rotation_deg, frame_origin)"),
+     "shape, size, radius, length, mesh, mesh_scale, inertia, center_of_gravity, rotation_deg, "
+     "frame_origin)"),
     (("controller", "period"), 1e-5, "controller.period",
      "controller.period: must be a whole multiple of simulation.dt = 0.0001, got 1e-05"),
     (("controller", "K_P"), -1, "controller.K_P",
