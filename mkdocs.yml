@@ -87,6 +87,7 @@ nav:
           - hybrid_grasp.shapes: api/shapes.md
           - hybrid_grasp.rigid_object: api/rigid_object.md
           - hybrid_grasp.contacts: api/contacts.md
+          - hybrid_grasp.contact_detection: api/contact_detection.md
           - hybrid_grasp.grasp: api/grasp.md
           - hybrid_grasp.inverse_kinematics: api/inverse_kinematics.md
           - hybrid_grasp.problems: api/problems.md

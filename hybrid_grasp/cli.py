@@ -10,6 +10,7 @@ import warnings
 import numpy as np
 
 from .closure import decompose
+from .contact_detection import point_gaps
 from .exceptions import HybridGraspError, RunInterrupted
 from .files import check_new_folder
 from .scenario import DEFAULT_SCENARIO, builtin_scenarios, load_scenario
@@ -37,6 +38,9 @@ def analysis_report(source: str | None) -> dict:
         "G_O": kin.G_O.tolist(),
         "contacts": grasp.contact_table(),
     }
+    gaps = point_gaps(grasp.object, grasp.object_pose0, kin.points, grasp.mode)
+    for i, row in enumerate(report["contacts"]):
+        row["gap_m"] = None if gaps is None else float(gaps[i])
     report.update(dec.to_dict())
     return report
 

@@ -27,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import validation
+from .contact_detection import DEFAULT_TOLERANCE, ContactDetector, GeometricContact
 from .contacts import Contact
 from .controller import ControllerSettings
 from .exceptions import (
@@ -187,12 +188,13 @@ def load_scenario(source: str | Path | None = None) -> Scenario:
     return parse_scenario(data, source=str(path))
 
 
-_TOP = ("name", "description", "hand", "object", "contacts", "controller", "internal_forces",
-        "motion", "simulation")
+_TOP = ("name", "description", "hand", "object", "contacts", "geometry", "controller",
+        "internal_forces", "motion", "simulation")
 _HAND = ("urdf", "mode", "gravity", "q0", "q0_deg")
 _OBJECT = ("mass", "shape", "size", "radius", "length", "mesh", "mesh_scale", "inertia",
            "center_of_gravity", "rotation_deg", "frame_origin")
-_CONTACT = ("name", "link", "point", "normal", "mu", "frame", "normal_on")
+_CONTACT = ("name", "link", "point", "normal", "mu", "frame", "normal_on", "near")
+_GEOMETRY = ("tolerance", "mu")
 _CONTROLLER = ("K_P", "K_V", "K_I", "period", "lambda", "posture_stiffness", "posture_damping",
                "least_norm")
 _INTERNAL = ("mode", "criterion", "safety", "min_normal_force", "max_normal_force", "facets",
@@ -216,7 +218,8 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     description = _string(top, "description", "")
     hand, q0 = _hand(top.table("hand", _HAND), source, required=top.has("hand"))
     obj = _object(top.table("object", _OBJECT), hand.mode, source, required=top.has("object"))
-    contacts = _contacts(top.get("contacts"))
+    contacts = _contacts(top.get("contacts"), _Geometry(top.table("geometry", _GEOMETRY), hand,
+                                                        obj, q0))
 
     ctrl_t = top.table("controller", _CONTROLLER)
     if_t = top.table("internal_forces", _INTERNAL)
@@ -339,16 +342,81 @@ def _shape(t: _Table, source: str) -> Shape:
         raise ScenarioError(t.key("mesh" if dims["mesh"] else "shape"), str(exc)) from exc
 
 
-def _contacts(raw) -> tuple[Contact, ...]:
+class _Geometry:
+    """Contacts from geometry for a scenario (``[geometry]``: tolerance, mu for "auto"), found
+    at q0 and the object's initial pose on first use."""
+
+    def __init__(self, t: _Table, hand: HandModel, obj: RigidObject, q0: np.ndarray):
+        self.table, self.hand, self.object, self.q0 = t, hand, obj, q0
+        self.tolerance = t.get("tolerance", DEFAULT_TOLERANCE)
+        self._found: list[GeometricContact] | None = None
+
+    def found(self, path: str) -> list[GeometricContact]:
+        if self._found is None:
+            try:
+                detector = ContactDetector(self.hand, self.object, tolerance=self.tolerance)
+            except ConfigurationError as exc:
+                raise ScenarioError(self.table.key(exc.name), exc.detail) from exc
+            except HybridGraspError as exc:
+                raise ScenarioError(path, f"contacts from geometry: {exc}") from exc
+            self._found = detector.find(self.q0, self.object.pose)
+        return self._found
+
+    def on_link(self, t: _Table, link) -> GeometricContact:
+        """The contact found on ``link`` (the one nearest ``near`` if it has several)."""
+        candidates = [c for c in self.found(t.path) if c.link == link]
+        if not candidates:
+            touching = sorted({c.link for c in self.found(t.path)})
+            raise ScenarioError(t.key("link"), f"{link!r} does not touch the object at q0 "
+                                f"(within {self.tolerance:g} m); the links that do: "
+                                f"{', '.join(touching) or 'none'}")
+        if not t.has("near"):
+            if len(candidates) > 1:
+                raise ScenarioError(t.path, f"{link!r} touches the object at "
+                                    f"{len(candidates)} places: give near = [...] to choose")
+            return candidates[0]
+        try:
+            near = validation.vector(t.get("near"), "near", (2, 3), bound=validation.MAX_LENGTH,
+                                     what="a finite 2- or 3-vector [m]")
+        except ConfigurationError as exc:
+            raise ScenarioError(t.key("near"), exc.detail) from exc
+        return min(candidates, key=lambda c: float(np.linalg.norm(c.point[:near.size] - near)))
+
+
+def _contacts(raw, geometry: _Geometry) -> tuple[Contact, ...]:
+    mode = geometry.hand.mode
+    if raw == "auto":
+        mu = geometry.table.get("mu")
+        found = geometry.found("contacts")
+        if not found:
+            raise ScenarioError("contacts", f"\"auto\": no link touches the object at q0 (within "
+                                f"{geometry.tolerance:g} m)")
+        try:
+            return tuple(c.to_contact(mu, f"C{i}", mode) for i, c in enumerate(found))
+        except ContactError as exc:
+            raise ScenarioError(geometry.table.key(exc.field or "mu"), exc.detail) from exc
     if not isinstance(raw, list) or not raw:
-        raise ScenarioError("contacts", "must be a non-empty array of tables ([[contacts]])")
+        raise ScenarioError("contacts", "must be \"auto\" or a non-empty array of tables "
+                            "([[contacts]])")
     contacts = []
     for i, entry in enumerate(raw):
         t = _Table(f"contacts[{i}]", entry, _CONTACT)
         try:
-            contacts.append(Contact(t.get("link"), t.get("point"), t.get("normal"), t.get("mu"),
-                                    t.get("frame", "world"), t.get("name", f"C{i}"),
-                                    t.get("normal_on", "link")))
+            if not t.has("point") and not t.has("normal"):  # from the geometry
+                for key in ("frame", "normal_on"):
+                    if t.has(key):
+                        raise ScenarioError(t.key(key), "is taken from the geometry when point "
+                                            "and normal are not given")
+                contact = geometry.on_link(t, t.get("link")).to_contact(
+                    t.get("mu"), t.get("name", f"C{i}"), mode)
+            else:
+                if t.has("near"):
+                    raise ScenarioError(t.key("near"), "only chooses among contacts found from "
+                                        "geometry (give no point and normal)")
+                contact = Contact(t.get("link"), t.get("point"), t.get("normal"), t.get("mu"),
+                                  t.get("frame", "world"), t.get("name", f"C{i}"),
+                                  t.get("normal_on", "link"))
+            contacts.append(contact)
         except ContactError as exc:
             raise ScenarioError(t.key(exc.field) if exc.field else t.path, exc.detail) from exc
     return tuple(contacts)

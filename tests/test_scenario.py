@@ -227,10 +227,12 @@ ERRORS = [
     (("contacts", 0, "mu"), DELETE, "contacts[0].mu", "contacts[0].mu: is required"),
     (("contacts", 2, "link"), DELETE, "contacts[2].link", "contacts[2].link: is required"),
     (("contacts", 0, "colour"), "red", "contacts[0]", "contacts[0]: unknown key 'colour' "
-     "(known keys: name, link, point, normal, mu, frame, normal_on)"),
+     "(known keys: name, link, point, normal, mu, frame, normal_on, near)"),
     (("contacts", 1), 3, "contacts[1]", "contacts[1]: must be a table, got 3"),
-    (("contacts",), [], "contacts", "contacts: must be a non-empty array of tables"),
-    (("contacts",), {"link": "palm"}, "contacts", "contacts: must be a non-empty array of tables"),
+    (("contacts",), [], "contacts",
+     "contacts: must be \"auto\" or a non-empty array of tables"),
+    (("contacts",), {"link": "palm"}, "contacts",
+     "contacts: must be \"auto\" or a non-empty array of tables"),
     (("contacts",), DELETE, "contacts", "contacts: is required"),
     (("hand",), DELETE, "hand", "hand: is required"),
     (("hand",), "two_finger_planar", "hand", "hand: must be a table, got 'two_finger_planar'"),
@@ -333,7 +335,8 @@ ERRORS = [
     (("simulation", "steps"), 10, "simulation", "simulation: unknown key 'steps' (known keys: "
      "dt, duration, integrator, gravity, stop_on_slip)"),
     (("colour",), "red", "<top level>", "<top level>: unknown key 'colour' (known keys: name, "
-     "description, hand, object, contacts, controller, internal_forces, motion, simulation)"),
+     "description, hand, object, contacts, geometry, controller, internal_forces, motion, "
+     "simulation)"),
     (("name",), 3, "name", "name: must be a string, got 3"),
 ]
 

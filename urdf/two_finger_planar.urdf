@@ -4,7 +4,11 @@
      x axis (centre of mass at mid-link, Izz = Iyy = m l^2/12; Ixx = m r^2/2 for a 5 mm radius so that the
      inertia is positive definite). Revolute joints about +z; motion in the x-y plane.
      Finger 1 root at the world origin, finger 2 root at (0.15, 0, 0). A massless "tip" link sits at the
-     end of each link 2. -->
+     end of each link 2.
+     Collision shapes (for contacts found from geometry): each link is a rod of radius 1e-7 m on its
+     centre line and each tip a sphere of that radius, so that contacts found from geometry lie on
+     the lines the paper draws (to 1e-7 m); a real finger's radius would move every contact point by
+     that radius and the object with it. -->
 <robot name="two_finger_planar">
   <link name="palm"/>
   <link name="finger1_link1">
@@ -17,6 +21,10 @@
       <origin xyz="0.05 0 0" rpy="0 1.5707963267948966 0"/>
       <geometry><cylinder radius="0.005" length="0.1"/></geometry>
     </visual>
+    <collision>
+      <origin xyz="0.05 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="1e-07" length="0.1"/></geometry>
+    </collision>
   </link>
   <link name="finger1_link2">
     <inertial>
@@ -28,8 +36,16 @@
       <origin xyz="0.05 0 0" rpy="0 1.5707963267948966 0"/>
       <geometry><cylinder radius="0.005" length="0.1"/></geometry>
     </visual>
+    <collision>
+      <origin xyz="0.05 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="1e-07" length="0.1"/></geometry>
+    </collision>
   </link>
-  <link name="finger1_tip"/>
+  <link name="finger1_tip">
+    <collision>
+      <geometry><sphere radius="1e-07"/></geometry>
+    </collision>
+  </link>
   <joint name="finger1_joint1" type="revolute">
     <parent link="palm"/><child link="finger1_link1"/>
     <origin xyz="0.0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
@@ -54,6 +70,10 @@
       <origin xyz="0.05 0 0" rpy="0 1.5707963267948966 0"/>
       <geometry><cylinder radius="0.005" length="0.1"/></geometry>
     </visual>
+    <collision>
+      <origin xyz="0.05 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="1e-07" length="0.1"/></geometry>
+    </collision>
   </link>
   <link name="finger2_link2">
     <inertial>
@@ -65,8 +85,16 @@
       <origin xyz="0.05 0 0" rpy="0 1.5707963267948966 0"/>
       <geometry><cylinder radius="0.005" length="0.1"/></geometry>
     </visual>
+    <collision>
+      <origin xyz="0.05 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="1e-07" length="0.1"/></geometry>
+    </collision>
   </link>
-  <link name="finger2_tip"/>
+  <link name="finger2_tip">
+    <collision>
+      <geometry><sphere radius="1e-07"/></geometry>
+    </collision>
+  </link>
   <joint name="finger2_joint1" type="revolute">
     <parent link="palm"/><child link="finger2_link1"/>
     <origin xyz="0.15 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>

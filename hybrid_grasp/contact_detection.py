@@ -1,0 +1,245 @@
+"""Contacts found from geometry: the hand's collision shapes against the object's shape.
+
+The hand's ``<collision>`` elements are read into a Pinocchio geometry model (coal shapes, placed
+by forward kinematics); the object's :class:`~hybrid_grasp.shapes.Shape` is placed at its centre
+of gravity G with the body axes. For every link shape within ``tolerance`` of the object, coal's
+signed distance gives the nearest points (on the link, on the object), the gap (negative: a
+penetration) and the unit direction from the link into the object, which is the inward contact
+normal of :mod:`hybrid_grasp.contacts`.
+
+Which body the normal is fixed to (``normal_on``) follows the smooth surface of the pair, decided
+from the feature of the object's shape at its nearest point: a face of a box or of a mesh's hull,
+the side or a cap of a cylinder, any point of a sphere or a capsule gives ``"object"`` (a fingertip
+on a face keeps the face's normal as the grasp moves); an edge or a vertex of the object
+(a box corner, a cylinder's rim) gives ``"link"`` (the corner rests on the link's surface, whose
+normal it keeps). Contacts of links that move together (joined by fixed joints, as a fingertip
+link and its phalanx) closer than ``tolerance`` to each other are one contact, kept on the most
+distal link.
+
+Planar objects are thin plates (no thickness): for the distance queries they are given
+:data:`PLANAR_THICKNESS` along z, which changes no distance in the x-y plane.
+
+Not yet handled: a link lying along a face (a line or patch contact) gives its one nearest point,
+not the two end points of the line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from . import validation
+from .contacts import Contact, NormalBody
+from .descriptions import package_dirs_for
+from .exceptions import ModelError
+from .hand import HandModel
+from .rigid_object import RigidObject
+from .shapes import Box, Capsule, ConvexMesh, Cylinder, Shape, Sphere
+
+#: Default distance below which a link and the object touch [m].
+DEFAULT_TOLERANCE = 1e-4
+#: A nearest point within this of a face's plane lies on that face [m] (edges and vertices lie on
+#: two or more).
+FEATURE_TOL = 1e-6
+#: The displacement [m] of a degenerate query's repetition (see ContactDetector._distance).
+NUDGE = 1e-12
+#: The z extent given to a planar object's plate for distance queries [m].
+PLANAR_THICKNESS = 0.1
+
+
+@dataclass(frozen=True)
+class GeometricContact:
+    """One contact found from geometry (world axes, at the configuration it was found at).
+
+    Attributes:
+        link: the hand link whose collision shape touches the object.
+        point: (3,) the nearest point on the link's surface [m].
+        object_point: (3,) the nearest point on the object's surface [m].
+        normal: (3,) inward unit normal, from the link into the object.
+        normal_on: ``"link"`` or ``"object"``, the body the normal is fixed to.
+        gap: signed distance [m]; negative for a penetration.
+    """
+
+    link: str
+    point: np.ndarray
+    object_point: np.ndarray
+    normal: np.ndarray
+    normal_on: NormalBody
+    gap: float
+
+    def to_contact(self, mu: float, name: str | None = None, mode: str = "spatial") -> Contact:
+        """The :class:`~hybrid_grasp.contacts.Contact` declaring it (world frame, at the point on
+        the link; planar: its x-y components)."""
+        d = 2 if mode == "planar" else 3
+        return Contact(self.link, self.point[:d], self.normal[:d], mu, "world", name,
+                       self.normal_on)
+
+
+class ContactDetector:
+    """The collision geometry of one hand and one object, queried at any configuration.
+
+    Args:
+        hand: a hand loaded from a URDF file with ``<collision>`` elements.
+        obj: the object, with a shape.
+        tolerance: links closer than this to the object touch it [m].
+    """
+
+    def __init__(self, hand: HandModel, obj: RigidObject, *,
+                 tolerance: float = DEFAULT_TOLERANCE):
+        if hand.urdf_path is None:
+            raise ModelError("contacts from geometry need a hand loaded from a URDF file")
+        if obj.shape is None:
+            raise ModelError("contacts from geometry need the object's shape (object.shape)")
+        self.hand = hand
+        self.object = obj
+        self.tolerance = validation.real(tolerance, "tolerance", positive=True,
+                                         high=validation.MAX_LENGTH, unit="[m]")
+        self.geometry_model = pin.buildGeomFromUrdf(
+            hand.model, str(hand.urdf_path), pin.GeometryType.COLLISION,
+            package_dirs=package_dirs_for(hand.urdf_path))
+        if self.geometry_model.ngeoms == 0:
+            raise ModelError(f"{hand.urdf_path}: no <collision> geometry: contacts from geometry "
+                             "need the links' collision shapes")
+        self.geometry_data = self.geometry_model.createData()
+        self.data = hand.model.createData()
+        self._shape = _query_shape(obj.shape, hand.mode)
+        self._depth = {f.name: _frame_depth(hand.model, i) for i, f in
+                       enumerate(hand.model.frames)}
+        self._request = coal.DistanceRequest()
+        self._request.enable_signed_distance = True
+        self._request.gjk_tolerance = 1e-10
+
+    def object_placement(self, object_pose: pin.SE3) -> pin.SE3:
+        """The world placement of the object's shape: at G, in the body axes."""
+        return object_pose * pin.SE3(np.eye(3), np.array(self.object.com))
+
+    def find(self, q, object_pose: pin.SE3) -> list[GeometricContact]:
+        """Every link-object contact within the tolerance at hand configuration q (nq,) and
+        object pose, in the order of the hand's collision shapes (one per touching pair, merged
+        across fixed joints; see the module docstring)."""
+        q = self.hand.configuration(q)
+        if not isinstance(object_pose, pin.SE3):
+            raise ModelError(f"object_pose must be a pin.SE3, got {type(object_pose).__name__}")
+        pin.updateGeometryPlacements(self.hand.model, self.data, self.geometry_model,
+                                     self.geometry_data, q)
+        shape_pose = self.object_placement(object_pose)
+        target = coal.Transform3s(shape_pose.rotation, shape_pose.translation)
+        found: list[GeometricContact] = []
+        for i, geometry in enumerate(self.geometry_model.geometryObjects):
+            placement = self.geometry_data.oMg[i]
+            gap, result = self._distance(geometry.geometry, placement, target)
+            if gap > self.tolerance:
+                continue
+            link = self.hand.model.frames[geometry.parentFrame].name
+            on_object = np.array(result.getNearestPoint2())
+            local = shape_pose.actInv(on_object)
+            found.append(GeometricContact(
+                link=link, point=np.array(result.getNearestPoint1()), object_point=on_object,
+                normal=_unit(np.array(result.normal)),
+                normal_on="object" if _on_smooth_surface(self.object.shape, local,
+                                                         self.hand.mode) else "link",
+                gap=float(gap)))
+        return self._merged(found)
+
+    def _distance(self, geometry, placement: pin.SE3, target: coal.Transform3s):
+        """coal's signed distance and its result. A sphere centred exactly on a face has no
+        defined direction (coal returns NaN): the query is then repeated with the link moved
+        by NUDGE, far below any tolerance."""
+        for shift in (0.0, NUDGE):
+            result = coal.DistanceResult()
+            gap = coal.distance(geometry, coal.Transform3s(placement.rotation,
+                                                           placement.translation + shift),
+                                self._shape, target, self._request, result)
+            if np.all(np.isfinite(result.normal)) and np.all(np.isfinite(
+                    result.getNearestPoint1())):
+                return float(gap), result
+        raise ModelError(f"coal's distance between a link and the object is undefined at this "
+                         f"configuration (gap {gap:.3g} m)")
+
+    def _merged(self, found: list[GeometricContact]) -> list[GeometricContact]:
+        """One contact per place on bodies that move together (the most distal link's)."""
+        model = self.hand.model
+        joint = {c.link: model.frames[model.getFrameId(c.link)].parentJoint for c in found}
+        kept: list[GeometricContact] = []
+        for contact in found:
+            twin = next((k for k, other in enumerate(kept) if joint[other.link] ==
+                         joint[contact.link] and np.linalg.norm(other.point - contact.point)
+                         <= self.tolerance), None)
+            if twin is None:
+                kept.append(contact)
+            elif self._depth[contact.link] > self._depth[kept[twin].link]:
+                kept[twin] = contact
+        return kept
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def _frame_depth(model: pin.Model, frame_id: int) -> int:
+    """How many frames lie between a frame and the world (its distance along the tree)."""
+    depth = 0
+    while frame_id != 0:
+        frame_id = model.frames[frame_id].parentFrame
+        depth += 1
+    return depth
+
+
+def _query_shape(shape: Shape, mode: str) -> coal.CollisionGeometry:
+    """The object's coal geometry for distance queries (a planar plate gets a thickness)."""
+    if isinstance(shape, Box) and shape.size[2] == 0.0:
+        if mode != "planar":
+            raise ModelError("a thin plate (a box with a zero side) has no surface to touch in "
+                             "spatial mode")
+        return coal.Box(shape.size[0], shape.size[1], PLANAR_THICKNESS)
+    return shape.geometry()
+
+
+def _on_smooth_surface(shape: Shape, p: np.ndarray, mode: str) -> bool:
+    """Whether the point p (3,) of the shape's surface, in its frame, lies inside a face or on a
+    smooth patch (not on an edge or a vertex)."""
+    if isinstance(shape, Sphere | Capsule):
+        return True
+    if isinstance(shape, Box):
+        half = np.array(shape.size) / 2.0
+        axes = 2 if mode == "planar" else 3
+        return int(np.sum(np.abs(p[:axes]) >= half[:axes] - FEATURE_TOL)) == 1
+    if isinstance(shape, Cylinder):
+        on_side = abs(float(np.hypot(p[0], p[1])) - shape.radius) <= FEATURE_TOL
+        on_cap = abs(p[2]) >= shape.length / 2.0 - FEATURE_TOL
+        return on_side != on_cap
+    if isinstance(shape, ConvexMesh):
+        hull = shape.geometry()  # one plane per triangle: coplanar triangles make one face
+        planes = np.unique(np.round(np.column_stack([hull.normals(), hull.offsets()]), 9), axis=0)
+        return int(np.sum(np.abs(planes[:, :3] @ p - planes[:, 3]) <= FEATURE_TOL)) == 1
+    raise ModelError(f"no contact features for a {type(shape).__name__}")
+
+
+def point_gaps(obj: RigidObject, object_pose: pin.SE3, points: np.ndarray,
+               mode: str = "spatial") -> np.ndarray | None:
+    """Signed distances (L,) [m] of world points (L, 3) to the object's surface at a pose
+    (negative inside), or ``None`` for an object without a shape: how far declared contact
+    points are from the object."""
+    if obj.shape is None:
+        return None
+    shape = _query_shape(obj.shape, mode)
+    placement = object_pose * pin.SE3(np.eye(3), np.array(obj.com))
+    target = coal.Transform3s(placement.rotation, placement.translation)
+    probe = coal.Sphere(_PROBE_RADIUS)
+    request = coal.DistanceRequest()
+    request.enable_signed_distance = True
+    request.gjk_tolerance = 1e-10
+    gaps = []
+    for point in np.asarray(points, float):
+        result = coal.DistanceResult()
+        gap = coal.distance(probe, coal.Transform3s(np.eye(3), point), shape, target, request,
+                            result)
+        gaps.append(float(gap) + _PROBE_RADIUS)
+    return np.array(gaps)
+
+
+#: Radius of the sphere standing for a point in :func:`point_gaps` [m].
+_PROBE_RADIUS = 1e-9

@@ -1,0 +1,204 @@
+"""Tests of hybrid_grasp.contact_detection: contacts found from the hand's collision shapes and
+the object's shape, and scenario files whose contacts name only their links."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hybrid_grasp import HandModel, RigidObject, decompose, load_scenario
+from hybrid_grasp.contact_detection import ContactDetector, point_gaps
+from hybrid_grasp.exceptions import ModelError, ScenarioError
+from hybrid_grasp.experiment import run_scenario
+from hybrid_grasp.scenario import builtin_scenarios, parse_scenario
+from hybrid_grasp.shapes import Box, Capsule, Cylinder, Sphere
+
+PAPER = tomllib.loads(builtin_scenarios()["paper-sec8"].read_text())
+SOURCE = str(builtin_scenarios()["paper-sec8"])
+#: The paper hand's collision rods have a radius of 1e-7 m (urdf/two_finger_planar.urdf).
+ROD = 1e-7
+
+
+def _links_only(data: dict) -> dict:
+    """The paper's scenario with each contact given by its link (and mu, name) alone."""
+    data = copy.deepcopy(data)
+    data["contacts"] = [{"name": c["name"], "link": c["link"], "mu": c["mu"]}
+                        for c in data["contacts"]]
+    return data
+
+
+def test_the_papers_contacts_are_recovered_from_geometry():
+    typed = load_scenario().grasp()
+    found = parse_scenario(_links_only(PAPER), source=SOURCE).grasp()
+    assert found.normal_on == ("link", "link", "object")  # corners on links, a tip on a face
+    s, t = found.initial_state(), typed.initial_state()
+    np.testing.assert_allclose(s.points, t.points, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(s.normals, t.normals, rtol=0, atol=1e-6)
+    assert decompose(s.J, s.G_O).dims == decompose(t.J, t.G_O).dims
+
+
+def test_the_paper_run_from_geometry_meets_the_same_figures():
+    scenario = parse_scenario(_links_only(PAPER), source=SOURCE)
+    found = run_scenario(scenario, write=False, duration=0.3, progress=False).summary
+    typed = run_scenario(load_scenario(), write=False, duration=0.3, progress=False).summary
+    for key in ("max_phi_error_vs_analytic_deg", "max_phi_error_vs_analytic_after_0.1s_deg",
+                "min_friction_margin_N"):
+        assert found[key] == pytest.approx(typed[key], abs=1e-5), key
+    assert found["decoupling_residual_motion"] <= 1e-8
+    assert found["max_constraint_violation_m"] <= 1e-9
+
+
+def test_contacts_auto_and_near():
+    data = copy.deepcopy(PAPER)
+    data["contacts"] = "auto"
+    data["geometry"] = {"mu": 0.3}
+    grasp = parse_scenario(data, source=SOURCE).grasp()
+    assert grasp.links == ("finger1_link1", "finger1_link2", "finger2_tip")
+    data = _links_only(PAPER)
+    data["contacts"][0]["near"] = [-0.02, 0.02]
+    assert parse_scenario(data, source=SOURCE).grasp().L == 3
+
+
+@pytest.mark.parametrize(("edit", "key", "message"), [
+    (lambda d: d["contacts"][0].update(link="finger2_link1"), "contacts[0].link",
+     "'finger2_link1' does not touch the object at q0 (within 0.0001 m); the links that do: "
+     "finger1_link1, finger1_link2, finger2_tip"),
+    (lambda d: d["contacts"][0].update(normal_on="object"), "contacts[0].normal_on",
+     "is taken from the geometry when point and normal are not given"),
+    (lambda d: d.update(contacts="auto"), "geometry.mu", "is required"),
+    (lambda d: d.update(geometry={"tolerance": -1.0}), "geometry.tolerance",
+     "must be a finite number"),
+])
+def test_contacts_from_geometry_errors_name_the_key(edit, key, message):
+    data = _links_only(PAPER)
+    edit(data)
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(data, source=SOURCE)
+    assert str(info.value).startswith(f"{key}: ") and message in str(info.value), str(info.value)
+
+
+def test_an_object_without_a_shape_or_a_hand_without_collisions_is_refused(tmp_path):
+    hand = HandModel.from_urdf("two_finger_planar", "planar")
+    blob = RigidObject.create(1.0, center_of_gravity=[0, 0], inertia=np.eye(3) * 1e-3)
+    with pytest.raises(ModelError, match="need the object's shape"):
+        ContactDetector(hand, blob)
+    bare = HandModel.from_urdf("three_link_planar", "planar")
+    with pytest.raises(ModelError, match="no <collision> geometry"):
+        ContactDetector(bare, RigidObject.create(1.0, center_of_gravity=[0, 0], size=[1, 1]))
+
+
+# ---------------------------------------------------------------------- random poses
+PROBE = 0.01
+PROBE_URDF = f"""<?xml version="1.0"?>
+<robot name="probe">
+  <link name="base"/>
+  <link name="probe">
+    <inertial><mass value="0.1"/>
+      <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
+    <collision><geometry><sphere radius="{PROBE}"/></geometry></collision>
+  </link>
+  <joint name="j" type="revolute"><parent link="base"/><child link="probe"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>
+"""
+SHAPES = {"box": Box((0.06, 0.04, 0.08)), "cylinder": Cylinder(0.03, 0.08),
+          "sphere": Sphere(0.035), "capsule": Capsule(0.02, 0.05)}
+
+
+@pytest.fixture(scope="module")
+def probe_hand(tmp_path_factory):
+    path = tmp_path_factory.mktemp("probe") / "probe.urdf"
+    path.write_text(PROBE_URDF)
+    return HandModel.from_urdf(path, "spatial")
+
+
+def _probe_distance(shape, placement: pin.SE3) -> tuple[float, np.ndarray]:
+    """coal's signed distance from the probe sphere at the origin to the shape, and the unit
+    direction from the probe to the shape."""
+    request = coal.DistanceRequest()
+    request.enable_signed_distance = True
+    request.gjk_tolerance = 1e-12
+    result = coal.DistanceResult()
+    distance = coal.distance(coal.Sphere(PROBE), coal.Transform3s(np.eye(3), np.zeros(3)),
+                             shape.geometry(), coal.Transform3s(placement.rotation,
+                                                                placement.translation),
+                             request, result)
+    return float(distance), np.array(result.normal)
+
+
+def _surface_distance(shape, placement: pin.SE3, point: np.ndarray) -> float:
+    request = coal.DistanceRequest()
+    request.enable_signed_distance = True
+    result = coal.DistanceResult()
+    return float(coal.distance(coal.Sphere(1e-9), coal.Transform3s(np.eye(3), point),
+                               shape.geometry(), coal.Transform3s(placement.rotation,
+                                                                  placement.translation),
+                               request, result)) + 1e-9
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(kind=st.sampled_from(sorted(SHAPES)), seed=st.integers(0, 10**6),
+       gap=st.floats(-2e-3, 5e-3))
+def test_found_points_lie_on_both_surfaces(probe_hand, kind, seed, gap):
+    """For an object placed at a random orientation with its surface ``gap`` from the probe
+    sphere (negative: overlapping), the contact found has its points on both surfaces, its
+    signed gap, and a unit normal pointing from the probe into the object."""
+    shape = SHAPES[kind]
+    rng = np.random.default_rng(seed)
+    R = pin.exp3(rng.normal(size=3))
+    direction = rng.normal(size=3)
+    direction /= np.linalg.norm(direction)
+    # place the object along -direction, then slide it along the normal of the pair until the
+    # probe's gap to it is the one wanted (exact for separated convex shapes; a few steps else)
+    obj0 = RigidObject.create(0.2, center_of_gravity=[0, 0, 0], shape=shape, rotation=R)
+    pose = pin.SE3(R, -0.2 * direction)
+    for _ in range(20):
+        distance, normal = _probe_distance(shape, pose)
+        if abs(distance - gap) < 1e-10:
+            break
+        pose = pin.SE3(R, pose.translation - (distance - gap) * normal)
+    detector = ContactDetector(probe_hand, obj0, tolerance=0.01)
+    (contact,) = detector.find(np.zeros(1), pose)
+    assert contact.gap == pytest.approx(gap, abs=1e-6)
+    assert np.linalg.norm(contact.normal) == pytest.approx(1.0, abs=1e-12)
+    assert np.linalg.norm(contact.point) == pytest.approx(PROBE, abs=1e-6)  # on the probe
+    assert abs(_surface_distance(shape, pose, contact.object_point)) <= 1e-6  # on the object
+    # from the probe into the object: the object's centre lies ahead, and the points differ by
+    # the gap along the normal
+    assert contact.normal @ (pose.translation - contact.point) > 0.0
+    np.testing.assert_allclose(contact.object_point - contact.point, gap * contact.normal,
+                               atol=2e-6)
+    smooth = kind in ("sphere", "capsule")
+    assert contact.normal_on == "object" or not smooth
+
+
+def test_box_faces_and_corners_decide_the_normals_body(probe_hand):
+    box = RigidObject.create(0.2, center_of_gravity=[0, 0, 0], shape=Box((0.06, 0.04, 0.08)))
+    detector = ContactDetector(probe_hand, box, tolerance=1e-3)
+    face = detector.find(np.zeros(1), pin.SE3(np.eye(3), np.array([0.03 + PROBE, 0.0, 0.0])))
+    corner_direction = np.array([0.03, 0.02, 0.04]) / np.linalg.norm([0.03, 0.02, 0.04])
+    corner = detector.find(np.zeros(1), pin.SE3(np.eye(3), -(np.array([0.03, 0.02, 0.04])
+                                                            + PROBE * corner_direction)))
+    assert len(corner) == 1
+    assert [c.normal_on for c in face] == ["object"]
+    np.testing.assert_allclose(face[0].normal, [1.0, 0.0, 0.0], atol=1e-9)  # probe -> box
+    assert [c.normal_on for c in corner] == ["link"]
+    np.testing.assert_allclose(corner[0].normal, -corner_direction, atol=1e-6)
+
+
+def test_point_gaps_of_declared_contacts():
+    grasp = load_scenario().grasp()
+    s = grasp.initial_state()
+    np.testing.assert_allclose(point_gaps(grasp.object, grasp.object_pose0, s.points,
+                                          "planar"), 0.0, atol=1e-15)
+    moved = s.points + [[-0.001, 0, 0], [0, 0, 0], [-0.002, 0, 0]]  # C11 out, C21 in
+    gaps = point_gaps(grasp.object, grasp.object_pose0, moved, "planar")
+    assert gaps[0] == pytest.approx(0.001, abs=1e-9)  # off the left face
+    assert gaps[2] == pytest.approx(-0.002, abs=1e-9)
