@@ -74,6 +74,7 @@ nav:
   - "The main job: reproducing Sec. VIII": main-job.md
   - Scenario files: scenario-files.md
   - Spatial hands and pictures: spatial-hands.md
+  - Your own hand and object: own-hand.md
   - "Errors, warnings and complete results": errors.md
   - Notes on the paper: paper-notes.md
   - Benchmarks: benchmarks.md
@@ -88,6 +89,7 @@ nav:
           - hybrid_grasp.rigid_object: api/rigid_object.md
           - hybrid_grasp.contacts: api/contacts.md
           - hybrid_grasp.contact_detection: api/contact_detection.md
+          - hybrid_grasp.closing: api/closing.md
           - hybrid_grasp.grasp: api/grasp.md
           - hybrid_grasp.inverse_kinematics: api/inverse_kinematics.md
           - hybrid_grasp.problems: api/problems.md

@@ -1,4 +1,4 @@
-"""The ``hybrid-grasp`` command line: ``analyze``, ``run`` and ``scenarios``."""
+"""The ``hybrid-grasp`` command line: ``analyze``, ``run``, ``close`` and ``scenarios``."""
 
 from __future__ import annotations
 
@@ -6,14 +6,22 @@ import argparse
 import json
 import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 
 from .closure import decompose
 from .contact_detection import point_gaps
-from .exceptions import HybridGraspError, RunInterrupted
-from .files import check_new_folder
-from .scenario import DEFAULT_SCENARIO, builtin_scenarios, load_scenario
+from .exceptions import ConfigurationError, HybridGraspError, RunInterrupted
+from .files import check_new_folder, write_toml
+from .scenario import (
+    DEFAULT_SCENARIO,
+    builtin_scenarios,
+    closed_scenario,
+    load_closing_problem,
+    load_scenario,
+    parse_scenario,
+)
 
 
 def _matrix_text(name: str, A: np.ndarray) -> str:
@@ -99,8 +107,9 @@ def run_report(s: dict) -> list[str]:
     lines = [
         f"dims: M={d['M']} Ld={d['Ld']} D={d['D']} a={d['a']} a~={d['a_tilde']} p={d['p']} "
         f"b={d['b']} b'={d['b_ext']} (Lambda = {s['lambda']}, {s['design_mode']} design)",
-        "condition numbers: " + ", ".join(f"{name} {value:.3g}" for name, value in
-                                          s["condition_numbers"].items()),
+        "condition numbers: " + ", ".join(
+            f"{name} {'-' if value is None else format(value, '.3g')}"
+            for name, value in s["condition_numbers"].items()),
         f"orthogonality residual {s['orthogonality_residual']:.2e}; decoupling residuals "
         f"motion {s['decoupling_residual_motion']:.2e}, force {s['decoupling_residual_force']:.2e} "
         + _verdict(max(s["decoupling_residual_motion"], s["decoupling_residual_force"]),
@@ -157,6 +166,37 @@ def run_report(s: dict) -> list[str]:
     return lines
 
 
+def cmd_close(args: argparse.Namespace) -> int:
+    import time
+
+    from .closing import close_hand
+
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        raise ConfigurationError("--out", str(out), "a new file (give --force to replace it)")
+    problem = load_closing_problem(args.scenario)
+    print(f"closing {problem.hand.urdf_path.name} on the object of {problem.source}", flush=True)
+    started = time.perf_counter()
+    closed = close_hand(problem.hand, problem.object, problem.q_open, problem.object.pose,
+                        joints=problem.joints, speeds=problem.speeds, step=problem.step,
+                        tolerance=problem.tolerance)
+    wall = time.perf_counter() - started
+    if not closed.contacts:
+        raise ConfigurationError("closing", problem.source, "a closing that touches the object "
+                                 "(no link reached it: move the object or open the hand less)")
+    data = closed_scenario(problem, closed.q, closed.contacts)
+    parse_scenario(data, source=str(out))  # what run will read must load
+    write_toml(out, data)
+    links = sorted({c.link for c in closed.contacts})
+    print(f"  {len(closed.contacts)} contacts on {len(links)} links ({', '.join(links)}) after "
+          f"{closed.steps} steps in {wall:.2f} s")
+    for name, why in closed.stopped.items():
+        if why != "touched":
+            print(f"  joint {name}: {why.replace('_', ' ')}")
+    print(f"wrote {out}; run it with: hybrid-grasp run {out}")
+    return 0
+
+
 def cmd_scenarios(args: argparse.Namespace) -> int:
     for name, path in builtin_scenarios().items():
         scenario = load_scenario(path)
@@ -190,6 +230,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--html", action="store_true", help="also write the meshcat scene.html")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
+    close = sub.add_parser("close", help="close the hand on the object; write the grasp as a "
+                                         "scenario")
+    close.add_argument("scenario", help="built-in name or TOML path: the hand open at hand.q0, "
+                                        "[closing] and [geometry] tables")
+    close.add_argument("--out", required=True, help="the closed scenario's TOML file")
+    close.add_argument("--force", action="store_true", help="replace --out if it exists")
+    close.set_defaults(func=cmd_close)
     scenarios = sub.add_parser("scenarios", help="list the built-in scenarios")
     scenarios.set_defaults(func=cmd_scenarios)
     return parser

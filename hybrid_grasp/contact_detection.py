@@ -120,20 +120,11 @@ class ContactDetector:
         """Every link-object contact within the tolerance at hand configuration q (nq,) and
         object pose, in the order of the hand's collision shapes (one per touching pair, merged
         across fixed joints; see the module docstring)."""
-        q = self.hand.configuration(q)
-        if not isinstance(object_pose, pin.SE3):
-            raise ModelError(f"object_pose must be a pin.SE3, got {type(object_pose).__name__}")
-        pin.updateGeometryPlacements(self.hand.model, self.data, self.geometry_model,
-                                     self.geometry_data, q)
         shape_pose = self.object_placement(object_pose)
-        target = coal.Transform3s(shape_pose.rotation, shape_pose.translation)
         found: list[GeometricContact] = []
-        for i, geometry in enumerate(self.geometry_model.geometryObjects):
-            placement = self.geometry_data.oMg[i]
-            gap, result = self._distance(geometry.geometry, placement, target)
+        for link, gap, result in self._pairs(q, object_pose):
             if gap > self.tolerance:
                 continue
-            link = self.hand.model.frames[geometry.parentFrame].name
             on_object = np.array(result.getNearestPoint2())
             local = shape_pose.actInv(on_object)
             found.append(GeometricContact(
@@ -141,8 +132,30 @@ class ContactDetector:
                 normal=_unit(np.array(result.normal)),
                 normal_on="object" if _on_smooth_surface(self.object.shape, local,
                                                          self.hand.mode) else "link",
-                gap=float(gap)))
+                gap=gap))
         return self._merged(found)
+
+    def link_gaps(self, q, object_pose: pin.SE3) -> dict[str, float]:
+        """The signed distance [m] of each link with a collision shape to the object (its
+        smallest over the link's shapes)."""
+        gaps: dict[str, float] = {}
+        for link, gap, _ in self._pairs(q, object_pose):
+            gaps[link] = min(gap, gaps.get(link, np.inf))
+        return gaps
+
+    def _pairs(self, q, object_pose: pin.SE3):
+        """(link, signed distance, coal result) for every collision shape of the hand."""
+        q = self.hand.configuration(q)
+        if not isinstance(object_pose, pin.SE3):
+            raise ModelError(f"object_pose must be a pin.SE3, got {type(object_pose).__name__}")
+        pin.updateGeometryPlacements(self.hand.model, self.data, self.geometry_model,
+                                     self.geometry_data, q)
+        shape_pose = self.object_placement(object_pose)
+        target = coal.Transform3s(shape_pose.rotation, shape_pose.translation)
+        frames = self.hand.model.frames
+        for i, geometry in enumerate(self.geometry_model.geometryObjects):
+            gap, result = self._distance(geometry.geometry, self.geometry_data.oMg[i], target)
+            yield frames[geometry.parentFrame].name, gap, result
 
     def _distance(self, geometry, placement: pin.SE3, target: coal.Transform3s):
         """coal's signed distance and its result. A sphere centred exactly on a face has no

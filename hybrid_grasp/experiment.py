@@ -175,11 +175,13 @@ def _first_time(flags: np.ndarray | None, t: np.ndarray) -> float | None:
 
 def _active_unit(E2: np.ndarray, mode: str) -> str:
     """The unit of the active coordinates zeta~ = E~_P2 (pose coordinates): rad when the SAFC
-    holds only rotations, m when only translations, else both."""
+    holds only rotations, m when only translations, both when it mixes them ("none" when there
+    is no active coordinate)."""
     translation = slice(0, 2) if mode == "planar" else slice(0, 3)
     rotation = slice(2, 3) if mode == "planar" else slice(3, 6)
     moves = [bool(np.abs(E2[:, part]).max(initial=0.0) > 1e-9) for part in (rotation, translation)]
-    return {(True, False): "rad", (False, True): "m"}.get(tuple(moves), "rad or m (mixed)")
+    return {(True, False): "rad", (False, True): "m", (False, False): "none (a~ = 0)"}.get(
+        tuple(moves), "rad or m (mixed)")
 
 
 def _is_pure_rotation(E2: np.ndarray, mode: str) -> bool:

@@ -200,3 +200,58 @@ def _process_exists(pid: int) -> bool:
     except PermissionError:  # another user's process
         return True
     return True
+
+
+def toml_text(document: dict) -> str:
+    """A TOML document for the data of a scenario file: tables, arrays of tables, strings,
+    booleans, finite numbers and (nested) lists of them; floats are written with ``repr`` (they
+    read back exactly).
+
+    Raises:
+        ConfigurationError: a value TOML cannot hold (None, NaN, infinity, another type).
+    """
+    lines: list[str] = []
+    _toml_table(document, (), lines)
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def write_toml(path: str | os.PathLike, document: dict) -> Path:
+    """A TOML document (:func:`toml_text`), atomically."""
+    text = toml_text(document)
+    return atomic_write(path, lambda fh: fh.write(text))
+
+
+def _toml_table(table: dict, path: tuple[str, ...], lines: list[str]) -> None:
+    nested = {k: v for k, v in table.items() if isinstance(v, dict) or (
+        isinstance(v, list) and v and all(isinstance(x, dict) for x in v))}
+    for key, value in table.items():
+        if key not in nested:
+            lines.append(f"{_toml_key(key)} = {_toml_value(value, (*path, key))}")
+    for key, value in nested.items():
+        full = ".".join(_toml_key(k) for k in (*path, key))
+        if isinstance(value, dict):
+            lines += ["", f"[{full}]"]
+            _toml_table(value, (*path, key), lines)
+        else:
+            for entry in value:
+                lines += ["", f"[[{full}]]"]
+                _toml_table(entry, (*path, key), lines)
+
+
+def _toml_key(key: str) -> str:
+    return key if key and all(c.isalnum() or c in "_-" for c in key) else json.dumps(key)
+
+
+def _toml_value(value, path: tuple[str, ...]) -> str:
+    if isinstance(value, bool | np.bool_):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)  # a JSON string is a TOML basic string
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    if isinstance(value, float | np.floating) and np.isfinite(value):
+        return repr(float(value))
+    if isinstance(value, list | tuple | np.ndarray):
+        return "[" + ", ".join(_toml_value(v, path) for v in value) + "]"
+    raise ConfigurationError(".".join(path), value, "a string, a boolean, a finite number or a "
+                             "list of them (TOML)")

@@ -147,7 +147,8 @@ def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d
     for ax in time_axes:
         if violated:
             _shade(ax, times, np.asarray(friction_violated, bool))
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:  # (no active coordinate: a power grasp)
+            ax.legend(fontsize=7)
     for ax in axes[n_panels:]:
         ax.axis("off")
     if violated:

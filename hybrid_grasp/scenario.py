@@ -14,11 +14,12 @@ scenarios are the TOML files shipped in ``scenarios/``; :func:`load_scenario` ac
 
 from __future__ import annotations
 
+import copy
 import difflib
 import importlib.resources
 import math
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import validation
+from .closing import DEFAULT_STEP
 from .contact_detection import DEFAULT_TOLERANCE, ContactDetector, GeometricContact
 from .contacts import Contact
 from .controller import ControllerSettings
@@ -161,6 +163,13 @@ def load_scenario(source: str | Path | None = None) -> Scenario:
     A bare file name that is not in the current folder but is a built-in scenario's file
     (``paper-sec8.toml``) loads the built-in one.
     """
+    data, path = read_scenario_file(source)
+    return parse_scenario(data, source=str(path))
+
+
+def read_scenario_file(source: str | Path | None = None) -> tuple[dict, Path]:
+    """The parsed TOML of a scenario (built-in name, default ``paper-sec8``, or file path) and
+    the file it came from (see :func:`load_scenario`)."""
     source = DEFAULT_SCENARIO if source is None else source
     if not isinstance(source, str | Path):
         raise ScenarioError("", f"a scenario is a built-in name or a file path, got "
@@ -185,11 +194,12 @@ def load_scenario(source: str | Path | None = None) -> Scenario:
         raise ScenarioError("", f"{path}: invalid TOML: {exc}") from exc
     except OSError as exc:
         raise ScenarioError("", f"{path}: cannot be read: {exc}") from exc
-    return parse_scenario(data, source=str(path))
+    return data, path
 
 
-_TOP = ("name", "description", "hand", "object", "contacts", "geometry", "controller",
-        "internal_forces", "motion", "simulation")
+_TOP = ("name", "description", "hand", "object", "contacts", "geometry", "closing",
+        "controller", "internal_forces", "motion", "simulation")
+_CLOSING = ("joints", "speeds", "step")
 _HAND = ("urdf", "mode", "gravity", "q0", "q0_deg")
 _OBJECT = ("mass", "shape", "size", "radius", "length", "mesh", "mesh_scale", "inertia",
            "center_of_gravity", "rotation_deg", "frame_origin")
@@ -458,3 +468,75 @@ def _motion(t: _Table, mode: str) -> MotionSettings:
         raise ScenarioError(t.key("axis"), f"must be [0, 0, 1] or [0, 0, -1] in planar mode, "
                             f"got {list(motion.axis)}")
     return motion
+
+
+# ---------------------------------------------------------------------- closing a hand
+@dataclass(frozen=True)
+class ClosingProblem:
+    """A scenario file read for closing its hand (``hybrid-grasp close``): the hand at its open
+    configuration (``hand.q0``), the object, the ``[closing]`` settings (``joints``, ``speeds``,
+    ``step``), ``geometry.tolerance`` and ``geometry.mu`` (the contacts' friction coefficient),
+    and the file's data, from which the closed scenario is written."""
+
+    hand: HandModel
+    object: RigidObject
+    q_open: np.ndarray
+    joints: tuple[str, ...] | None
+    speeds: tuple[float, ...] | None
+    step: float
+    tolerance: float
+    mu: float
+    data: dict
+    source: str
+
+
+def load_closing_problem(source: str | Path | None = None) -> ClosingProblem:
+    """Read a scenario file for :func:`hybrid_grasp.closing.close_hand` (its contacts, if any,
+    are not used: closing finds them)."""
+    data, path = read_scenario_file(source)
+    top = _Table("", data, _TOP)
+    hand, q0 = _hand(top.table("hand", _HAND), str(path), required=top.has("hand"))
+    obj = _object(top.table("object", _OBJECT), hand.mode, str(path), required=top.has("object"))
+    closing = top.table("closing", _CLOSING)
+    geometry = top.table("geometry", _GEOMETRY)
+    joints = closing.get("joints", None)
+    if joints is not None and (not isinstance(joints, list) or not joints
+                               or not all(isinstance(j, str) for j in joints)):
+        raise ScenarioError(closing.key("joints"), f"must be a non-empty list of joint names, "
+                            f"got {shown(joints)}")
+    speeds = closing.get("speeds", None)
+    mu = geometry.get("mu")
+    try:
+        mu = validation.real(mu, "mu", positive=True)
+    except ConfigurationError as exc:
+        raise ScenarioError(geometry.key("mu"), exc.detail) from exc
+    return ClosingProblem(hand, obj, q0, None if joints is None else tuple(joints),
+                          None if speeds is None else tuple(speeds),
+                          closing.get("step", DEFAULT_STEP),
+                          geometry.get("tolerance", DEFAULT_TOLERANCE), mu, data, str(path))
+
+
+def closed_scenario(problem: ClosingProblem, q: np.ndarray,
+                    contacts: Sequence[GeometricContact]) -> dict:
+    """The scenario file's data with the hand closed: ``hand.q0`` the closed configuration
+    [rad], the contacts found (point, normal, ``normal_on``, ``geometry.mu``), no ``[closing]``
+    table; every other key as in the problem's file."""
+    data = copy.deepcopy(problem.data)
+    data.pop("closing", None)
+    data["name"] = f"{data.get('name', Path(problem.source).stem)}-closed"
+    hand = data["hand"]
+    hand.pop("q0_deg", None)
+    hand["q0"] = [float(x) for x in q]
+    urdf = hand["urdf"]
+    if urdf.endswith(".urdf") and not Path(urdf).is_absolute():  # the new file may live elsewhere
+        hand["urdf"] = str((Path(problem.source).parent / urdf).resolve())
+    mesh = data["object"].get("mesh")
+    if isinstance(mesh, str) and not Path(mesh).is_absolute():
+        data["object"]["mesh"] = str((Path(problem.source).parent / mesh).resolve())
+    d = 2 if problem.hand.mode == "planar" else 3
+    data["contacts"] = [{"name": f"C{i}", "link": c.link,
+                         "point": [float(x) for x in c.point[:d]],
+                         "normal": [float(x) for x in c.normal[:d] / np.linalg.norm(c.normal[:d])],
+                         "normal_on": c.normal_on, "mu": problem.mu}
+                        for i, c in enumerate(contacts)]
+    return data

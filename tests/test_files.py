@@ -20,8 +20,10 @@ from hybrid_grasp.files import (
     remove_stale_partials,
     remove_stale_temporaries,
     staged_folder,
+    toml_text,
     write_csv,
     write_json,
+    write_toml,
 )
 
 
@@ -101,3 +103,19 @@ def test_stale_partials_of_dead_processes_are_removed(tmp_path):
         (folder / "trajectory.csv").write_text("t\n")
     assert remove_stale_partials(tmp_path) == [stale]
     assert not stale.exists() and alive.exists()
+
+
+def test_toml_documents_round_trip_and_refuse_what_toml_cannot_hold(tmp_path):
+    import tomllib
+
+    document = {"name": "a \"quoted\" name", "flag": True, "n": 3, "x": 0.1 + 0.2,
+                "v": [1.0, -2.5e-17, 3], "m": [[1, 2], [3, 4]],
+                "table": {"key with space": "s", "deeper": {"y": 1e300}},
+                "rows": [{"a": 1}, {"a": 2, "b": [0.5]}]}
+    path = write_toml(tmp_path / "doc.toml", document)
+    assert tomllib.loads(path.read_text()) == document
+    for bad in (math.nan, math.inf, None, {1, 2}):
+        with pytest.raises(ConfigurationError) as info:
+            toml_text({"table": {"value": bad}})
+        assert str(info.value).startswith("table.value must be a string, a boolean, a finite "
+                                          "number or a list of them (TOML)")

@@ -335,8 +335,8 @@ ERRORS = [
     (("simulation", "steps"), 10, "simulation", "simulation: unknown key 'steps' (known keys: "
      "dt, duration, integrator, gravity, stop_on_slip)"),
     (("colour",), "red", "<top level>", "<top level>: unknown key 'colour' (known keys: name, "
-     "description, hand, object, contacts, geometry, controller, internal_forces, motion, "
-     "simulation)"),
+     "description, hand, object, contacts, geometry, closing, controller, internal_forces, "
+     "motion, simulation)"),
     (("name",), 3, "name", "name: must be a string, got 3"),
 ]
 
