@@ -13,7 +13,9 @@ hand with 4, 8 and 12 contacts, a synthetic 30-joint / 40-contact hand), time
   hyperstatic grasps use the controller's least-norm choice of contact forces);
 * ``simulator-step-rk4`` / ``simulator-step-euler``: ``Simulator.step`` (dt = 1e-4 s, projection
   included), advancing the state from call to call;
-* ``paper-run``: the paper's 1 s controlled run end to end (``run_scenario``, no files).
+* ``paper-run``: the paper's 1 s controlled run end to end (``run_scenario``, no files);
+* ``geometry``: contacts from geometry on the closed Allegro grasps (``ContactDetector.find``);
+* ``closing``: closing the Allegro hand on a box and a cylinder (``close_hand``).
 
 Each benchmark is ``benchmark.pedantic`` with warm-up rounds; ``extra_info`` carries the sizes and
 the p90 / p99 tails. Run: ``pytest benchmarks --benchmark-only --benchmark-json=bench.json``.
@@ -22,6 +24,7 @@ the p90 / p99 tails. Run: ``pytest benchmarks --benchmark-only --benchmark-json=
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,7 +32,10 @@ from scenes import SCENES, setup, unit_constraint_dynamics
 from timing import pedantic
 
 from hybrid_grasp import decompose, load_scenario
+from hybrid_grasp.closing import close_hand
+from hybrid_grasp.contact_detection import ContactDetector
 from hybrid_grasp.experiment import run_scenario
+from hybrid_grasp.scenario import load_closing_problem
 from hybrid_grasp.simulation import INTEGRATORS
 
 KEYS = tuple(SCENES)
@@ -128,3 +134,34 @@ def test_paper_run(benchmark):
                    control_period_s=scenario.controller.period)
     benchmark.extra_info["real_time_factor"] = out.summary["real_time_factor"]
     assert out.summary["max_constraint_violation_m"] < 1e-9
+
+
+CLOSING = Path(__file__).parents[1] / "scenarios" / "closing"
+
+
+@pytest.mark.benchmark(group="geometry")
+@pytest.mark.parametrize("name", ["allegro-box", "allegro-cylinder"])
+def test_contacts_from_geometry(benchmark, name):
+    """ContactDetector.find on the closed Allegro grasp (every link shape against the object)."""
+    problem = load_closing_problem(CLOSING / f"{name}.toml")
+    detector = ContactDetector(problem.hand, problem.object, tolerance=problem.tolerance)
+    closed = close_hand(problem.hand, problem.object, problem.q_open, problem.object.pose,
+                        joints=problem.joints, detector=detector)
+    found = pedantic(benchmark, lambda: detector.find(closed.q, problem.object.pose),
+                     rounds=200, warmup_rounds=20, contacts=len(closed.contacts),
+                     shapes=detector.geometry_model.ngeoms)
+    assert len(found) == len(closed.contacts)
+
+
+@pytest.mark.benchmark(group="closing")
+@pytest.mark.parametrize("name", ["allegro-box", "allegro-cylinder"])
+def test_closing_the_hand(benchmark, name):
+    problem = load_closing_problem(CLOSING / f"{name}.toml")
+
+    def close():
+        return close_hand(problem.hand, problem.object, problem.q_open, problem.object.pose,
+                          joints=problem.joints, tolerance=problem.tolerance)
+
+    closed = pedantic(benchmark, close, rounds=3, warmup_rounds=1)
+    benchmark.extra_info["steps"] = closed.steps
+    assert len(closed.contacts) >= 6

@@ -111,6 +111,10 @@ class ContactDetector:
         self._request = coal.DistanceRequest()
         self._request.enable_signed_distance = True
         self._request.gjk_tolerance = 1e-10
+        # bounding spheres (centre in the shape's frame, radius) for the broad phase
+        self._spheres = [_bounding_sphere(g.geometry) for g in
+                         self.geometry_model.geometryObjects]
+        self._object_sphere = _bounding_sphere(self._shape)
 
     def object_placement(self, object_pose: pin.SE3) -> pin.SE3:
         """The world placement of the object's shape: at G, in the body axes."""
@@ -123,7 +127,7 @@ class ContactDetector:
         shape_pose = self.object_placement(object_pose)
         found: list[GeometricContact] = []
         for link, gap, result in self._pairs(q, object_pose):
-            if gap > self.tolerance:
+            if result is None or gap > self.tolerance:
                 continue
             on_object = np.array(result.getNearestPoint2())
             local = shape_pose.actInv(on_object)
@@ -137,14 +141,17 @@ class ContactDetector:
 
     def link_gaps(self, q, object_pose: pin.SE3) -> dict[str, float]:
         """The signed distance [m] of each link with a collision shape to the object (its
-        smallest over the link's shapes)."""
+        smallest over the link's shapes); for a link whose bounding spheres are farther from the
+        object's than the tolerance, a lower bound of it (the gap between the spheres)."""
         gaps: dict[str, float] = {}
         for link, gap, _ in self._pairs(q, object_pose):
             gaps[link] = min(gap, gaps.get(link, np.inf))
         return gaps
 
     def _pairs(self, q, object_pose: pin.SE3):
-        """(link, signed distance, coal result) for every collision shape of the hand."""
+        """(link, signed distance, coal result) for every collision shape of the hand; shapes
+        whose bounding sphere is farther than the tolerance from the object's give the gap
+        between the spheres and no result (the broad phase)."""
         q = self.hand.configuration(q)
         if not isinstance(object_pose, pin.SE3):
             raise ModelError(f"object_pose must be a pin.SE3, got {type(object_pose).__name__}")
@@ -152,10 +159,20 @@ class ContactDetector:
                                      self.geometry_data, q)
         shape_pose = self.object_placement(object_pose)
         target = coal.Transform3s(shape_pose.rotation, shape_pose.translation)
+        centre, radius = self._object_sphere
+        centre = shape_pose.act(centre)
         frames = self.hand.model.frames
         for i, geometry in enumerate(self.geometry_model.geometryObjects):
-            gap, result = self._distance(geometry.geometry, self.geometry_data.oMg[i], target)
-            yield frames[geometry.parentFrame].name, gap, result
+            placement = self.geometry_data.oMg[i]
+            link = frames[geometry.parentFrame].name
+            local_centre, local_radius = self._spheres[i]
+            bound = float(np.linalg.norm(placement.act(local_centre) - centre)) - radius \
+                - local_radius
+            if bound > self.tolerance:
+                yield link, bound, None
+                continue
+            gap, result = self._distance(geometry.geometry, placement, target)
+            yield link, gap, result
 
     def _distance(self, geometry, placement: pin.SE3, target: coal.Transform3s):
         """coal's signed distance and its result. A sphere centred exactly on a face has no
@@ -199,6 +216,12 @@ def _frame_depth(model: pin.Model, frame_id: int) -> int:
         frame_id = model.frames[frame_id].parentFrame
         depth += 1
     return depth
+
+
+def _bounding_sphere(geometry: coal.CollisionGeometry) -> tuple[np.ndarray, float]:
+    """A sphere (centre (3,) in the geometry's frame [m], radius [m]) holding the geometry."""
+    geometry.computeLocalAABB()
+    return np.array(geometry.aabb_center, float), float(geometry.aabb_radius)
 
 
 def _query_shape(shape: Shape, mode: str) -> coal.CollisionGeometry:
