@@ -147,8 +147,9 @@ class HyperstaticGraspError(HybridGraspError):
         self.dimension = dimension
         super().__init__(
             f"the grasp is hyperstatic (dim(ker J^T ∩ ker G_O) = {dimension}): the contact forces "
-            "are not determined by the torques and the object wrench; pass least_norm=True to "
-            "choose the least-norm forces explicitly"
+            "are not determined by the torques and the object wrench; pass least_norm=True "
+            "(in a scenario file: controller.least_norm = true) to choose the least-norm forces "
+            "explicitly"
         )
 
 
