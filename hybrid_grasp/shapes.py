@@ -95,19 +95,30 @@ class Box(Shape):
 
 
 @dataclass(frozen=True)
-class Cylinder(Shape):
-    """A cylinder of ``radius`` and ``length`` [m], its axis along z."""
+class _Round(Shape):
+    """A shape of revolution about z given by ``radius`` and ``length`` [m] (coal's
+    ``coal_type(radius, length)``)."""
 
     radius: float
     length: float
-    kind: str = field(default="cylinder", init=False)
+    coal_type = None
+    zero_length = False  # whether the length may be 0
 
     def __post_init__(self):
         object.__setattr__(self, "radius", _length(self.radius, "radius"))
-        object.__setattr__(self, "length", _length(self.length, "length"))
+        object.__setattr__(self, "length", _length(self.length, "length",
+                                                   allow_zero=self.zero_length))
 
-    def geometry(self) -> coal.Cylinder:
-        return coal.Cylinder(self.radius, self.length)
+    def geometry(self) -> coal.CollisionGeometry:
+        return self.coal_type(self.radius, self.length)
+
+
+@dataclass(frozen=True)
+class Cylinder(_Round):
+    """A cylinder of ``radius`` and ``length`` [m], its axis along z."""
+
+    kind: str = field(default="cylinder", init=False)
+    coal_type = coal.Cylinder
 
 
 @dataclass(frozen=True)
@@ -125,19 +136,13 @@ class Sphere(Shape):
 
 
 @dataclass(frozen=True)
-class Capsule(Shape):
-    """A capsule: a cylinder of ``radius`` and ``length`` [m] along z capped by half-spheres."""
+class Capsule(_Round):
+    """A capsule: a cylinder of ``radius`` and ``length`` [m] along z capped by half-spheres
+    (``length`` may be 0: a sphere)."""
 
-    radius: float
-    length: float
     kind: str = field(default="capsule", init=False)
-
-    def __post_init__(self):
-        object.__setattr__(self, "radius", _length(self.radius, "radius"))
-        object.__setattr__(self, "length", _length(self.length, "length", allow_zero=True))
-
-    def geometry(self) -> coal.Capsule:
-        return coal.Capsule(self.radius, self.length)
+    coal_type = coal.Capsule
+    zero_length = True
 
 
 @dataclass(frozen=True)
