@@ -25,6 +25,7 @@ not the two end points of the line.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import coal
@@ -254,6 +255,40 @@ def _on_smooth_surface(shape: Shape, p: np.ndarray, mode: str) -> bool:
     raise ModelError(f"no contact features for a {type(shape).__name__}")
 
 
+def link_surface_distances(hand: HandModel, q, links: Sequence[str],
+                           points: np.ndarray) -> list[float | None]:
+    """Signed distances [m] of world points (L, 3) to the collision shapes of their links at
+    hand configuration q (the smallest over a link's shapes; negative inside), ``None`` for a
+    link without collision shapes (or a hand without any): how far declared contact points are
+    from the finger's surface."""
+    if hand.urdf_path is None:
+        return [None] * len(links)
+    model = pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path), pin.GeometryType.COLLISION,
+                                  package_dirs=package_dirs_for(hand.urdf_path))
+    data = model.createData()
+    pin.updateGeometryPlacements(hand.model, hand.model.createData(), model, data,
+                                 hand.configuration(q))
+    frames = hand.model.frames
+    distances: list[float | None] = []
+    for link, point in zip(links, np.asarray(points, float), strict=True):
+        gaps = [_point_distance(point, g.geometry, data.oMg[k])
+                for k, g in enumerate(model.geometryObjects) if frames[g.parentFrame].name == link]
+        distances.append(min(gaps) if gaps else None)
+    return distances
+
+
+def _point_distance(point: np.ndarray, geometry, placement: pin.SE3) -> float:
+    """Signed distance [m] of a point to a placed coal geometry."""
+    request = coal.DistanceRequest()
+    request.enable_signed_distance = True
+    request.gjk_tolerance = 1e-10
+    result = coal.DistanceResult()
+    gap = coal.distance(coal.Sphere(_PROBE_RADIUS), coal.Transform3s(np.eye(3), point), geometry,
+                        coal.Transform3s(placement.rotation, placement.translation), request,
+                        result)
+    return float(gap) + _PROBE_RADIUS
+
+
 def point_gaps(obj: RigidObject, object_pose: pin.SE3, points: np.ndarray,
                mode: str = "spatial") -> np.ndarray | None:
     """Signed distances (L,) [m] of world points (L, 3) to the object's surface at a pose
@@ -263,18 +298,7 @@ def point_gaps(obj: RigidObject, object_pose: pin.SE3, points: np.ndarray,
         return None
     shape = _query_shape(obj.shape, mode)
     placement = object_pose * pin.SE3(np.eye(3), np.array(obj.com))
-    target = coal.Transform3s(placement.rotation, placement.translation)
-    probe = coal.Sphere(_PROBE_RADIUS)
-    request = coal.DistanceRequest()
-    request.enable_signed_distance = True
-    request.gjk_tolerance = 1e-10
-    gaps = []
-    for point in np.asarray(points, float):
-        result = coal.DistanceResult()
-        gap = coal.distance(probe, coal.Transform3s(np.eye(3), point), shape, target, request,
-                            result)
-        gaps.append(float(gap) + _PROBE_RADIUS)
-    return np.array(gaps)
+    return np.array([_point_distance(p, shape, placement) for p in np.asarray(points, float)])
 
 
 #: Radius of the sphere standing for a point in :func:`point_gaps` [m].

@@ -19,6 +19,7 @@ import difflib
 import importlib.resources
 import math
 import tomllib
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,17 +30,23 @@ import pinocchio as pin
 
 from . import validation
 from .closing import DEFAULT_STEP
-from .contact_detection import DEFAULT_TOLERANCE, ContactDetector, GeometricContact
+from .contact_detection import (
+    DEFAULT_TOLERANCE,
+    ContactDetector,
+    GeometricContact,
+    link_surface_distances,
+)
 from .contacts import Contact
 from .controller import ControllerSettings
 from .exceptions import (
     ConfigurationError,
     ContactError,
+    ContactGeometryWarning,
     HybridGraspError,
     ScenarioError,
     shown,
 )
-from .grasp import Grasp
+from .grasp import GEOMETRY_TOL, Grasp
 from .hand import HandModel
 from .internal_forces import InternalForceSettings
 from .rigid_object import RigidObject
@@ -261,8 +268,27 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         hand = HandModel(hand.model, hand.mode, gravity=np.zeros(3), urdf_path=hand.urdf_path)
     scenario = Scenario(name, description, hand, obj, contacts, q0, controller, forces, motion,
                         simulation, source)
-    scenario.grasp()  # surfaces contact errors with their key path now
+    grasp = scenario.grasp()  # surfaces contact errors with their key path now
+    _check_typed_contacts(grasp, [i for i, entry in enumerate(top.get("contacts"))
+                                  if isinstance(entry, dict) and "point" in entry]
+                          if isinstance(top.get("contacts"), list) else [])
     return scenario
+
+
+def _check_typed_contacts(grasp: Grasp, typed: list[int]) -> None:
+    """A ContactGeometryWarning for each hand-typed contact whose point is more than
+    GEOMETRY_TOL from its link's collision shapes (where the link has some)."""
+    if not typed:
+        return
+    s = grasp.initial_state()
+    distances = link_surface_distances(grasp.hand, grasp.q0, [grasp.links[i] for i in typed],
+                                       s.points[typed])
+    for i, distance in zip(typed, distances, strict=True):
+        if distance is not None and abs(distance) > GEOMETRY_TOL:
+            warnings.warn(f"contact {grasp.names[i]} (index {i}) is {abs(distance) * 1e3:.1f} mm "
+                          f"{'inside' if distance < 0 else 'off'} the surface of link "
+                          f"{grasp.links[i]!r} (its collision shapes)", ContactGeometryWarning,
+                          stacklevel=3)
 
 
 def _hand(t: _Table, source: str, required: bool) -> tuple[HandModel, np.ndarray]:

@@ -4,7 +4,9 @@ the object's shape, and scenario files whose contacts name only their links."""
 from __future__ import annotations
 
 import copy
+import math
 import tomllib
+import warnings
 
 import coal
 import numpy as np
@@ -14,8 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hybrid_grasp import HandModel, RigidObject, decompose, load_scenario
-from hybrid_grasp.contact_detection import ContactDetector, point_gaps
-from hybrid_grasp.exceptions import ModelError, ScenarioError
+from hybrid_grasp.contact_detection import ContactDetector, link_surface_distances, point_gaps
+from hybrid_grasp.exceptions import ContactGeometryWarning, ModelError, ScenarioError
 from hybrid_grasp.experiment import run_scenario
 from hybrid_grasp.scenario import builtin_scenarios, parse_scenario
 from hybrid_grasp.shapes import Box, Capsule, Cylinder, Sphere
@@ -202,3 +204,22 @@ def test_point_gaps_of_declared_contacts():
     gaps = point_gaps(grasp.object, grasp.object_pose0, moved, "planar")
     assert gaps[0] == pytest.approx(0.001, abs=1e-9)  # off the left face
     assert gaps[2] == pytest.approx(-0.002, abs=1e-9)
+
+
+def test_hand_typed_contacts_are_checked_against_the_links_surface():
+    """A typed point 5 mm off its link's collision shapes draws a warning naming the contact and
+    the distance; the built-in scenarios' typed contacts lie on their links."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ContactGeometryWarning)
+        load_scenario("paper-sec8")
+        load_scenario("allegro-envelope")
+    data = copy.deepcopy(PAPER)
+    point = data["contacts"][0]["point"]
+    data["contacts"][0]["point"] = [point[0] - 0.005 / math.sqrt(2), point[1] - 0.005 /
+                                    math.sqrt(2)]  # 5 mm along -normal: off finger 1's link 1
+    with pytest.warns(ContactGeometryWarning, match=r"contact C11 \(index 0\) is 5\.0 mm off the "
+                                                    r"surface of link 'finger1_link1'"):
+        parse_scenario(data, source=SOURCE)
+    distances = link_surface_distances(load_scenario().hand, load_scenario().q0,
+                                       ["finger1_link1", "palm"], np.zeros((2, 3)))
+    assert distances[1] is None  # the palm has no collision shape
