@@ -185,8 +185,14 @@ def cmd_close(args: argparse.Namespace) -> int:
         raise ConfigurationError("closing", problem.source, "a closing that touches the object "
                                  "(no link reached it: move the object or open the hand less)")
     data = closed_scenario(problem, closed.q, closed.contacts)
-    parse_scenario(data, source=str(out))  # what run will read must load
+    scenario = parse_scenario(data, source=str(out))  # what run will read must load
     write_toml(out, data)
+    if args.html:
+        from .visualization import export_scene_html
+
+        grasp = scenario.grasp()
+        page = export_scene_html(grasp, grasp.q0, grasp.object_pose0, out.with_suffix(".html"))
+        print(f"  the closed grasp: {page}")
     links = sorted({c.link for c in closed.contacts})
     print(f"  {len(closed.contacts)} contacts on {len(links)} links ({', '.join(links)}) after "
           f"{closed.steps} steps in {wall:.2f} s")
@@ -236,6 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
                                         "[closing] and [geometry] tables")
     close.add_argument("--out", required=True, help="the closed scenario's TOML file")
     close.add_argument("--force", action="store_true", help="replace --out if it exists")
+    close.add_argument("--html", action="store_true",
+                       help="also write the closed grasp's meshcat scene next to --out (.html)")
     close.set_defaults(func=cmd_close)
     scenarios = sub.add_parser("scenarios", help="list the built-in scenarios")
     scenarios.set_defaults(func=cmd_scenarios)

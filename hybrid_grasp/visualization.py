@@ -43,12 +43,14 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import zmq
+from scipy.spatial import ConvexHull
 
 from .closure import ClosureDecomposition, decompose
 from .descriptions import package_dirs_for
 from .exceptions import ShapeError, VisualizationError
 from .files import atomic_write
 from .grasp import Grasp
+from .shapes import Box, Capsule, ConvexMesh, Cylinder, Sphere
 from .spatial import cross, planar_pose
 
 with warnings.catch_warnings():  # meshcat's server module imports zmq.eventloop (deprecated)
@@ -357,20 +359,37 @@ class GraspScene:
         obj = self.grasp.object
         material = mg.MeshLambertMaterial(color=COLORS["object"], opacity=0.5)
         node = self._node("object/body")
-        if obj.size is not None:
-            size = np.array(obj.size, float)
+        shape = obj.shape
+        self._object_local = pin.SE3(np.eye(3), np.array(obj.com))
+        if isinstance(shape, Box):
+            size = np.array(shape.size, float)
             offset = np.zeros(3)
             if size[2] == 0.0:  # a planar plate: a slab just below the plane, markers stay visible
                 size[2] = 0.1 * min(size[0], size[1])
                 offset[2] = -0.5 * size[2] - self.point_radius
             node.set_object(mg.Box(size.tolist()), material)
             self._object_local = pin.SE3(np.eye(3), obj.com + offset)
-            self._object_extent = 0.5 * float(np.linalg.norm(size))
+        elif isinstance(shape, Sphere):
+            node.set_object(mg.Sphere(shape.radius), material)
+        elif isinstance(shape, Cylinder | Capsule):
+            # meshcat's cylinders stand along y; the shapes' axis is z
+            along_z = pin.SE3(pin.utils.rotate("x", np.pi / 2), np.zeros(3))
+            node["shaft"].set_object(mg.Cylinder(shape.length, shape.radius), material)
+            node["shaft"].set_transform(along_z.homogeneous)
+            if isinstance(shape, Capsule):
+                for end, sign in (("top", 1.0), ("bottom", -1.0)):
+                    node[end].set_object(mg.Sphere(shape.radius), material)
+                    node[end].set_transform(_homogeneous(np.eye(3),
+                                                         [0.0, 0.0, sign * shape.length / 2]))
+        elif isinstance(shape, ConvexMesh):
+            hull = ConvexHull(shape.vertices)
+            node.set_object(mg.TriangularMeshGeometry(shape.vertices, hull.simplices), material)
         else:
             axes, radii = _ellipsoid_radii(obj.mass, obj.inertia)
             node.set_object(mg.Ellipsoid(radii.tolist()), material)
             self._object_local = pin.SE3(axes, obj.com)
-            self._object_extent = float(radii.max())
+        self._object_extent = (0.5 * float(np.linalg.norm(shape.extent)) if shape is not None
+                               else float(_ellipsoid_radii(obj.mass, obj.inertia)[1].max()))
         self._node("object/frame").set_object(mg.triad(0.5 * self.direction_length))
 
     def _draw_contacts(self) -> None:

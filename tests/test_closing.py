@@ -87,9 +87,11 @@ def test_the_allegro_hand_envelops_a_box_and_a_cylinder(tmp_path, name):
 
 def test_hybrid_grasp_close_writes_a_scenario_that_runs(tmp_path, capsys):
     out = tmp_path / "box-closed.toml"
-    assert main(["close", str(CLOSING / "allegro-box.toml"), "--out", str(out)]) == 0
+    assert main(["close", str(CLOSING / "allegro-box.toml"), "--out", str(out), "--html"]) == 0
     text = capsys.readouterr().out
     assert f"wrote {out}; run it with: hybrid-grasp run {out}" in text
+    page = out.with_suffix(".html")
+    assert f"the closed grasp: {page}" in text and page.stat().st_size > 10_000
     assert main(["run", str(out), "--duration", "0.02", "--out", str(tmp_path / "run"),
                  "--no-progress"]) == 0
     summary = capsys.readouterr().out

@@ -5,6 +5,7 @@ from __future__ import annotations
 import base64
 import os
 import re
+import warnings
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -12,11 +13,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from hybrid_grasp import decompose, load_scenario
+from hybrid_grasp import Grasp, RigidObject, decompose, load_scenario
 from hybrid_grasp.exceptions import ShapeError, VisualizationError
 from hybrid_grasp.internal_forces import InternalForceOptimizer, internal_force_map
 from hybrid_grasp.inverse_kinematics import solve_hand_configuration
 from hybrid_grasp.problems import load_problem
+from hybrid_grasp.shapes import Capsule, Sphere
 from hybrid_grasp.trajectory import DesiredMotion
 from hybrid_grasp.visualization import (
     AnimationFrames,
@@ -180,3 +182,22 @@ def test_animation_accepts_a_simulation_result(tmp_path):
     )
     path = export_scene_html(grasp, None, None, tmp_path / "scene.html", animation=result)
     assert b"set_animation" in b"".join(commands(path.read_text(encoding="utf-8")))
+
+
+@pytest.mark.parametrize(("shape", "needles"), [
+    (Capsule(0.02, 0.05), [b"/meshcat/grasp/object/body/shaft", b"/meshcat/grasp/object/body/top",
+                           b"CylinderGeometry", b"SphereGeometry"]),
+    (Sphere(0.04), [b"/meshcat/grasp/object/body", b"SphereGeometry"]),
+])
+def test_object_shapes_are_drawn(tmp_path, shape, needles):
+    """A spatial grasp of the Allegro hand with its object replaced by another shape."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the contacts are not on this object's surface
+        base = load_problem("allegro-4")
+        obj = RigidObject.create(0.2, center_of_gravity=base.object.pose.act(base.object.com),
+                                 shape=shape)
+        grasp = Grasp(base.hand, obj, base.contacts, base.q0)
+    html = export_scene_html(grasp, None, None, tmp_path / "shape.html").read_text("utf-8")
+    blob = b"".join(commands(html))
+    for needle in needles:
+        assert needle in blob, needle
