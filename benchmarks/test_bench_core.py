@@ -149,7 +149,7 @@ def test_contacts_from_geometry(benchmark, name):
                         joints=problem.joints, detector=detector)
     found = pedantic(benchmark, lambda: detector.find(closed.q, problem.object.pose),
                      rounds=200, warmup_rounds=20, contacts=len(closed.contacts),
-                     shapes=detector.geometry_model.ngeoms)
+                     shapes=detector.geometry_model.ngeoms - 1)  # (the last is the object)
     assert len(found) == len(closed.contacts)
 
 

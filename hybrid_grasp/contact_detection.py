@@ -1,9 +1,10 @@
 """Contacts found from geometry: the hand's collision shapes against the object's shape.
 
 The hand's ``<collision>`` elements are read into a Pinocchio geometry model (coal shapes, placed
-by forward kinematics); the object's :class:`~hybrid_grasp.shapes.Shape` is placed at its centre
-of gravity G with the body axes. For every link shape within ``tolerance`` of the object, coal's
-signed distance gives the nearest points (on the link, on the object), the gap (negative: a
+by forward kinematics); the object's :class:`~hybrid_grasp.shapes.Shape` joins it, placed at its
+centre of gravity G with the body axes, paired with every link shape, so that one
+``pinocchio.computeDistances`` call measures all pairs. For every link shape within ``tolerance``
+of the object, coal's signed distance gives the nearest points (on the link, on the object), the gap (negative: a
 penetration) and the unit direction from the link into the object, which is the inward contact
 normal of :mod:`hybrid_grasp.contacts`.
 
@@ -25,6 +26,7 @@ not the two end points of the line.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -104,18 +106,26 @@ class ContactDetector:
         if self.geometry_model.ngeoms == 0:
             raise ModelError(f"{hand.urdf_path}: no <collision> geometry: contacts from geometry "
                              "need the links' collision shapes")
-        self.geometry_data = self.geometry_model.createData()
-        self.data = hand.model.createData()
         self._shape = _query_shape(obj.shape, hand.mode)
+        self._links = [hand.model.frames[g.parentFrame].name
+                       for g in self.geometry_model.geometryObjects]
+        # the object as one more geometry, placed on the world before each query, paired with
+        # every link shape: one computeDistances call measures every pair in C++
+        self._object_index = self.geometry_model.addGeometryObject(
+            pin.GeometryObject("object", 0, 0, pin.SE3.Identity(), self._shape))
+        for i in range(self._object_index):
+            self.geometry_model.addCollisionPair(pin.CollisionPair(i, self._object_index))
+        self.geometry_data = self.geometry_model.createData()
+        for request in self.geometry_data.distanceRequests:
+            request.enable_signed_distance = True
+            request.gjk_tolerance = 1e-10
+        self.data = hand.model.createData()
         self._depth = {f.name: _frame_depth(hand.model, i) for i, f in
                        enumerate(hand.model.frames)}
+        self._parent_joint = {f.name: f.parentJoint for f in hand.model.frames}
         self._request = coal.DistanceRequest()
         self._request.enable_signed_distance = True
         self._request.gjk_tolerance = 1e-10
-        # bounding spheres (centre in the shape's frame, radius) for the broad phase
-        self._spheres = [_bounding_sphere(g.geometry) for g in
-                         self.geometry_model.geometryObjects]
-        self._object_sphere = _bounding_sphere(self._shape)
 
     def object_placement(self, object_pose: pin.SE3) -> pin.SE3:
         """The world placement of the object's shape: at G, in the body axes."""
@@ -128,7 +138,7 @@ class ContactDetector:
         shape_pose = self.object_placement(object_pose)
         found: list[GeometricContact] = []
         for link, gap, result in self._pairs(q, object_pose):
-            if result is None or gap > self.tolerance:
+            if gap > self.tolerance:
                 continue
             on_object = np.array(result.getNearestPoint2())
             local = shape_pose.actInv(on_object)
@@ -142,58 +152,52 @@ class ContactDetector:
 
     def link_gaps(self, q, object_pose: pin.SE3) -> dict[str, float]:
         """The signed distance [m] of each link with a collision shape to the object (its
-        smallest over the link's shapes); for a link whose bounding spheres are farther from the
-        object's than the tolerance, a lower bound of it (the gap between the spheres)."""
+        smallest over the link's shapes)."""
         gaps: dict[str, float] = {}
         for link, gap, _ in self._pairs(q, object_pose):
             gaps[link] = min(gap, gaps.get(link, np.inf))
         return gaps
 
     def _pairs(self, q, object_pose: pin.SE3):
-        """(link, signed distance, coal result) for every collision shape of the hand; shapes
-        whose bounding sphere is farther than the tolerance from the object's give the gap
-        between the spheres and no result (the broad phase)."""
+        """(link, signed distance, coal result) for every collision shape of the hand, from one
+        ``pinocchio.computeDistances`` call over the link-object pairs."""
         q = self.hand.configuration(q)
         if not isinstance(object_pose, pin.SE3):
             raise ModelError(f"object_pose must be a pin.SE3, got {type(object_pose).__name__}")
-        pin.updateGeometryPlacements(self.hand.model, self.data, self.geometry_model,
-                                     self.geometry_data, q)
-        shape_pose = self.object_placement(object_pose)
-        target = coal.Transform3s(shape_pose.rotation, shape_pose.translation)
-        centre, radius = self._object_sphere
-        centre = shape_pose.act(centre)
-        frames = self.hand.model.frames
-        for i, geometry in enumerate(self.geometry_model.geometryObjects):
-            placement = self.geometry_data.oMg[i]
-            link = frames[geometry.parentFrame].name
-            local_centre, local_radius = self._spheres[i]
-            bound = float(np.linalg.norm(placement.act(local_centre) - centre)) - radius \
-                - local_radius
-            if bound > self.tolerance:
-                yield link, bound, None
-                continue
-            gap, result = self._distance(geometry.geometry, placement, target)
-            yield link, gap, result
+        target = self.object_placement(object_pose)
+        self.geometry_model.geometryObjects[self._object_index].placement = target
+        pin.computeDistances(self.hand.model, self.data, self.geometry_model,
+                             self.geometry_data, q)
+        results = self.geometry_data.distanceResults
+        for i, link in enumerate(self._links):
+            result = results[i]
+            gap = result.min_distance
+            # (the direction matters, and is checked, only where the link may touch)
+            if not math.isfinite(gap) or (gap <= self.tolerance and not math.isfinite(
+                    float(np.sum(result.normal)))):
+                gap, result = self._distance(self.geometry_model.geometryObjects[i].geometry,
+                                             self.geometry_data.oMg[i], target)
+            yield link, float(gap), result
 
-    def _distance(self, geometry, placement: pin.SE3, target: coal.Transform3s):
-        """coal's signed distance and its result. A sphere centred exactly on a face has no
-        defined direction (coal returns NaN): the query is then repeated with the link moved
-        by NUDGE, far below any tolerance."""
+    def _distance(self, geometry, placement: pin.SE3, target: pin.SE3):
+        """coal's signed distance of one pair and its result (placements as pin.SE3, which coal
+        takes directly), for the degenerate pairs: a sphere centred exactly on a face has no
+        defined direction (coal returns NaN), so the query is repeated with the link moved by
+        NUDGE, far below any tolerance."""
         for shift in (0.0, NUDGE):
             result = coal.DistanceResult()
-            gap = coal.distance(geometry, coal.Transform3s(placement.rotation,
-                                                           placement.translation + shift),
-                                self._shape, target, self._request, result)
-            if np.all(np.isfinite(result.normal)) and np.all(np.isfinite(
-                    result.getNearestPoint1())):
+            moved = placement if shift == 0.0 else pin.SE3(placement.rotation,
+                                                           placement.translation + shift)
+            gap = coal.distance(geometry, moved, self._shape, target, self._request, result)
+            if math.isfinite(float(np.sum(result.normal))) and math.isfinite(
+                    float(np.sum(result.getNearestPoint1()))):
                 return float(gap), result
         raise ModelError(f"coal's distance between a link and the object is undefined at this "
                          f"configuration (gap {gap:.3g} m)")
 
     def _merged(self, found: list[GeometricContact]) -> list[GeometricContact]:
         """One contact per place on bodies that move together (the most distal link's)."""
-        model = self.hand.model
-        joint = {c.link: model.frames[model.getFrameId(c.link)].parentJoint for c in found}
+        joint = self._parent_joint
         kept: list[GeometricContact] = []
         for contact in found:
             twin = next((k for k, other in enumerate(kept) if joint[other.link] ==
@@ -217,12 +221,6 @@ def _frame_depth(model: pin.Model, frame_id: int) -> int:
         frame_id = model.frames[frame_id].parentFrame
         depth += 1
     return depth
-
-
-def _bounding_sphere(geometry: coal.CollisionGeometry) -> tuple[np.ndarray, float]:
-    """A sphere (centre (3,) in the geometry's frame [m], radius [m]) holding the geometry."""
-    geometry.computeLocalAABB()
-    return np.array(geometry.aabb_center, float), float(geometry.aabb_radius)
 
 
 def _query_shape(shape: Shape, mode: str) -> coal.CollisionGeometry:
