@@ -3,10 +3,10 @@
 The hand's ``<collision>`` elements are read into a Pinocchio geometry model (coal shapes, placed
 by forward kinematics); the object's :class:`~hybrid_grasp.shapes.Shape` joins it, placed at its
 centre of gravity G with the body axes, paired with every link shape, so that one
-``pinocchio.computeDistances`` call measures all pairs. For every link shape within ``tolerance``
-of the object, coal's signed distance gives the nearest points (on the link, on the object), the gap (negative: a
-penetration) and the unit direction from the link into the object, which is the inward contact
-normal of :mod:`hybrid_grasp.contacts`.
+``pinocchio.computeDistances`` call measures all pairs. For every link shape within
+``tolerance`` of the object, coal's signed distance gives the nearest points (on the link, on the
+object), the gap (negative: a penetration) and the unit direction from the link into the object,
+which is the inward contact normal of :mod:`hybrid_grasp.contacts`.
 
 Which body the normal is fixed to (``normal_on``) follows the smooth surface of the pair, decided
 from the feature of the object's shape at its nearest point: a face of a box or of a mesh's hull,
@@ -20,8 +20,10 @@ distal link.
 Planar objects are thin plates (no thickness): for the distance queries they are given
 :data:`PLANAR_THICKNESS` along z, which changes no distance in the x-y plane.
 
-Not yet handled: a link lying along a face (a line or patch contact) gives its one nearest point,
-not the two end points of the line.
+A link lying along a face of a box object (a line or patch contact) gives its extreme points on
+the face instead of one nearest point: the two end points of a cylinder or capsule lying on it,
+the corners of a box lying flat on it, each with the face's normal. (Faces of mesh hulls give one
+point.)
 """
 
 from __future__ import annotations
@@ -47,6 +49,9 @@ DEFAULT_TOLERANCE = 1e-4
 #: A nearest point within this of a face's plane lies on that face [m] (edges and vertices lie on
 #: two or more).
 FEATURE_TOL = 1e-6
+#: A link touching a face at points farther apart than this [m] lies along it (a line or patch
+#: contact, reported by its end points).
+LINE_MIN_LENGTH = 1e-3
 #: The displacement [m] of a degenerate query's repetition (see ContactDetector._distance).
 NUDGE = 1e-12
 #: The z extent given to a planar object's plate for distance queries [m].
@@ -137,18 +142,50 @@ class ContactDetector:
         across fixed joints; see the module docstring)."""
         shape_pose = self.object_placement(object_pose)
         found: list[GeometricContact] = []
-        for link, gap, result in self._pairs(q, object_pose):
+        for index, (link, gap, result) in enumerate(self._pairs(q, object_pose)):
             if gap > self.tolerance:
                 continue
             on_object = np.array(result.getNearestPoint2())
             local = shape_pose.actInv(on_object)
-            found.append(GeometricContact(
+            smooth = _on_smooth_surface(self.object.shape, local, self.hand.mode)
+            face = _box_face_normal(self.object.shape, local, self.hand.mode) if smooth else None
+            contact = GeometricContact(
                 link=link, point=np.array(result.getNearestPoint1()), object_point=on_object,
-                normal=_unit(np.array(result.normal)),
-                normal_on="object" if _on_smooth_surface(self.object.shape, local,
-                                                         self.hand.mode) else "link",
-                gap=gap))
+                # a box face's normal exactly (coal's direction is only as exact as GJK)
+                normal=(_unit(np.array(result.normal)) if face is None
+                        else shape_pose.rotation @ face),
+                normal_on="object" if smooth else "link", gap=gap)
+            found += self._along_face(contact, index, shape_pose) or [contact]
         return self._merged(found)
+
+    def _along_face(self, contact: GeometricContact, index: int,
+                    shape_pose: pin.SE3) -> list[GeometricContact]:
+        """A link lying along a face of a box object (a line or patch contact): the link shape's
+        extreme points that touch the face (its corners or end points on the face's side), each
+        with the face's normal; empty when the contact is a single point."""
+        if contact.normal_on != "object" or not isinstance(self.object.shape, Box):
+            return []
+        geometry = self.geometry_model.geometryObjects[index].geometry
+        placement = self.geometry_data.oMg[index]
+        n = contact.normal
+        candidates = _support_points(geometry, placement.rotation.T @ n)
+        if candidates is None:
+            return []
+        points = candidates @ placement.rotation.T + placement.translation
+        depth = (contact.object_point - points) @ n  # the gap of each point to the face plane
+        half = np.array(self.object.shape.size) / 2.0 + self.tolerance
+        axes = 2 if self.hand.mode == "planar" else 3
+        on_face = []
+        for point, gap in zip(points, depth, strict=True):
+            inside = np.abs(shape_pose.actInv(point + gap * n)[:axes]) <= half[:axes]
+            if gap <= self.tolerance and inside.all():
+                on_face.append((point, float(gap)))
+        spread = max((float(np.linalg.norm(a[0] - b[0])) for a in on_face for b in on_face),
+                     default=0.0)
+        if len(on_face) < 2 or spread <= LINE_MIN_LENGTH:
+            return []
+        return [GeometricContact(contact.link, point, point + gap * n, n, "object", gap)
+                for point, gap in on_face]
 
     def link_gaps(self, q, object_pose: pin.SE3) -> dict[str, float]:
         """The signed distance [m] of each link with a collision shape to the object (its
@@ -210,6 +247,25 @@ class ContactDetector:
         return kept
 
 
+def _support_points(geometry, direction: np.ndarray) -> np.ndarray | None:
+    """The points of an extended link shape that can lie on a plane facing ``direction`` (unit,
+    the shape's frame): a box's corners, the two end points of a cylinder's or a capsule's surface
+    toward the plane; ``None`` for other shapes (spheres, meshes)."""
+    if isinstance(geometry, coal.Box):
+        h = np.array(geometry.halfSide)
+        return np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T * h
+    if isinstance(geometry, coal.Cylinder | coal.Capsule):
+        radial = np.array([direction[0], direction[1], 0.0])
+        if isinstance(geometry, coal.Capsule):
+            radial = direction  # the end spheres' points toward the plane
+        elif np.linalg.norm(radial) < 1e-9:  # the axis faces the plane: an end face, not a line
+            return None
+        radial = radial / np.linalg.norm(radial)
+        ends = np.array([[0.0, 0.0, geometry.halfLength], [0.0, 0.0, -geometry.halfLength]])
+        return ends + geometry.radius * radial
+    return None
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
@@ -231,6 +287,19 @@ def _query_shape(shape: Shape, mode: str) -> coal.CollisionGeometry:
                              "spatial mode")
         return coal.Box(shape.size[0], shape.size[1], PLANAR_THICKNESS)
     return shape.geometry()
+
+
+def _box_face_normal(shape: Shape, p: np.ndarray, mode: str) -> np.ndarray | None:
+    """The inward unit normal (3,), in the box's frame, of the face a point p (3,) of its surface
+    lies on (``None`` if the shape is not a box)."""
+    if not isinstance(shape, Box):
+        return None
+    half = np.array(shape.size) / 2.0
+    axes = 2 if mode == "planar" else 3
+    axis = int(np.argmax(np.abs(p[:axes]) - half[:axes]))
+    normal = np.zeros(3)
+    normal[axis] = -np.sign(p[axis])  # into the box
+    return normal
 
 
 def _on_smooth_surface(shape: Shape, p: np.ndarray, mode: str) -> bool:

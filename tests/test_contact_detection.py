@@ -223,3 +223,38 @@ def test_hand_typed_contacts_are_checked_against_the_links_surface():
     distances = link_surface_distances(load_scenario().hand, load_scenario().q0,
                                        ["finger1_link1", "palm"], np.zeros((2, 3)))
     assert distances[1] is None  # the palm has no collision shape
+
+
+ROD_URDF = """<?xml version="1.0"?>
+<robot name="rod">
+  <link name="base"/>
+  <link name="rod">
+    <inertial><mass value="0.1"/>
+      <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
+    <collision><origin xyz="0 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.005" length="0.08"/></geometry></collision>
+  </link>
+  <joint name="j" type="revolute"><parent link="base"/><child link="rod"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_a_link_lying_along_a_face_touches_it_at_both_ends(tmp_path):
+    """A rod (a cylinder along x, radius 5 mm, 80 mm long) lying on a box's top face gives two
+    contacts at its ends, both with the face's normal; tilted, it touches at one point."""
+    path = tmp_path / "rod.urdf"
+    path.write_text(ROD_URDF)
+    hand = HandModel.from_urdf(path, "spatial")
+    box = RigidObject.create(0.2, center_of_gravity=[0, 0, 0], shape=Box((0.2, 0.1, 0.04)))
+    detector = ContactDetector(hand, box)
+    lying = pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.025]))  # top face 5 mm below the axis
+    contacts = detector.find(np.zeros(1), lying)
+    assert len(contacts) == 2
+    np.testing.assert_allclose(sorted(c.point[0] for c in contacts), [-0.04, 0.04], atol=1e-9)
+    for c in contacts:
+        np.testing.assert_allclose(c.normal, [0.0, 0.0, -1.0], atol=1e-12)
+        assert c.normal_on == "object" and abs(c.gap) <= 1e-9
+        np.testing.assert_allclose(c.point[2], -0.005, atol=1e-9)
+    tilted = pin.SE3(pin.utils.rotate("y", 0.05), np.array([0.0, 0.0, -0.025]))
+    assert len(detector.find(np.zeros(1), tilted)) <= 1
