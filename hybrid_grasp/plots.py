@@ -20,9 +20,11 @@ import pinocchio as pin
 from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from scipy.spatial import ConvexHull
 
 from .files import atomic_write
 from .grasp import Grasp
+from .shapes import Box, Capsule, ConvexMesh
 from .simulation.results import SimulationResult
 
 
@@ -47,14 +49,32 @@ def hand_skeleton(grasp: Grasp, q: np.ndarray) -> list[np.ndarray]:
 
 
 def object_outline(grasp: Grasp, pose: pin.SE3) -> np.ndarray | None:
-    """Closed outline (5, 3) [m] of a box object's x-y section at ``pose``, or None if not a box."""
-    size = grasp.object.size
-    if size is None:
+    """Closed outline (n, 3) [m] of the object's shape at ``pose``, drawn in the x-y plane: a
+    box's x-y section, the circle of a sphere (or of a cylinder or capsule standing along z), a
+    mesh hull's silhouette; the silhouette of a cylinder or capsule's side otherwise; ``None``
+    for an object without a shape."""
+    shape = grasp.object.shape
+    if shape is None:
         return None
-    w, h = size[0] / 2.0, size[1] / 2.0
-    corners = np.array([[-w, -h, 0], [w, -h, 0], [w, h, 0], [-w, h, 0], [-w, -h, 0]])
-    local = corners + grasp.object.com
-    return local @ pose.rotation.T + pose.translation
+    if isinstance(shape, Box):
+        w, h = shape.size[0] / 2.0, shape.size[1] / 2.0
+        local = np.array([[-w, -h, 0], [w, -h, 0], [w, h, 0], [-w, h, 0], [-w, -h, 0]])
+    elif isinstance(shape, ConvexMesh):
+        local = shape.vertices
+    else:  # sphere, cylinder, capsule: their surface sampled, seen from above
+        radius = shape.radius
+        half = getattr(shape, "length", 0.0) / 2.0
+        angles = np.linspace(0.0, 2.0 * np.pi, 65)
+        ring = np.column_stack([radius * np.cos(angles), radius * np.sin(angles),
+                                np.zeros_like(angles)])
+        local = np.vstack([ring + [0.0, 0.0, z] for z in (-half, half)])
+        if isinstance(shape, Capsule):
+            local = np.vstack([local, [[0, 0, half + radius], [0, 0, -half - radius]]])
+    world = (local + grasp.object.com) @ pose.rotation.T + pose.translation
+    if isinstance(shape, Box):
+        return world
+    hull = ConvexHull(world[:, :2])
+    return world[np.append(hull.vertices, hull.vertices[0])]
 
 
 def new_figure(width: float, height: float) -> Figure:

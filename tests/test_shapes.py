@@ -6,13 +6,17 @@ from __future__ import annotations
 import itertools
 import math
 import tomllib
+import warnings
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from scipy.spatial import ConvexHull
 
-from hybrid_grasp import RigidObject
+from hybrid_grasp import Grasp, RigidObject
 from hybrid_grasp.exceptions import ConfigurationError, ModelError, ScenarioError
+from hybrid_grasp.plots import object_outline
+from hybrid_grasp.problems import load_problem
 from hybrid_grasp.scenario import builtin_scenarios, parse_scenario
 from hybrid_grasp.shapes import Box, Capsule, ConvexMesh, Cylinder, Sphere, shape_from_table
 
@@ -144,3 +148,24 @@ def test_scenario_objects_from_shapes(tmp_path):
     with pytest.raises(ScenarioError) as info:
         parse_scenario(dict(data, object=obj), source=source)
     assert str(info.value).startswith("object.mesh: no mesh file ")
+
+
+@pytest.mark.parametrize(("shape", "extent"), [
+    (Box((0.1, 0.06, 0.0)), (0.1, 0.06)),
+    (Sphere(0.05), (0.1, 0.1)),
+    (Cylinder(0.05, 0.02), (0.1, 0.1)),       # standing along z: its disk
+    (Capsule(0.03, 0.04), (0.06, 0.06)),
+])
+def test_figure_outlines_follow_the_shape(shape, extent):
+    """Panel (a) of figure3 draws the object's outline in the x-y plane, closed, at its pose."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the paper's contacts are not on these objects
+        base = load_problem("paper")
+        obj = RigidObject.create(0.4, center_of_gravity=[0.03, 0.07], shape=shape)
+        grasp = Grasp(base.hand, obj, base.contacts, base.q0)
+    turned = pin.SE3(pin.utils.rotate("z", 0.3), grasp.object_pose0.translation)
+    outline = object_outline(grasp, turned)
+    np.testing.assert_array_equal(outline[0], outline[-1])
+    centre = turned.act(obj.com)
+    local = (outline - centre) @ turned.rotation  # back in the body axes
+    np.testing.assert_allclose(np.ptp(local[:, :2], axis=0), extent, atol=1e-3 * max(extent))
