@@ -68,10 +68,13 @@ def test_the_allegro_hand_envelops_a_box_and_a_cylinder(tmp_path, name):
     finger_of = {0: "index", 1: "index", 2: "index", 3: "index", 4: "middle", 5: "middle",
                  6: "middle", 7: "middle", 8: "ring", 9: "ring", 10: "ring", 11: "ring",
                  12: "thumb", 13: "thumb", 14: "thumb", 15: "thumb"}
-    numbers = [int(float(c.link.split("_")[1].replace("0_tip", "0"))) for c in closed.contacts]
+    numbers = [int(float(c.link.split("_")[1].replace("0_tip", "0"))) for c in closed.contacts
+               if c.link != "palm_link"]
     assert len(closed.contacts) >= 6
     assert len({finger_of[n] for n in numbers}) >= 3
     assert {"link_1.0", "link_5.0", "link_9.0"} & {c.link for c in closed.contacts}  # proximal
+    if name == "allegro-cylinder":  # placed against the palm: the palm touches too
+        assert "palm_link" in {c.link for c in closed.contacts}
     assert all(-TOL <= c.gap <= TOL for c in closed.contacts)
     detector = ContactDetector(problem.hand, problem.object)
     assert min(detector.link_gaps(closed.q, problem.object.pose).values()) >= -TOL
