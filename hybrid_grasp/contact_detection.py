@@ -105,9 +105,7 @@ class ContactDetector:
         self.object = obj
         self.tolerance = validation.real(tolerance, "tolerance", positive=True,
                                          high=validation.MAX_LENGTH, unit="[m]")
-        self.geometry_model = pin.buildGeomFromUrdf(
-            hand.model, str(hand.urdf_path), pin.GeometryType.COLLISION,
-            package_dirs=package_dirs_for(hand.urdf_path))
+        self.geometry_model = _collision_model(hand)
         if self.geometry_model.ngeoms == 0:
             raise ModelError(f"{hand.urdf_path}: no <collision> geometry: contacts from geometry "
                              "need the links' collision shapes")
@@ -122,19 +120,16 @@ class ContactDetector:
             self.geometry_model.addCollisionPair(pin.CollisionPair(i, self._object_index))
         self.geometry_data = self.geometry_model.createData()
         for request in self.geometry_data.distanceRequests:
-            request.enable_signed_distance = True
-            request.gjk_tolerance = 1e-10
+            _make_signed(request)
         self.data = hand.model.createData()
         self._depth = {f.name: _frame_depth(hand.model, i) for i, f in
                        enumerate(hand.model.frames)}
         self._parent_joint = {f.name: f.parentJoint for f in hand.model.frames}
-        self._request = coal.DistanceRequest()
-        self._request.enable_signed_distance = True
-        self._request.gjk_tolerance = 1e-10
+        self._request = _make_signed(coal.DistanceRequest())
 
     def object_placement(self, object_pose: pin.SE3) -> pin.SE3:
         """The world placement of the object's shape: at G, in the body axes."""
-        return object_pose * pin.SE3(np.eye(3), np.array(self.object.com))
+        return _shape_placement(self.object, object_pose)
 
     def find(self, q, object_pose: pin.SE3) -> list[GeometricContact]:
         """Every link-object contact within the tolerance at hand configuration q (nq,) and
@@ -147,8 +142,8 @@ class ContactDetector:
                 continue
             on_object = np.array(result.getNearestPoint2())
             local = shape_pose.actInv(on_object)
-            smooth = _on_smooth_surface(self.object.shape, local, self.hand.mode)
-            face = _box_face_normal(self.object.shape, local, self.hand.mode) if smooth else None
+            face = _box_face_normal(self.object.shape, local, self.hand.mode)
+            smooth = face is not None or _on_smooth_surface(self.object.shape, local)
             contact = GeometricContact(
                 link=link, point=np.array(result.getNearestPoint1()), object_point=on_object,
                 # a box face's normal exactly (coal's direction is only as exact as GJK)
@@ -279,6 +274,24 @@ def _frame_depth(model: pin.Model, frame_id: int) -> int:
     return depth
 
 
+def _collision_model(hand: HandModel) -> pin.GeometryModel:
+    """The hand's URDF ``<collision>`` shapes as a Pinocchio geometry model."""
+    return pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path), pin.GeometryType.COLLISION,
+                                 package_dirs=package_dirs_for(hand.urdf_path))
+
+
+def _make_signed(request: coal.DistanceRequest) -> coal.DistanceRequest:
+    """A distance request for signed distances (penetrations negative), GJK to 1e-10 m."""
+    request.enable_signed_distance = True
+    request.gjk_tolerance = 1e-10
+    return request
+
+
+def _shape_placement(obj: RigidObject, object_pose: pin.SE3) -> pin.SE3:
+    """The world placement of an object's shape: at G, in the body axes."""
+    return object_pose * pin.SE3(np.eye(3), np.array(obj.com))
+
+
 def _query_shape(shape: Shape, mode: str) -> coal.CollisionGeometry:
     """The object's coal geometry for distance queries (a planar plate gets a thickness)."""
     if isinstance(shape, Box) and shape.size[2] == 0.0:
@@ -290,27 +303,28 @@ def _query_shape(shape: Shape, mode: str) -> coal.CollisionGeometry:
 
 
 def _box_face_normal(shape: Shape, p: np.ndarray, mode: str) -> np.ndarray | None:
-    """The inward unit normal (3,), in the box's frame, of the face a point p (3,) of its surface
-    lies on (``None`` if the shape is not a box)."""
+    """The inward unit normal (3,), in the box's frame, of the face whose inside a point p (3,)
+    of a box's surface lies in; ``None`` on an edge or a vertex (or if the shape is not a box).
+    Planar plates have faces along x and y only."""
     if not isinstance(shape, Box):
         return None
     half = np.array(shape.size) / 2.0
     axes = 2 if mode == "planar" else 3
-    axis = int(np.argmax(np.abs(p[:axes]) - half[:axes]))
+    on = np.flatnonzero(np.abs(p[:axes]) >= half[:axes] - FEATURE_TOL)
+    if on.size != 1:
+        return None
     normal = np.zeros(3)
-    normal[axis] = -np.sign(p[axis])  # into the box
+    normal[on[0]] = -np.sign(p[on[0]])  # into the box
     return normal
 
 
-def _on_smooth_surface(shape: Shape, p: np.ndarray, mode: str) -> bool:
-    """Whether the point p (3,) of the shape's surface, in its frame, lies inside a face or on a
-    smooth patch (not on an edge or a vertex)."""
+def _on_smooth_surface(shape: Shape, p: np.ndarray) -> bool:
+    """Whether the point p (3,) of a shape's surface (not a box: see _box_face_normal), in its
+    frame, lies inside a face or on a smooth patch (not on an edge or a vertex)."""
+    if isinstance(shape, Box):
+        return False
     if isinstance(shape, Sphere | Capsule):
         return True
-    if isinstance(shape, Box):
-        half = np.array(shape.size) / 2.0
-        axes = 2 if mode == "planar" else 3
-        return int(np.sum(np.abs(p[:axes]) >= half[:axes] - FEATURE_TOL)) == 1
     if isinstance(shape, Cylinder):
         on_side = abs(float(np.hypot(p[0], p[1])) - shape.radius) <= FEATURE_TOL
         on_cap = abs(p[2]) >= shape.length / 2.0 - FEATURE_TOL
@@ -328,16 +342,16 @@ def link_surface_distances(hand: HandModel, q, links: Sequence[str],
     hand configuration q (the smallest over a link's shapes; negative inside), ``None`` for a
     link without collision shapes (or a hand without any): how far declared contact points are
     from the finger's surface."""
+    points = validation.array(points, "points", shape=(len(links), 3))
     if hand.urdf_path is None:
         return [None] * len(links)
-    model = pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path), pin.GeometryType.COLLISION,
-                                  package_dirs=package_dirs_for(hand.urdf_path))
+    model = _collision_model(hand)
     data = model.createData()
     pin.updateGeometryPlacements(hand.model, hand.model.createData(), model, data,
                                  hand.configuration(q))
     frames = hand.model.frames
     distances: list[float | None] = []
-    for link, point in zip(links, np.asarray(points, float), strict=True):
+    for link, point in zip(links, points, strict=True):
         gaps = [_point_distance(point, g.geometry, data.oMg[k])
                 for k, g in enumerate(model.geometryObjects) if frames[g.parentFrame].name == link]
         distances.append(min(gaps) if gaps else None)
@@ -345,14 +359,9 @@ def link_surface_distances(hand: HandModel, q, links: Sequence[str],
 
 
 def _point_distance(point: np.ndarray, geometry, placement: pin.SE3) -> float:
-    """Signed distance [m] of a point to a placed coal geometry."""
-    request = coal.DistanceRequest()
-    request.enable_signed_distance = True
-    request.gjk_tolerance = 1e-10
-    result = coal.DistanceResult()
-    gap = coal.distance(coal.Sphere(_PROBE_RADIUS), coal.Transform3s(np.eye(3), point), geometry,
-                        coal.Transform3s(placement.rotation, placement.translation), request,
-                        result)
+    """Signed distance [m] of a point (3,) to a placed coal geometry."""
+    gap = coal.distance(coal.Sphere(_PROBE_RADIUS), pin.SE3(np.eye(3), point), geometry,
+                        placement, _make_signed(coal.DistanceRequest()), coal.DistanceResult())
     return float(gap) + _PROBE_RADIUS
 
 
@@ -361,11 +370,11 @@ def point_gaps(obj: RigidObject, object_pose: pin.SE3, points: np.ndarray,
     """Signed distances (L,) [m] of world points (L, 3) to the object's surface at a pose
     (negative inside), or ``None`` for an object without a shape: how far declared contact
     points are from the object."""
+    points = validation.array(points, "points", shape=(None, 3))
     if obj.shape is None:
         return None
-    shape = _query_shape(obj.shape, mode)
-    placement = object_pose * pin.SE3(np.eye(3), np.array(obj.com))
-    return np.array([_point_distance(p, shape, placement) for p in np.asarray(points, float)])
+    shape, placement = _query_shape(obj.shape, mode), _shape_placement(obj, object_pose)
+    return np.array([_point_distance(p, shape, placement) for p in points])
 
 
 #: Radius of the sphere standing for a point in :func:`point_gaps` [m].
