@@ -5,11 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
+from .closing import close_hand
 from .closure import decompose
 from .contact_detection import point_gaps
 from .exceptions import ConfigurationError, HybridGraspError, RunInterrupted
@@ -167,10 +169,6 @@ def run_report(s: dict) -> list[str]:
 
 
 def cmd_close(args: argparse.Namespace) -> int:
-    import time
-
-    from .closing import close_hand
-
     out = Path(args.out)
     if out.exists() and not args.force:
         raise ConfigurationError("--out", str(out), "a new file (give --force to replace it)")

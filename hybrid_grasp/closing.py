@@ -54,7 +54,7 @@ class ClosedHand:
 
 def close_hand(hand: HandModel, obj: RigidObject, q_open, object_pose: pin.SE3, *,
                joints: Sequence[str] | None = None, speeds: Sequence[float] | None = None,
-               step: float = DEFAULT_STEP, tolerance: float = DEFAULT_TOLERANCE,
+               step: float = DEFAULT_STEP, tolerance: float | None = None,
                max_steps: int = 20_000, detector: ContactDetector | None = None) -> ClosedHand:
     """Close a hand on an object (see the module docstring).
 
@@ -67,9 +67,10 @@ def close_hand(hand: HandModel, obj: RigidObject, q_open, object_pose: pin.SE3, 
         speeds: their relative speeds, signed (default +1 each: most hands flex with positive
             angles).
         step: the largest motion per step of the fastest joint [rad or m].
-        tolerance: a link within this of the object touches it [m].
+        tolerance: a link within this of the object touches it [m] (default DEFAULT_TOLERANCE,
+            or the detector's).
         max_steps: the step budget.
-        detector: a detector of this hand and object to reuse.
+        detector: a detector of this hand and object to reuse (its tolerance is the closing's).
     """
     model = hand.model
     q = hand.configuration(q_open)
@@ -86,7 +87,13 @@ def close_hand(hand: HandModel, obj: RigidObject, q_open, object_pose: pin.SE3, 
         raise ConfigurationError("speeds", speeds, "non-zero relative speeds")
     step = validation.real(step, "step", positive=True, high=1.0)
     max_steps = validation.integer(max_steps, "max_steps", minimum=1)
-    detector = detector or ContactDetector(hand, obj, tolerance=tolerance)
+    if detector is None:
+        detector = ContactDetector(hand, obj, tolerance=DEFAULT_TOLERANCE if tolerance is None
+                                   else tolerance)
+    elif tolerance is not None and tolerance != detector.tolerance:
+        raise ConfigurationError("tolerance", tolerance, f"the detector's, "
+                                 f"{detector.tolerance:g} m (or not given)")
+    tolerance = detector.tolerance
     index = np.array([model.joints[model.getJointId(n)].idx_q for n in names])
     lower, upper = model.lowerPositionLimit[index], model.upperPositionLimit[index]
     moved = _moved_links(hand, names)

@@ -129,18 +129,19 @@ def check_new_folder(target: str | os.PathLike, name: str = "out_dir") -> Path:
     for ancestor in target.parents:
         if ancestor.exists():
             if not ancestor.is_dir():
-                raise ConfigurationError(name, str(target), f"a folder that can be created "
-                                         f"({ancestor} is a file)")
+                raise _uncreatable(name, target, f"{ancestor} is a file")
             break
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ConfigurationError(name, str(target), f"a folder that can be created "
-                                 f"({exc.strerror}: {exc.filename})") from None
+        raise _uncreatable(name, target, f"{exc.strerror}: {exc.filename}") from None
     if not os.access(target.parent, os.W_OK | os.X_OK):
-        raise ConfigurationError(name, str(target), f"a folder that can be created (cannot "
-                                 f"write in {target.parent})")
+        raise _uncreatable(name, target, f"cannot write in {target.parent}")
     return target
+
+
+def _uncreatable(name: str, target: Path, reason: str) -> ConfigurationError:
+    return ConfigurationError(name, str(target), f"a folder that can be created ({reason})")
 
 
 @contextlib.contextmanager
@@ -161,8 +162,7 @@ def staged_folder(target: str | os.PathLike, name: str = "out_dir") -> Iterator[
     try:
         staging.mkdir()
     except OSError as exc:
-        raise ConfigurationError(name, str(target), f"a folder that can be created "
-                                 f"({exc.strerror}: {exc.filename})") from None
+        raise _uncreatable(name, target, f"{exc.strerror}: {exc.filename}") from None
     try:
         yield staging
         with contextlib.suppress(FileNotFoundError):
