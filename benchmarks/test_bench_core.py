@@ -32,7 +32,6 @@ from scenes import SCENES, setup, unit_constraint_dynamics
 from timing import pedantic
 
 from hybrid_grasp import decompose, load_scenario
-from hybrid_grasp.closing import close_hand
 from hybrid_grasp.contact_detection import ContactDetector
 from hybrid_grasp.experiment import run_scenario
 from hybrid_grasp.scenario import load_closing_problem
@@ -145,8 +144,7 @@ def test_contacts_from_geometry(benchmark, name):
     """ContactDetector.find on the closed Allegro grasp (every link shape against the object)."""
     problem = load_closing_problem(CLOSING / f"{name}.toml")
     detector = ContactDetector(problem.hand, problem.object, tolerance=problem.tolerance)
-    closed = close_hand(problem.hand, problem.object, problem.q_open, problem.object.pose,
-                        joints=problem.joints, detector=detector)
+    closed = problem.close(detector)
     found = pedantic(benchmark, lambda: detector.find(closed.q, problem.object.pose),
                      rounds=200, warmup_rounds=20, contacts=len(closed.contacts),
                      shapes=detector.geometry_model.ngeoms - 1)  # (the last is the object)
@@ -158,10 +156,6 @@ def test_contacts_from_geometry(benchmark, name):
 def test_closing_the_hand(benchmark, name):
     problem = load_closing_problem(CLOSING / f"{name}.toml")
 
-    def close():
-        return close_hand(problem.hand, problem.object, problem.q_open, problem.object.pose,
-                          joints=problem.joints, tolerance=problem.tolerance)
-
-    closed = pedantic(benchmark, close, rounds=3, warmup_rounds=1)
+    closed = pedantic(benchmark, problem.close, rounds=3, warmup_rounds=1)
     benchmark.extra_info["steps"] = closed.steps
     assert len(closed.contacts) >= 6

@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .closing import close_hand
 from .closure import decompose
 from .contact_detection import point_gaps
 from .exceptions import ConfigurationError, HybridGraspError, RunInterrupted
@@ -175,9 +174,7 @@ def cmd_close(args: argparse.Namespace) -> int:
     problem = load_closing_problem(args.scenario)
     print(f"closing {problem.hand.urdf_path.name} on the object of {problem.source}", flush=True)
     started = time.perf_counter()
-    closed = close_hand(problem.hand, problem.object, problem.q_open, problem.object.pose,
-                        joints=problem.joints, speeds=problem.speeds, step=problem.step,
-                        tolerance=problem.tolerance)
+    closed = problem.close()
     wall = time.perf_counter() - started
     if not closed.contacts:
         raise ConfigurationError("closing", problem.source, "a closing that touches the object "

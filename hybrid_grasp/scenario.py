@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import validation
-from .closing import DEFAULT_STEP
+from .closing import DEFAULT_STEP, ClosedHand, close_hand
 from .contact_detection import (
     DEFAULT_TOLERANCE,
     ContactDetector,
@@ -310,7 +310,7 @@ def _hand(t: _Table, source: str, required: bool) -> tuple[HandModel, np.ndarray
             raise ScenarioError(t.key("gravity"), f"a planar hand needs gravity in the x-y "
                                 f"plane, got {gravity.tolist()}")
     if urdf.endswith(".urdf") and not Path(urdf).is_absolute() and source not in ("<dict>", ""):
-        urdf = str(Path(source).parent / urdf)  # relative to the scenario file
+        urdf = _next_to(source, urdf)
     try:
         hand = HandModel.from_urdf(urdf, mode, gravity=gravity)
     except HybridGraspError as exc:
@@ -362,12 +362,17 @@ def _object(t: _Table, mode: str, source: str, required: bool) -> RigidObject:
         raise ScenarioError(t.path, str(exc)) from exc
 
 
+def _next_to(source: str, path: str) -> str:
+    """A file path of a scenario file: a relative one is read next to the scenario file."""
+    return path if Path(path).is_absolute() else str((Path(source).parent / path).resolve())
+
+
 def _shape(t: _Table, source: str) -> Shape:
     """``object.shape`` with its dimensions; a relative ``mesh`` path is read next to the file."""
     dims = {k: t.get(k, None) for k in ("size", "radius", "length", "mesh")}
-    if isinstance(dims["mesh"], str) and not Path(dims["mesh"]).is_absolute():
-        dims["mesh"] = str(Path(source).parent / dims["mesh"])
-    elif dims["mesh"] is not None and not isinstance(dims["mesh"], str):
+    if isinstance(dims["mesh"], str):
+        dims["mesh"] = _next_to(source, dims["mesh"])
+    elif dims["mesh"] is not None:
         raise ScenarioError(t.key("mesh"), f"must be a file path, got {shown(dims['mesh'])}")
     try:
         return shape_from_table(t.get("shape"), scale=t.get("mesh_scale", 1.0), **dims)
@@ -515,6 +520,18 @@ class ClosingProblem:
     data: dict
     source: str
 
+    def close(self, detector: ContactDetector | None = None) -> ClosedHand:
+        """:func:`~hybrid_grasp.closing.close_hand` with these settings; a bad setting is named
+        by its key path (``closing.speeds``, ``geometry.tolerance``, ...)."""
+        try:
+            return close_hand(self.hand, self.object, self.q_open, self.object.pose,
+                              joints=self.joints, speeds=self.speeds, step=self.step,
+                              tolerance=None if detector is not None else self.tolerance,
+                              detector=detector)
+        except ConfigurationError as exc:
+            table = "geometry" if exc.name == "tolerance" else "closing"
+            raise ScenarioError(f"{table}.{exc.name}", exc.detail) from exc
+
 
 def load_closing_problem(source: str | Path | None = None) -> ClosingProblem:
     """Read a scenario file for :func:`hybrid_grasp.closing.close_hand` (its contacts, if any,
@@ -553,16 +570,14 @@ def closed_scenario(problem: ClosingProblem, q: np.ndarray,
     hand = data["hand"]
     hand.pop("q0_deg", None)
     hand["q0"] = [float(x) for x in q]
-    urdf = hand["urdf"]
-    if urdf.endswith(".urdf") and not Path(urdf).is_absolute():  # the new file may live elsewhere
-        hand["urdf"] = str((Path(problem.source).parent / urdf).resolve())
-    mesh = data["object"].get("mesh")
-    if isinstance(mesh, str) and not Path(mesh).is_absolute():
-        data["object"]["mesh"] = str((Path(problem.source).parent / mesh).resolve())
-    d = 2 if problem.hand.mode == "planar" else 3
-    data["contacts"] = [{"name": f"C{i}", "link": c.link,
-                         "point": [float(x) for x in c.point[:d]],
-                         "normal": [float(x) for x in c.normal[:d] / np.linalg.norm(c.normal[:d])],
-                         "normal_on": c.normal_on, "mu": problem.mu}
-                        for i, c in enumerate(contacts)]
+    # the new file may live elsewhere: its files by absolute paths
+    if hand["urdf"].endswith(".urdf"):
+        hand["urdf"] = _next_to(problem.source, hand["urdf"])
+    if isinstance(data["object"].get("mesh"), str):
+        data["object"]["mesh"] = _next_to(problem.source, data["object"]["mesh"])
+    declared = [c.to_contact(problem.mu, f"C{i}", problem.hand.mode)
+                for i, c in enumerate(contacts)]
+    data["contacts"] = [{"name": c.name, "link": c.link, "point": list(c.point),
+                         "normal": list(c.normal), "normal_on": c.normal_on, "mu": c.mu}
+                        for c in declared]
     return data

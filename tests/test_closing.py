@@ -3,6 +3,7 @@ their links touch, never through them, and the closed grasp written as a scenari
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 import warnings
 from pathlib import Path
@@ -14,7 +15,7 @@ from hybrid_grasp import load_scenario
 from hybrid_grasp.cli import main
 from hybrid_grasp.closing import AT_LIMIT, TOUCHED, close_hand
 from hybrid_grasp.contact_detection import ContactDetector
-from hybrid_grasp.exceptions import ConfigurationError
+from hybrid_grasp.exceptions import ConfigurationError, ScenarioError
 from hybrid_grasp.files import toml_text
 from hybrid_grasp.scenario import closed_scenario, load_closing_problem, parse_scenario
 
@@ -101,3 +102,11 @@ def test_hybrid_grasp_close_writes_a_scenario_that_runs(tmp_path, capsys):
     assert "(<= 1e-08: met)" in summary and "m (<= 1e-09: met)" in summary
     assert main(["close", str(CLOSING / "allegro-box.toml"), "--out", str(out)]) == 2
     assert "--out must be a new file (give --force to replace it)" in capsys.readouterr().err
+
+
+def test_bad_closing_settings_in_a_file_are_named_by_key_path():
+    problem = dataclasses.replace(load_closing_problem(CLOSING / "allegro-box.toml"),
+                                  speeds=(1.0, 2.0))
+    with pytest.raises(ScenarioError) as info:
+        problem.close()
+    assert str(info.value).startswith("closing.speeds: must be 12 relative speeds")
