@@ -27,18 +27,41 @@ each equation lives):
   :mod:`~hybrid_grasp.exceptions`.
 """
 
-from . import experiment
-from .closure import ClosureDecomposition, decompose
-from .contacts import Contact
-from .controller import ControllerSettings, HybridClosureController
-from .exceptions import HybridGraspError
-from .grasp import Grasp, GraspState
-from .hand import HandModel
-from .internal_forces import InternalForceOptimizer, InternalForceSettings
-from .rigid_object import RigidObject
-from .scenario import Scenario, load_scenario
-from .simulation import SimulationResult, SimulationSettings, Simulator
-from .trajectory import DesiredMotion, MotionSettings
+import importlib
+
+#: The package's names and the modules they live in (``None``: the name is a module). They are
+#: imported on first use, so that ``import hybrid_grasp`` (and the command line's start) is quick.
+_EXPORTS = {
+    "ClosureDecomposition": "closure", "decompose": "closure", "Contact": "contacts",
+    "ControllerSettings": "controller", "HybridClosureController": "controller",
+    "HybridGraspError": "exceptions", "Grasp": "grasp", "GraspState": "grasp",
+    "HandModel": "hand", "InternalForceOptimizer": "internal_forces",
+    "InternalForceSettings": "internal_forces", "RigidObject": "rigid_object",
+    "Scenario": "scenario", "load_scenario": "scenario", "SimulationResult": "simulation",
+    "SimulationSettings": "simulation", "Simulator": "simulation",
+    "DesiredMotion": "trajectory", "MotionSettings": "trajectory", "experiment": None,
+}
+
+
+def __getattr__(name: str):
+    """A name of the package's API, or one of its modules, imported on first use."""
+    if name.startswith("__"):
+        raise AttributeError(name)
+    home = _EXPORTS.get(name, name)
+    try:
+        module = importlib.import_module(f".{home or name}", __name__)
+    except ModuleNotFoundError as exc:
+        if exc.name != f"{__name__}.{home or name}":
+            raise
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = module if home in (None, name) else getattr(module, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])
+
 
 __all__ = [
     "ClosureDecomposition",

@@ -62,3 +62,17 @@ def test_sigkill_leaves_only_a_partial_folder_that_the_next_run_removes(tmp_path
     assert [p.name for p in tmp_path.iterdir()] == ["next"]
     assert {p.name for p in (tmp_path / "next").iterdir()} == FILES
     assert json.loads((tmp_path / "next" / "summary.json").read_text())["duration_s"] > 0
+
+
+def test_ctrl_c_while_the_package_loads_is_one_line_too(tmp_path):
+    process = subprocess.Popen(
+        [_console_script(), "run", "--out", str(tmp_path / "run"), "--no-progress"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.3)  # inside the imports (they take about a second)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hybrid-grasp: "), err
+    assert "interrupted" in lines[0]
+    assert list(tmp_path.iterdir()) == []
