@@ -24,7 +24,16 @@ TIME_TARGETS = (
      "test_control_step[allegro-8]", 500e-6),
     ("decompose, Allegro 8 contacts", "decompose", "test_decompose[allegro-8]", 60e-6),
     ("paper's 1 s run end to end", "paper-run", "test_paper_run", 1.0),
+    ("contacts from geometry, Allegro on a box", "geometry",
+     "test_contacts_from_geometry[allegro-box]", 300e-6),
+    ("contacts from geometry, Allegro on a cylinder", "geometry",
+     "test_contacts_from_geometry[allegro-cylinder]", 300e-6),
+    ("closing the Allegro hand on a box", "closing", "test_closing_the_hand[allegro-box]", 2.0),
+    ("closing the Allegro hand on a cylinder", "closing",
+     "test_closing_the_hand[allegro-cylinder]", 2.0),
 )
+#: The benchmark whose median is the unit of the machine-independent figures.
+UNIT = "test_unit_constraint_dynamics"
 #: Largest ratio (ours / MuJoCo, median RK4 step) and smallest violation ratio (MuJoCo / ours).
 STEP_RATIO_TARGET = 1.5
 VIOLATION_RATIO_TARGET = 100.0
@@ -48,27 +57,31 @@ def benchmark_table(benchmarks: list[dict]) -> str:
 
 def target_table(benchmarks: list[dict], mujoco: dict | None) -> str:
     by_name = {b["name"]: b for b in benchmarks}
-    lines = ["| target | measured | limit | status |", "|---|---:|---:|---|"]
+    unit = by_name[UNIT]["stats"]["median"] if UNIT in by_name else None
+    lines = [f"| target | measured | in constraintDynamics units ({_fmt_time(unit or 0.0)}) | "
+             "limit | status |", "|---|---:|---:|---:|---|"]
     for description, _group, name, limit in TIME_TARGETS:
         b = by_name.get(name)
         if b is None:
-            lines.append(f"| {description} | not run | {_fmt_time(limit)} | n/a |")
+            lines.append(f"| {description} | not run | | {_fmt_time(limit)} | n/a |")
             continue
         median = b["stats"]["median"]
         status = "met" if median <= limit else "missed"
-        lines.append(f"| {description} | {_fmt_time(median)} | {_fmt_time(limit)} | {status} |")
+        units = f"{median / unit:,.0f}" if unit else ""
+        lines.append(f"| {description} | {_fmt_time(median)} | {units} | {_fmt_time(limit)} | "
+                     f"{status} |")
     for b in benchmarks:
         ratio = b.get("extra_info", {}).get("ratio_ours_over_mujoco")
         if ratio is not None and b["name"].startswith("test_peer_step_mujoco"):
             status = "met" if ratio <= STEP_RATIO_TARGET else "missed"
-            lines.append(f"| RK4 step ours / MuJoCo, {b['param']} | {ratio:.2f} | "
+            lines.append(f"| RK4 step ours / MuJoCo, {b['param']} | {ratio:.2f} | | "
                          f"{STEP_RATIO_TARGET} | {status} |")
     if mujoco is not None:
         for key, model in mujoco["models"].items():
             ours = model["simulators"]["hybrid_grasp"]
             ratio = ours["violation_ratio_mujoco_over_ours"]
             status = "met" if ratio >= VIOLATION_RATIO_TARGET else "missed"
-            lines.append(f"| violation MuJoCo / ours, {key} | {ratio:.1e} | "
+            lines.append(f"| violation MuJoCo / ours, {key} | {ratio:.1e} | | "
                          f">= {VIOLATION_RATIO_TARGET:g} | {status} |")
     return "\n".join(lines)
 

@@ -186,7 +186,8 @@ def cmd_close(args: argparse.Namespace) -> int:
         from .visualization import export_scene_html
 
         grasp = scenario.grasp()
-        page = export_scene_html(grasp, grasp.q0, grasp.object_pose0, out.with_suffix(".html"))
+        page = export_scene_html(grasp, grasp.q0, grasp.object_pose0, out.with_suffix(".html"),
+                                 hand_geometry="both")  # the contacts lie on the collision shapes
         print(f"  the closed grasp: {page}")
     links = sorted({c.link for c in closed.contacts})
     print(f"  {len(closed.contacts)} contacts on {len(links)} links ({', '.join(links)}) after "
@@ -238,7 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
     close.add_argument("--out", required=True, help="the closed scenario's TOML file")
     close.add_argument("--force", action="store_true", help="replace --out if it exists")
     close.add_argument("--html", action="store_true",
-                       help="also write the closed grasp's meshcat scene next to --out (.html)")
+                       help="also write the closed grasp's meshcat scene next to --out (.html): the "
+                            "hand's visual meshes and collision shapes, the contacts on them")
     close.set_defaults(func=cmd_close)
     scenarios = sub.add_parser("scenarios", help="list the built-in scenarios")
     scenarios.set_defaults(func=cmd_scenarios)

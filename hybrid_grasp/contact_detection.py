@@ -9,21 +9,24 @@ object), the gap (negative: a penetration) and the unit direction from the link 
 which is the inward contact normal of :mod:`hybrid_grasp.contacts`.
 
 Which body the normal is fixed to (``normal_on``) follows the smooth surface of the pair, decided
-from the feature of the object's shape at its nearest point: a face of a box or of a mesh's hull,
-the side or a cap of a cylinder, any point of a sphere or a capsule gives ``"object"`` (a fingertip
-on a face keeps the face's normal as the grasp moves); an edge or a vertex of the object
-(a box corner, a cylinder's rim) gives ``"link"`` (the corner rests on the link's surface, whose
-normal it keeps). Contacts of links that move together (joined by fixed joints, as a fingertip
-link and its phalanx) closer than ``tolerance`` to each other are one contact, kept on the most
-distal link.
+from the feature of the object's shape at its nearest point: a face of a box or of a mesh's hull
+(whose plane then gives the normal exactly), the side or a cap of a cylinder, any point of a sphere
+or a capsule gives ``"object"`` (a fingertip on a face keeps the face's normal as the grasp moves);
+an edge or a vertex of the object (a box corner, a hull's edge, a cylinder's rim) gives ``"link"``
+(the corner rests on the link's surface, whose normal it keeps). Contacts of links that move
+together (joined by fixed joints, as a fingertip link and its phalanx) closer than ``tolerance``
+to each other are one contact, kept on the most distal link.
 
 Planar objects are thin plates (no thickness): for the distance queries they are given
 :data:`PLANAR_THICKNESS` along z, which changes no distance in the x-y plane.
 
-A link lying along a face of a box object (a line or patch contact) gives its extreme points on
-the face instead of one nearest point: the two end points of a cylinder or capsule lying on it,
-the corners of a box lying flat on it, each with the face's normal. (Faces of mesh hulls give one
-point.)
+A link lying along a face of a box or of a mesh's hull (a line or patch contact) gives its extreme
+points on the face instead of one nearest point: the two end points of a cylinder or capsule lying
+on it, the corners of a box lying flat on it, each with the face's normal.
+
+Cost: one ``computeDistances`` call over every link-object pair, then numpy over the touching
+pairs only (about 30 ``constraintDynamics`` calls' worth of time for the Allegro hand's 21 link
+shapes against a box, ``pytest benchmarks --benchmark-only -k "geometry or unit"``).
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ from .descriptions import package_dirs_for
 from .exceptions import ModelError
 from .hand import HandModel
 from .rigid_object import RigidObject
-from .shapes import Box, Capsule, ConvexMesh, Cylinder, Shape, Sphere
+from .shapes import Box, Capsule, Cylinder, Shape, Sphere
 
 #: Default distance below which a link and the object touch [m].
 DEFAULT_TOLERANCE = 1e-4
@@ -112,6 +115,9 @@ class ContactDetector:
         self._shape = _query_shape(obj.shape, hand.mode)
         self._links = [hand.model.frames[g.parentFrame].name
                        for g in self.geometry_model.geometryObjects]
+        # which link shapes can lie along a face (see _support_points)
+        self._extended = [isinstance(g.geometry, coal.Box | coal.Cylinder | coal.Capsule)
+                          for g in self.geometry_model.geometryObjects]
         # the object as one more geometry, placed on the world before each query, paired with
         # every link shape: one computeDistances call measures every pair in C++
         self._object_index = self.geometry_model.addGeometryObject(
@@ -122,6 +128,8 @@ class ContactDetector:
         for request in self.geometry_data.distanceRequests:
             _make_signed(request)
         self.data = hand.model.createData()
+        self._shape_frame = obj.shape_frame
+        self._planes = obj.shape.face_planes()
         self._depth = {f.name: _frame_depth(hand.model, i) for i, f in
                        enumerate(hand.model.frames)}
         self._parent_joint = {f.name: f.parentJoint for f in hand.model.frames}
@@ -129,36 +137,58 @@ class ContactDetector:
 
     def object_placement(self, object_pose: pin.SE3) -> pin.SE3:
         """The world placement of the object's shape: at G, in the body axes."""
-        return _shape_placement(self.object, object_pose)
+        return object_pose * self._shape_frame
 
     def find(self, q, object_pose: pin.SE3) -> list[GeometricContact]:
         """Every link-object contact within the tolerance at hand configuration q (nq,) and
         object pose, in the order of the hand's collision shapes (one per touching pair, merged
         across fixed joints; see the module docstring)."""
-        shape_pose = self.object_placement(object_pose)
+        shape_pose = self._measure(q, object_pose)
+        near = [pair for pair in self._pairs(shape_pose) if pair[1] <= self.tolerance]
+        if not near:
+            return []
+        results = [result for _, _, result in near]
+        on_link = np.array([result.getNearestPoint1() for result in results])
+        on_object = np.array([result.getNearestPoint2() for result in results])
+        faces, smooth = self._features((on_object - shape_pose.translation) @ shape_pose.rotation)
+        normals = np.array([result.normal for result in results])
+        normals /= np.linalg.norm(normals, axis=1)[:, None]
+        on_face = faces >= 0  # a face's normal exactly (coal's direction is as exact as GJK)
+        if on_face.any():
+            normals[on_face] = -(self._planes[0][faces[on_face]] @ shape_pose.rotation.T)
         found: list[GeometricContact] = []
-        for index, (link, gap, result) in enumerate(self._pairs(q, object_pose)):
-            if gap > self.tolerance:
-                continue
-            on_object = np.array(result.getNearestPoint2())
-            local = shape_pose.actInv(on_object)
-            face = _box_face_normal(self.object.shape, local, self.hand.mode)
-            smooth = face is not None or _on_smooth_surface(self.object.shape, local)
-            contact = GeometricContact(
-                link=link, point=np.array(result.getNearestPoint1()), object_point=on_object,
-                # a box face's normal exactly (coal's direction is only as exact as GJK)
-                normal=(_unit(np.array(result.normal)) if face is None
-                        else shape_pose.rotation @ face),
-                normal_on="object" if smooth else "link", gap=gap)
-            found += self._along_face(contact, index, shape_pose) or [contact]
+        for k, (index, gap, _) in enumerate(near):
+            contact = GeometricContact(self._links[index], on_link[k], on_object[k], normals[k],
+                                       "object" if smooth[k] else "link", gap)
+            found += self._along_face(contact, index, int(faces[k]), shape_pose) or [contact]
         return self._merged(found)
 
-    def _along_face(self, contact: GeometricContact, index: int,
+    def _features(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For nearest points (k, 3) on the object's surface, in its frame: the index (k,) of the
+        face of a polyhedral object each lies inside (-1 on an edge or a vertex, or for a curved
+        shape), and whether each lies on a smooth patch of the surface (k,) (inside a face, on a
+        sphere, a capsule, a cylinder's side or cap; not on an edge or a vertex)."""
+        shape = self.object.shape
+        if self._planes is not None:
+            normals, offsets = self._planes
+            on = np.abs(local @ normals.T - offsets) <= FEATURE_TOL
+            single = on.sum(axis=1) == 1
+            return np.where(single, on.argmax(axis=1), -1), single
+        none = np.full(len(local), -1)
+        if isinstance(shape, Sphere | Capsule):
+            return none, np.ones(len(local), dtype=bool)
+        if isinstance(shape, Cylinder):
+            on_side = np.abs(np.hypot(local[:, 0], local[:, 1]) - shape.radius) <= FEATURE_TOL
+            on_cap = np.abs(local[:, 2]) >= shape.length / 2.0 - FEATURE_TOL
+            return none, on_side != on_cap
+        raise ModelError(f"no contact features for a {type(shape).__name__}")
+
+    def _along_face(self, contact: GeometricContact, index: int, face: int,
                     shape_pose: pin.SE3) -> list[GeometricContact]:
-        """A link lying along a face of a box object (a line or patch contact): the link shape's
-        extreme points that touch the face (its corners or end points on the face's side), each
-        with the face's normal; empty when the contact is a single point."""
-        if contact.normal_on != "object" or not isinstance(self.object.shape, Box):
+        """A link lying along a face of a polyhedral object (a line or patch contact): the link
+        shape's extreme points that touch the face (its corners or end points on the face's
+        side), each with the face's normal; empty when the contact is a single point."""
+        if face < 0 or not self._extended[index]:
             return []
         geometry = self.geometry_model.geometryObjects[index].geometry
         placement = self.geometry_data.oMg[index]
@@ -168,48 +198,50 @@ class ContactDetector:
             return []
         points = candidates @ placement.rotation.T + placement.translation
         depth = (contact.object_point - points) @ n  # the gap of each point to the face plane
-        half = np.array(self.object.shape.size) / 2.0 + self.tolerance
-        axes = 2 if self.hand.mode == "planar" else 3
-        on_face = []
-        for point, gap in zip(points, depth, strict=True):
-            inside = np.abs(shape_pose.actInv(point + gap * n)[:axes]) <= half[:axes]
-            if gap <= self.tolerance and inside.all():
-                on_face.append((point, float(gap)))
-        spread = max((float(np.linalg.norm(a[0] - b[0])) for a in on_face for b in on_face),
-                     default=0.0)
-        if len(on_face) < 2 or spread <= LINE_MIN_LENGTH:
+        # a point's foot on the face's plane lies on the face iff it is inside every face plane
+        feet = (points + depth[:, None] * n - shape_pose.translation) @ shape_pose.rotation
+        normals, offsets = self._planes
+        touching = (depth <= self.tolerance) & np.all(
+            feet @ normals.T - offsets <= self.tolerance, axis=1)
+        on_face = points[touching]
+        if len(on_face) < 2 or max(float(np.linalg.norm(a - b)) for a in on_face
+                                   for b in on_face) <= LINE_MIN_LENGTH:
             return []
-        return [GeometricContact(contact.link, point, point + gap * n, n, "object", gap)
-                for point, gap in on_face]
+        return [GeometricContact(contact.link, point, point + gap * n, n, "object", float(gap))
+                for point, gap in zip(on_face, depth[touching], strict=True)]
 
     def link_gaps(self, q, object_pose: pin.SE3) -> dict[str, float]:
         """The signed distance [m] of each link with a collision shape to the object (its
         smallest over the link's shapes)."""
         gaps: dict[str, float] = {}
-        for link, gap, _ in self._pairs(q, object_pose):
+        for index, gap, _ in self._pairs(self._measure(q, object_pose)):
+            link = self._links[index]
             gaps[link] = min(gap, gaps.get(link, np.inf))
         return gaps
 
-    def _pairs(self, q, object_pose: pin.SE3):
-        """(link, signed distance, coal result) for every collision shape of the hand, from one
-        ``pinocchio.computeDistances`` call over the link-object pairs."""
+    def _measure(self, q, object_pose: pin.SE3) -> pin.SE3:
+        """Place the hand at q (nq,) and the object at its pose, and measure every link-object
+        pair with one ``pinocchio.computeDistances`` call; the object shape's placement."""
         q = self.hand.configuration(q)
         if not isinstance(object_pose, pin.SE3):
             raise ModelError(f"object_pose must be a pin.SE3, got {type(object_pose).__name__}")
-        target = self.object_placement(object_pose)
-        self.geometry_model.geometryObjects[self._object_index].placement = target
+        shape_pose = self.object_placement(object_pose)
+        self.geometry_model.geometryObjects[self._object_index].placement = shape_pose
         pin.computeDistances(self.hand.model, self.data, self.geometry_model,
                              self.geometry_data, q)
-        results = self.geometry_data.distanceResults
-        for i, link in enumerate(self._links):
-            result = results[i]
+        return shape_pose
+
+    def _pairs(self, shape_pose: pin.SE3):
+        """(collision shape index, signed distance, coal result) for every collision shape of the
+        hand, as last measured."""
+        for index, result in enumerate(self.geometry_data.distanceResults):
             gap = result.min_distance
             # (the direction matters, and is checked, only where the link may touch)
-            if not math.isfinite(gap) or (gap <= self.tolerance and not math.isfinite(
-                    float(np.sum(result.normal)))):
-                gap, result = self._distance(self.geometry_model.geometryObjects[i].geometry,
-                                             self.geometry_data.oMg[i], target)
-            yield link, float(gap), result
+            if not gap > self.tolerance and not (math.isfinite(gap) and all(
+                    map(math.isfinite, result.normal))):
+                gap, result = self._distance(self.geometry_model.geometryObjects[index].geometry,
+                                             self.geometry_data.oMg[index], shape_pose)
+            yield index, float(gap), result
 
     def _distance(self, geometry, placement: pin.SE3, target: pin.SE3):
         """coal's signed distance of one pair and its result (placements as pin.SE3, which coal
@@ -245,7 +277,8 @@ class ContactDetector:
 def _support_points(geometry, direction: np.ndarray) -> np.ndarray | None:
     """The points of an extended link shape that can lie on a plane facing ``direction`` (unit,
     the shape's frame): a box's corners, the two end points of a cylinder's or a capsule's surface
-    toward the plane; ``None`` for other shapes (spheres, meshes)."""
+    toward the plane; ``None`` for other shapes (spheres, meshes) and for a cylinder whose end
+    face faces the plane."""
     if isinstance(geometry, coal.Box):
         h = np.array(geometry.halfSide)
         return np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T * h
@@ -259,10 +292,6 @@ def _support_points(geometry, direction: np.ndarray) -> np.ndarray | None:
         ends = np.array([[0.0, 0.0, geometry.halfLength], [0.0, 0.0, -geometry.halfLength]])
         return ends + geometry.radius * radial
     return None
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
 
 
 def _frame_depth(model: pin.Model, frame_id: int) -> int:
@@ -287,11 +316,6 @@ def _make_signed(request: coal.DistanceRequest) -> coal.DistanceRequest:
     return request
 
 
-def _shape_placement(obj: RigidObject, object_pose: pin.SE3) -> pin.SE3:
-    """The world placement of an object's shape: at G, in the body axes."""
-    return object_pose * pin.SE3(np.eye(3), np.array(obj.com))
-
-
 def _query_shape(shape: Shape, mode: str) -> coal.CollisionGeometry:
     """The object's coal geometry for distance queries (a planar plate gets a thickness)."""
     if isinstance(shape, Box) and shape.size[2] == 0.0:
@@ -300,40 +324,6 @@ def _query_shape(shape: Shape, mode: str) -> coal.CollisionGeometry:
                              "spatial mode")
         return coal.Box(shape.size[0], shape.size[1], PLANAR_THICKNESS)
     return shape.geometry()
-
-
-def _box_face_normal(shape: Shape, p: np.ndarray, mode: str) -> np.ndarray | None:
-    """The inward unit normal (3,), in the box's frame, of the face whose inside a point p (3,)
-    of a box's surface lies in; ``None`` on an edge or a vertex (or if the shape is not a box).
-    Planar plates have faces along x and y only."""
-    if not isinstance(shape, Box):
-        return None
-    half = np.array(shape.size) / 2.0
-    axes = 2 if mode == "planar" else 3
-    on = np.flatnonzero(np.abs(p[:axes]) >= half[:axes] - FEATURE_TOL)
-    if on.size != 1:
-        return None
-    normal = np.zeros(3)
-    normal[on[0]] = -np.sign(p[on[0]])  # into the box
-    return normal
-
-
-def _on_smooth_surface(shape: Shape, p: np.ndarray) -> bool:
-    """Whether the point p (3,) of a shape's surface (not a box: see _box_face_normal), in its
-    frame, lies inside a face or on a smooth patch (not on an edge or a vertex)."""
-    if isinstance(shape, Box):
-        return False
-    if isinstance(shape, Sphere | Capsule):
-        return True
-    if isinstance(shape, Cylinder):
-        on_side = abs(float(np.hypot(p[0], p[1])) - shape.radius) <= FEATURE_TOL
-        on_cap = abs(p[2]) >= shape.length / 2.0 - FEATURE_TOL
-        return on_side != on_cap
-    if isinstance(shape, ConvexMesh):
-        hull = shape.geometry()  # one plane per triangle: coplanar triangles make one face
-        planes = np.unique(np.round(np.column_stack([hull.normals(), hull.offsets()]), 9), axis=0)
-        return int(np.sum(np.abs(planes[:, :3] @ p - planes[:, 3]) <= FEATURE_TOL)) == 1
-    raise ModelError(f"no contact features for a {type(shape).__name__}")
 
 
 def link_surface_distances(hand: HandModel, q, links: Sequence[str],
@@ -373,7 +363,8 @@ def point_gaps(obj: RigidObject, object_pose: pin.SE3, points: np.ndarray,
     points = validation.array(points, "points", shape=(None, 3))
     if obj.shape is None:
         return None
-    shape, placement = _query_shape(obj.shape, mode), _shape_placement(obj, object_pose)
+    shape = _query_shape(obj.shape, mode)
+    placement = object_pose * obj.shape_frame
     return np.array([_point_distance(p, shape, placement) for p in points])
 
 

@@ -126,6 +126,11 @@ class RigidObject:
         """The object's spatial inertia expressed in Sigma_O (for a Pinocchio body at Sigma_O)."""
         return pin.Inertia(self.mass, self.com, self.inertia)
 
+    @property
+    def shape_frame(self) -> pin.SE3:
+        """The placement of the shape's frame (at G, in the body axes) in Sigma_O."""
+        return pin.SE3(np.eye(3), np.array(self.com))
+
     # ------------------------------------------------------------------ eq. (1), (11), (13)
     def com_offset(self, pose: pin.SE3) -> np.ndarray:
         """p_G - p_O in world axes (3,) [m] at the given pose of Sigma_O."""

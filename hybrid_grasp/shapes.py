@@ -50,6 +50,12 @@ class Shape:
         return mass / float(geometry.computeVolume()) * np.array(
             geometry.computeMomentofInertiaRelatedToCOM())
 
+    def face_planes(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The planes of a polyhedral shape's faces in its frame: outward unit normals (F, 3)
+        and offsets (F,) [m], the solid being ``normals @ x <= offsets``; ``None`` for a curved
+        shape."""
+        return None
+
     @property
     def extent(self) -> np.ndarray:
         """(3,) the sides of the shape's axis-aligned bounding box [m] (for drawing)."""
@@ -88,6 +94,13 @@ class Box(Shape):
 
     def inertia(self, mass: float) -> np.ndarray:
         return box_inertia(mass, np.array(self.size))
+
+    def face_planes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Six faces, or the four sides of a thin plate (its edge faces along x and y)."""
+        axes = 2 if self.size[2] == 0.0 else 3
+        normals = np.vstack([np.eye(3)[:axes], -np.eye(3)[:axes]])
+        half = np.array(self.size[:axes]) / 2.0
+        return normals, np.concatenate([half, half])
 
     @property
     def extent(self) -> np.ndarray:
@@ -187,9 +200,27 @@ class ConvexMesh(Shape):
         object.__setattr__(self, "offset", offset)
         object.__setattr__(self, "vertices", points)
         object.__setattr__(self, "_hull", coal.Convex.convexHull(vertices, True, "Qt"))
+        object.__setattr__(self, "_planes", _distinct_planes(
+            np.array(self._hull.normals()), -np.array(self._hull.offsets())))
 
     def geometry(self) -> coal.ConvexBase:
         return self._hull
+
+    def face_planes(self) -> tuple[np.ndarray, np.ndarray]:
+        """The hull's faces (coplanar triangles, whose planes agree to 1e-9, make one face)."""
+        return self._planes
+
+
+def _distinct_planes(normals: np.ndarray, offsets: np.ndarray, tol: float = 1e-9
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct planes among (F, 3) unit normals and (F,) offsets (coal's hull has one plane
+    per triangle, ``normal @ x + offset = 0``; the offsets given here are already negated)."""
+    kept: list[int] = []
+    for k in range(len(offsets)):
+        if not any(np.abs(normals[k] - normals[j]).max() <= tol and abs(offsets[k] - offsets[j])
+                   <= tol for j in kept):
+            kept.append(k)
+    return normals[kept], offsets[kept]
 
 
 def shape_from_table(kind: str, *, size=None, radius=None, length=None, mesh=None,

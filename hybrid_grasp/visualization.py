@@ -13,7 +13,9 @@ What is drawn, in world axes [m], under the meshcat node ``/meshcat/grasp`` (whi
 that the framed scene's centre sits at the viewer's origin, the point meshcat's camera orbits):
 
 * the hand: the URDF's visual geometry (meshes, or the primitives of the project's planar hand),
-  through Pinocchio's ``pinocchio.visualize.MeshcatVisualizer`` (node ``hand/visuals``);
+  its collision geometry (the shapes that contacts from geometry touch, translucent blue), or
+  both, through Pinocchio's ``pinocchio.visualize.MeshcatVisualizer`` (nodes ``hand/visuals``
+  and ``hand/collisions``; ``hand_geometry``);
 * the object: its box (``RigidObject.size``; a planar plate gets a small thickness) or, for an
   object given by its inertia, the uniform ellipsoid with that inertia; a triad at Sigma_O;
 * contacts (node ``contacts``): a sphere at each contact point on the finger link, its friction cone
@@ -68,10 +70,13 @@ DEFAULT_CONE_HEIGHT = 0.02
 DEFAULT_DIRECTION_LENGTH = 0.04
 #: Default radius of the contact-point spheres [m].
 DEFAULT_POINT_RADIUS = 0.003
+#: Which of the hand's URDF geometries a scene can draw.
+HAND_GEOMETRIES = ("visual", "collision", "both")
 
 COLORS = {
     "object": 0xF08C1E,
     "hand": (0.78, 0.78, 0.80, 0.6),
+    "collision": (0.35, 0.55, 0.95, 0.45),
     "point": 0xD000D0,
     "cone": 0x20C8E8,
     "force": 0x1A2FA8,
@@ -250,13 +255,18 @@ class GraspScene:
             above for planar grasps, from the front, the -y side and above for spatial ones.
         hand_color: RGBA in [0, 1] for every link of the hand (light grey, so that the markers
             stand out), or ``None`` for the URDF's colours.
+        hand_geometry: the hand's ``"visual"`` geometry, its ``"collision"`` shapes (those the
+            contacts from geometry lie on), or ``"both"``.
     """
 
     def __init__(self, grasp: Grasp, *, force_scale: float = DEFAULT_FORCE_SCALE,
                  cone_height: float = DEFAULT_CONE_HEIGHT,
                  direction_length: float = DEFAULT_DIRECTION_LENGTH,
                  point_radius: float = DEFAULT_POINT_RADIUS, camera_direction=None,
-                 hand_color=COLORS["hand"]):
+                 hand_color=COLORS["hand"], hand_geometry: str = "visual"):
+        if hand_geometry not in HAND_GEOMETRIES:
+            raise ShapeError(f"hand_geometry must be one of {', '.join(HAND_GEOMETRIES)}, got "
+                             f"{hand_geometry!r}")
         for name, value in (("force_scale", force_scale), ("cone_height", cone_height),
                             ("direction_length", direction_length), ("point_radius", point_radius)):
             if not np.isfinite(value) or value <= 0:
@@ -269,6 +279,7 @@ class GraspScene:
         self.direction_length = float(direction_length)
         self.point_radius = float(point_radius)
         self.hand_color = None if hand_color is None else [float(c) for c in hand_color]
+        self.hand_geometry = hand_geometry
         planar = grasp.mode == "planar"
         default_dir = (0.25, -0.55, 1.0) if planar else (0.6, -1.0, 0.35)
         direction = np.array(default_dir if camera_direction is None else camera_direction, float)
@@ -343,10 +354,17 @@ class GraspScene:
         urdf = str(hand.urdf_path)
         dirs = package_dirs_for(Path(urdf))
         model = hand.model
-        visual = pin.buildGeomFromUrdf(model, urdf, pin.GeometryType.VISUAL, package_dirs=dirs)
-        self._hand = MeshcatVisualizer(model, None, visual)
+        # (Pinocchio's visualizer needs a visual model even where only collisions are shown)
+        self._hand = MeshcatVisualizer(
+            model, pin.buildGeomFromUrdf(model, urdf, pin.GeometryType.COLLISION,
+                                         package_dirs=dirs),
+            pin.buildGeomFromUrdf(model, urdf, pin.GeometryType.VISUAL, package_dirs=dirs))
         self._hand.initViewer(viewer=self._node(""))
-        self._hand.loadViewerModel(rootNodeName="hand", visual_color=self.hand_color)
+        self._hand.loadViewerModel(rootNodeName="hand", visual_color=self.hand_color,
+                                   collision_color=list(COLORS["collision"]))
+        shown = self._geometry_types()
+        self._hand.displayVisuals(pin.GeometryType.VISUAL in shown)
+        self._hand.displayCollisions(pin.GeometryType.COLLISION in shown)
         self._node("/Grid").set_property("visible", False)
         self._node("/Axes").set_property("visible", False)
         self._node("/Background").set_property("top_color", list(COLORS["background"]))
@@ -355,12 +373,30 @@ class GraspScene:
         self._draw_contacts()
         self.show()  # the initial state, until the caller shows another one
 
+    def _geometry_types(self) -> list[pin.GeometryType]:
+        """The hand's geometry models drawn (``hand_geometry``)."""
+        return {"visual": [pin.GeometryType.VISUAL], "collision": [pin.GeometryType.COLLISION],
+                "both": [pin.GeometryType.VISUAL, pin.GeometryType.COLLISION]}[self.hand_geometry]
+
+    def _placed_geometries(self, q: np.ndarray):
+        """(geometry type, geometry object, world placement) of every drawn geometry of the hand
+        at q (nq,)."""
+        hand = self._hand
+        pin.forwardKinematics(hand.model, hand.data, q)
+        for kind in self._geometry_types():
+            geometry_model, geometry_data = ((hand.visual_model, hand.visual_data)
+                                             if kind == pin.GeometryType.VISUAL else
+                                             (hand.collision_model, hand.collision_data))
+            pin.updateGeometryPlacements(hand.model, hand.data, geometry_model, geometry_data)
+            for gid, geom in enumerate(geometry_model.geometryObjects):
+                yield kind, geom, geometry_data.oMg[gid]
+
     def _draw_object(self) -> None:
         obj = self.grasp.object
         material = mg.MeshLambertMaterial(color=COLORS["object"], opacity=0.5)
         node = self._node("object/body")
         shape = obj.shape
-        self._object_local = pin.SE3(np.eye(3), np.array(obj.com))
+        self._object_local = obj.shape_frame
         if isinstance(shape, Box):
             size = np.array(shape.size, float)
             offset = np.zeros(3)
@@ -539,15 +575,12 @@ class GraspScene:
 
     def _scene_spheres(self) -> tuple[np.ndarray, np.ndarray]:
         """Bounding spheres (centres (K, 3), radii (K,)) [m] of the shown hand, object, contacts."""
-        hand = self._hand
-        pin.forwardKinematics(hand.model, hand.data, self._shown_q)
-        pin.updateGeometryPlacements(hand.model, hand.data, hand.visual_model, hand.visual_data)
         centres, radii = [], []
-        for gid, geom in enumerate(hand.visual_model.geometryObjects):
+        for _, geom, placement in self._placed_geometries(self._shown_q):
             shape = geom.geometry
             shape.computeLocalAABB()
             scale = np.asarray(geom.meshScale, float)
-            centres.append(hand.visual_data.oMg[gid].act(scale * np.asarray(shape.aabb_center)))
+            centres.append(placement.act(scale * np.asarray(shape.aabb_center)))
             radii.append(float(shape.aabb_radius) * float(np.max(np.abs(scale))))
         centres.append((self._shown_pose * self._object_local).translation)
         radii.append(self._object_extent)
@@ -596,19 +629,15 @@ class GraspScene:
         indices = _sample(frames, fps)
         t0 = frames.times[0]
         anim = mc_animation.Animation(default_framerate=rate)
-        hand = self._hand
         for k in indices:
             q = frames.q[k, :nq]
             pose = frames.object_poses[k]
             frame_index = int(round((frames.times[k] - t0) * rate)) if fps is not None else int(k)
             with anim.at_frame(self._node(""), frame_index) as frame:
-                pin.forwardKinematics(hand.model, hand.data, q)
-                pin.updateGeometryPlacements(hand.model, hand.data, hand.visual_model,
-                                             hand.visual_data)
-                for gid, geom in enumerate(hand.visual_model.geometryObjects):
-                    # tracks hold position and quaternion only; a mesh scale stays from show()
-                    T = hand.visual_data.oMg[gid].homogeneous
-                    frame[hand.getViewerNodeName(geom, pin.GeometryType.VISUAL)].set_transform(T)
+                # tracks hold position and quaternion only; a mesh scale stays from show()
+                for kind, geom, placement in self._placed_geometries(q):
+                    frame[self._hand.getViewerNodeName(geom, kind)].set_transform(
+                        placement.homogeneous)
                 self._place_object(pose, frame)
                 kin = grasp.state(q, pose)
                 forces = None

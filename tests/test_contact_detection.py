@@ -20,7 +20,8 @@ from hybrid_grasp.contact_detection import ContactDetector, link_surface_distanc
 from hybrid_grasp.exceptions import ContactGeometryWarning, ModelError, ScenarioError
 from hybrid_grasp.experiment import run_scenario
 from hybrid_grasp.scenario import builtin_scenarios, parse_scenario
-from hybrid_grasp.shapes import Box, Capsule, Cylinder, Sphere
+from hybrid_grasp.shapes import Box, Capsule, ConvexMesh, Cylinder, Sphere
+from tests.meshes import write_stl
 
 PAPER = tomllib.loads(builtin_scenarios()["paper-sec8"].read_text())
 SOURCE = str(builtin_scenarios()["paper-sec8"])
@@ -112,6 +113,16 @@ PROBE_URDF = f"""<?xml version="1.0"?>
 """
 SHAPES = {"box": Box((0.06, 0.04, 0.08)), "cylinder": Cylinder(0.03, 0.08),
           "sphere": Sphere(0.035), "capsule": Capsule(0.02, 0.05)}
+#: The vertices of the mesh object: 30 points of an ellipsoid (semi-axes 30, 40, 25 mm).
+BLOB = np.random.default_rng(7).normal(size=(30, 3))
+BLOB = BLOB / np.linalg.norm(BLOB, axis=1)[:, None] * [0.03, 0.04, 0.025]
+
+
+@pytest.fixture(scope="module")
+def shapes(tmp_path_factory):
+    """SHAPES and a mesh: the hull of BLOB, from an STL file."""
+    path = write_stl(tmp_path_factory.mktemp("mesh") / "blob.stl", BLOB)
+    return dict(SHAPES, mesh=ConvexMesh(path))
 
 
 @pytest.fixture(scope="module")
@@ -146,13 +157,14 @@ def _surface_distance(shape, placement: pin.SE3, point: np.ndarray) -> float:
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)
-@given(kind=st.sampled_from(sorted(SHAPES)), seed=st.integers(0, 10**6),
+@given(kind=st.sampled_from([*sorted(SHAPES), "mesh"]), seed=st.integers(0, 10**6),
        gap=st.floats(-2e-3, 5e-3))
-def test_found_points_lie_on_both_surfaces(probe_hand, kind, seed, gap):
+def test_found_points_lie_on_both_surfaces(probe_hand, shapes, kind, seed, gap):
     """For an object placed at a random orientation with its surface ``gap`` from the probe
     sphere (negative: overlapping), the contact found has its points on both surfaces, its
-    signed gap, and a unit normal pointing from the probe into the object."""
-    shape = SHAPES[kind]
+    signed gap, and a unit normal pointing from the probe into the object; where the object's
+    point lies inside a face (of a box or a mesh's hull) the normal is that face's, exactly."""
+    shape = shapes[kind]
     rng = np.random.default_rng(seed)
     R = pin.exp3(rng.normal(size=3))
     direction = rng.normal(size=3)
@@ -179,6 +191,14 @@ def test_found_points_lie_on_both_surfaces(probe_hand, kind, seed, gap):
                                atol=2e-6)
     smooth = kind in ("sphere", "capsule")
     assert contact.normal_on == "object" or not smooth
+    planes = shape.face_planes()
+    if planes is not None:
+        local = (contact.object_point - pose.translation) @ pose.rotation
+        on = np.flatnonzero(np.abs(local @ planes[0].T - planes[1]) <= 1e-6)
+        assert contact.normal_on == ("object" if on.size == 1 else "link")
+        if on.size == 1:
+            np.testing.assert_allclose(contact.normal, -pose.rotation @ planes[0][on[0]],
+                                       atol=1e-12)
 
 
 def test_box_faces_and_corners_decide_the_normals_body(probe_hand):
@@ -258,3 +278,28 @@ def test_a_link_lying_along_a_face_touches_it_at_both_ends(tmp_path):
         np.testing.assert_allclose(c.point[2], -0.005, atol=1e-9)
     tilted = pin.SE3(pin.utils.rotate("y", 0.05), np.array([0.0, 0.0, -0.025]))
     assert len(detector.find(np.zeros(1), tilted)) <= 1
+
+
+def test_a_link_lying_along_a_mesh_face_touches_it_at_both_ends(tmp_path):
+    """The rod on the top face of a mesh's hull (a hexagonal prism, 20 mm high, turned about
+    its axis and tilted): two contacts at the rod's ends with the face's normal."""
+    path = tmp_path / "rod.urdf"
+    path.write_text(ROD_URDF)
+    hand = HandModel.from_urdf(path, "spatial")
+    angles = np.arange(6) * np.pi / 3
+    ring = np.column_stack([0.1 * np.cos(angles), 0.1 * np.sin(angles), np.zeros(6)])
+    prism = write_stl(tmp_path / "prism.stl", np.vstack([ring + [0, 0, 0.01],
+                                                         ring - [0, 0, 0.01]]))
+    obj = RigidObject.create(0.2, center_of_gravity=[0, 0, 0], shape=ConvexMesh(prism))
+    detector = ContactDetector(hand, obj)
+    # the prism turned about its axis and tilted about the rod (x): its top face, of normal n,
+    # carries the rod's line of points nearest to it, 5 mm from the axis along -n
+    R = pin.utils.rotate("x", 0.3) @ pin.utils.rotate("z", 0.4)
+    n = R[:, 2]
+    contacts = detector.find(np.zeros(1), pin.SE3(R, -0.015 * n))
+    assert len(contacts) == 2
+    np.testing.assert_allclose(sorted(c.point[0] for c in contacts), [-0.04, 0.04], atol=1e-9)
+    for c in contacts:
+        np.testing.assert_allclose(c.normal, -n, atol=1e-7)  # (the STL's float precision)
+        assert c.normal_on == "object" and abs(c.gap) <= 1e-6
+        np.testing.assert_allclose(c.point, [c.point[0], 0.0, 0.0] - 0.005 * n, atol=1e-9)

@@ -19,6 +19,7 @@ from hybrid_grasp.plots import object_outline
 from hybrid_grasp.problems import load_problem
 from hybrid_grasp.scenario import builtin_scenarios, parse_scenario
 from hybrid_grasp.shapes import Box, Capsule, ConvexMesh, Cylinder, Sphere, shape_from_table
+from tests.meshes import write_stl
 
 MASS = 0.7
 REL = 1e-12
@@ -52,23 +53,11 @@ def test_volumes_and_inertias_match_the_closed_forms(shape, volume, inertia):
     np.testing.assert_allclose(shape.inertia(MASS), inertia, rtol=REL, atol=1e-18)
 
 
-def _write_stl(path, vertices: np.ndarray) -> None:
-    hull = ConvexHull(vertices)
-    with open(path, "w") as fh:
-        fh.write("solid hull\n")
-        for face in hull.simplices:
-            fh.write("facet normal 0 0 0\nouter loop\n")
-            fh.writelines(f"vertex {float(x)!r} {float(y)!r} {float(z)!r}\n"
-                          for x, y, z in vertices[face])
-            fh.write("endloop\nendfacet\n")
-        fh.write("endsolid hull\n")
-
-
 def test_a_box_mesh_is_the_box(tmp_path):
     """A box written as an STL triangulation, away from the file's origin and in millimetres."""
     half, centre = np.array([50.0, 100.0, 150.0]), np.array([1000.0, 2000.0, 3000.0])
     corners = np.array(list(itertools.product([-1, 1], repeat=3))) * half + centre
-    _write_stl(tmp_path / "box.stl", corners)
+    write_stl(tmp_path / "box.stl", corners)
     mesh = ConvexMesh(tmp_path / "box.stl", scale=1e-3)
     np.testing.assert_allclose(mesh.offset, centre * 1e-3, rtol=1e-6)  # float32 meshes
     box = Box((0.1, 0.2, 0.3))
@@ -80,7 +69,7 @@ def test_a_box_mesh_is_the_box(tmp_path):
 @pytest.mark.parametrize("seed", range(4))
 def test_a_random_mesh_hull_matches_qhull(tmp_path, seed):
     points = np.random.default_rng(seed).normal(size=(40, 3)) * [0.03, 0.05, 0.02]
-    _write_stl(tmp_path / "blob.stl", points)
+    write_stl(tmp_path / "blob.stl", points)
     mesh = ConvexMesh(tmp_path / "blob.stl")
     hull = ConvexHull(points)
     assert mesh.volume == pytest.approx(hull.volume, rel=1e-5)
@@ -132,7 +121,7 @@ def test_scenario_objects_from_shapes(tmp_path):
     """object.shape in a scenario file, a mesh path read next to the file."""
     data = tomllib.loads(builtin_scenarios()["paper-sec8"].read_text())
     corners = np.array(list(itertools.product([-1, 1], repeat=3))) * [0.05, 0.053, 0.01]
-    _write_stl(tmp_path / "plate.stl", corners)
+    write_stl(tmp_path / "plate.stl", corners)
     source = str(tmp_path / "scenario.toml")
     for table, inertia in [
         ({"shape": "mesh", "mesh": "plate.stl"}, Box((0.1, 0.106, 0.02)).inertia(0.408)),

@@ -12,6 +12,7 @@ from types import SimpleNamespace
 import numpy as np
 import pinocchio as pin
 import pytest
+import umsgpack
 
 from hybrid_grasp import Grasp, RigidObject, decompose, load_scenario
 from hybrid_grasp.exceptions import ShapeError, VisualizationError
@@ -93,6 +94,33 @@ def test_export_writes_a_standalone_page_with_the_scene(tmp_path, name):
     assert child_pids() <= before  # the meshcat server is gone
 
 
+@pytest.mark.parametrize("hand_geometry", ["collision", "both"])
+def test_the_hands_collision_shapes_are_drawn_where_pinocchio_places_them(tmp_path,
+                                                                         hand_geometry):
+    """Every URDF <collision> shape of the Allegro hand is a node of the page, last placed at its
+    world placement at q0 (the matrix meshcat receives, column-major, to 1e-12 m); the visual
+    meshes are visible only with "both"."""
+    scenario, grasp, dec, _ = state("allegro-envelope")
+    path = export_scene_html(grasp, scenario.q0, None, tmp_path / "scene.html",
+                             decomposition=dec, hand_geometry=hand_geometry)
+    messages = [umsgpack.unpackb(blob) for blob in commands(path.read_text(encoding="utf-8"))]
+    placed = {m["path"]: np.reshape(m["matrix"], (4, 4)).T for m in messages
+              if m["type"] == "set_transform"}
+    hand = scenario.hand
+    model = pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path), pin.GeometryType.COLLISION,
+                                  package_dirs=[str(p) for p in Path(hand.urdf_path).parents])
+    data = model.createData()
+    pin.updateGeometryPlacements(hand.model, hand.model.createData(), model, data, scenario.q0)
+    assert model.ngeoms == 21
+    for k, geometry in enumerate(model.geometryObjects):
+        np.testing.assert_allclose(placed[f"/meshcat/grasp/hand/collisions/{geometry.name}"],
+                                   data.oMg[k].homogeneous, atol=1e-12)
+    visible = {m["path"]: m["value"] for m in messages
+               if m["type"] == "set_property" and m["property"] == "visible"}
+    assert visible["/meshcat/grasp/hand/collisions"] is True
+    assert visible["/meshcat/grasp/hand/visuals"] is (hand_geometry == "both")
+
+
 def test_server_runs_inside_the_scene_and_is_killed_on_exit():
     _, grasp, _, _ = state("paper-sec8")
     with GraspScene(grasp) as scene:
@@ -164,6 +192,9 @@ def test_scene_rejects_bad_options():
         GraspScene(grasp, force_scale=-1.0)
     with pytest.raises(ShapeError):
         GraspScene(grasp, camera_direction=(0.0, 0.0, 0.0))
+    with pytest.raises(ShapeError, match="hand_geometry must be one of visual, collision, both, "
+                                         "got 'collisions'"):
+        GraspScene(grasp, hand_geometry="collisions")
 
 
 def test_animation_accepts_a_simulation_result(tmp_path):
