@@ -239,8 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
     close.add_argument("--out", required=True, help="the closed scenario's TOML file")
     close.add_argument("--force", action="store_true", help="replace --out if it exists")
     close.add_argument("--html", action="store_true",
-                       help="also write the closed grasp's meshcat scene next to --out (.html): the "
-                            "hand's visual meshes and collision shapes, the contacts on them")
+                       help="also write the closed grasp's meshcat scene next to --out (.html): "
+                            "the hand's visual meshes and collision shapes, the contacts")
     close.set_defaults(func=cmd_close)
     scenarios = sub.add_parser("scenarios", help="list the built-in scenarios")
     scenarios.set_defaults(func=cmd_scenarios)

@@ -45,7 +45,7 @@ from .descriptions import package_dirs_for
 from .exceptions import ModelError
 from .hand import HandModel
 from .rigid_object import RigidObject
-from .shapes import Box, Capsule, Cylinder, Shape, Sphere
+from .shapes import Box, Capsule, Cylinder, Shape, Sphere, distinct_planes
 
 #: Default distance below which a link and the object touch [m].
 DEFAULT_TOLERANCE = 1e-4
@@ -115,9 +115,9 @@ class ContactDetector:
         self._shape = _query_shape(obj.shape, hand.mode)
         self._links = [hand.model.frames[g.parentFrame].name
                        for g in self.geometry_model.geometryObjects]
-        # which link shapes can lie along a face (see _support_points)
-        self._extended = [isinstance(g.geometry, coal.Box | coal.Cylinder | coal.Capsule)
-                          for g in self.geometry_model.geometryObjects]
+        # the face planes of the polyhedral link shapes (see _patch)
+        self._link_planes = [_geometry_planes(g.geometry)
+                             for g in self.geometry_model.geometryObjects]
         # the object as one more geometry, placed on the world before each query, paired with
         # every link shape: one computeDistances call measures every pair in C++
         self._object_index = self.geometry_model.addGeometryObject(
@@ -160,7 +160,7 @@ class ContactDetector:
         for k, (index, gap, _) in enumerate(near):
             contact = GeometricContact(self._links[index], on_link[k], on_object[k], normals[k],
                                        "object" if smooth[k] else "link", gap)
-            found += self._along_face(contact, index, int(faces[k]), shape_pose) or [contact]
+            found += self._patch(contact, index, int(faces[k]), shape_pose) or [contact]
         return self._merged(found)
 
     def _features(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -183,32 +183,47 @@ class ContactDetector:
             return none, on_side != on_cap
         raise ModelError(f"no contact features for a {type(shape).__name__}")
 
-    def _along_face(self, contact: GeometricContact, index: int, face: int,
-                    shape_pose: pin.SE3) -> list[GeometricContact]:
-        """A link lying along a face of a polyhedral object (a line or patch contact): the link
-        shape's extreme points that touch the face (its corners or end points on the face's
-        side), each with the face's normal; empty when the contact is a single point."""
-        if face < 0 or not self._extended[index]:
-            return []
-        geometry = self.geometry_model.geometryObjects[index].geometry
+    def _patch(self, contact: GeometricContact, index: int, face: int,
+               shape_pose: pin.SE3) -> list[GeometricContact]:
+        """A line or patch contact: where the pair touches along a face (of the object, or of a
+        box or convex link shape), the extreme points of either shape that lie on the other's
+        surface (a rod's two ends on a face, a box's corners on a face, a box object's corners on
+        a link's face), each with the pair's normal; empty when the contact is a single point."""
+        link_planes = self._link_planes[index]
         placement = self.geometry_data.oMg[index]
-        n = contact.normal
-        candidates = _support_points(geometry, placement.rotation.T @ n)
-        if candidates is None:
+        if face < 0 and (link_planes is None or not _on_one_face(
+                placement.actInv(contact.point), link_planes)):
             return []
-        points = candidates @ placement.rotation.T + placement.translation
-        depth = (contact.object_point - points) @ n  # the gap of each point to the face plane
-        # a point's foot on the face's plane lies on the face iff it is inside every face plane
-        feet = (points + depth[:, None] * n - shape_pose.translation) @ shape_pose.rotation
-        normals, offsets = self._planes
-        touching = (depth <= self.tolerance) & np.all(
-            feet @ normals.T - offsets <= self.tolerance, axis=1)
-        on_face = points[touching]
-        if len(on_face) < 2 or max(float(np.linalg.norm(a - b)) for a in on_face
-                                   for b in on_face) <= LINE_MIN_LENGTH:
+        n, tol = contact.normal, self.tolerance
+        pairs = []  # (point on the link, point on the object, gap)
+        geometry = self.geometry_model.geometryObjects[index].geometry
+        ends = _support_points(geometry, placement.rotation.T @ n)
+        if ends is not None:
+            for point in ends @ placement.rotation.T + placement.translation:
+                gap = float((contact.object_point - point) @ n)
+                foot = point + gap * n
+                if gap <= tol and self._on_object(foot, shape_pose):
+                    pairs.append((point, foot, gap))
+        ends = _support_points(self._shape, shape_pose.rotation.T @ -n)
+        if ends is not None:
+            for point in ends @ shape_pose.rotation.T + shape_pose.translation:
+                gap = float((point - contact.point) @ n)
+                foot = point - gap * n
+                if gap <= tol and _inside(placement.actInv(foot), link_planes, geometry, tol):
+                    pairs.append((foot, point, gap))
+        kept = []
+        for pair in pairs:  # coinciding corners of the two shapes are one point
+            if all(np.linalg.norm(pair[0] - other[0]) > tol for other in kept):
+                kept.append(pair)
+        if len(kept) < 2 or max(float(np.linalg.norm(a[0] - b[0])) for a in kept
+                                for b in kept) <= LINE_MIN_LENGTH:
             return []
-        return [GeometricContact(contact.link, point, point + gap * n, n, "object", float(gap))
-                for point, gap in zip(on_face, depth[touching], strict=True)]
+        return [GeometricContact(contact.link, point, on_object, n, contact.normal_on, gap)
+                for point, on_object, gap in kept]
+
+    def _on_object(self, point: np.ndarray, shape_pose: pin.SE3) -> bool:
+        """Whether a world point (3,) lies on (or in) the object's shape, within the tolerance."""
+        return _inside(shape_pose.actInv(point), self._planes, self._shape, self.tolerance)
 
     def link_gaps(self, q, object_pose: pin.SE3) -> dict[str, float]:
         """The signed distance [m] of each link with a collision shape to the object (its
@@ -275,13 +290,15 @@ class ContactDetector:
 
 
 def _support_points(geometry, direction: np.ndarray) -> np.ndarray | None:
-    """The points of an extended link shape that can lie on a plane facing ``direction`` (unit,
-    the shape's frame): a box's corners, the two end points of a cylinder's or a capsule's surface
-    toward the plane; ``None`` for other shapes (spheres, meshes) and for a cylinder whose end
+    """The points of an extended shape that can lie on a plane facing ``direction`` (unit, the
+    shape's frame): a box's corners, a convex hull's vertices, the two end points of a cylinder's
+    or a capsule's surface toward the plane; ``None`` for a sphere and for a cylinder whose end
     face faces the plane."""
     if isinstance(geometry, coal.Box):
         h = np.array(geometry.halfSide)
         return np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T * h
+    if isinstance(geometry, coal.ConvexBase):
+        return np.array(geometry.points())
     if isinstance(geometry, coal.Cylinder | coal.Capsule):
         radial = np.array([direction[0], direction[1], 0.0])
         if isinstance(geometry, coal.Capsule):
@@ -292,6 +309,30 @@ def _support_points(geometry, direction: np.ndarray) -> np.ndarray | None:
         ends = np.array([[0.0, 0.0, geometry.halfLength], [0.0, 0.0, -geometry.halfLength]])
         return ends + geometry.radius * radial
     return None
+
+
+def _geometry_planes(geometry) -> tuple[np.ndarray, np.ndarray] | None:
+    """The face planes (outward normals (F, 3), offsets (F,)) of a coal box or convex shape, in
+    its frame; ``None`` for curved shapes."""
+    if isinstance(geometry, coal.Box):
+        return Box(tuple(2.0 * np.array(geometry.halfSide))).face_planes()
+    if isinstance(geometry, coal.ConvexBase):
+        return distinct_planes(np.array(geometry.normals()), -np.array(geometry.offsets()))
+    return None
+
+
+def _on_one_face(point: np.ndarray, planes: tuple[np.ndarray, np.ndarray]) -> bool:
+    """Whether a point (3,) of a polyhedron's surface, in its frame, lies inside one face."""
+    normals, offsets = planes
+    return int(np.sum(np.abs(normals @ point - offsets) <= FEATURE_TOL)) == 1
+
+
+def _inside(point: np.ndarray, planes, geometry, tolerance: float) -> bool:
+    """Whether a point (3,), in a shape's frame, lies within ``tolerance`` of its solid: the face
+    planes of a polyhedron, coal's signed distance for a curved shape."""
+    if planes is not None:
+        return bool(np.all(planes[0] @ point - planes[1] <= tolerance))
+    return _point_distance(point, geometry, pin.SE3.Identity()) <= tolerance
 
 
 def _frame_depth(model: pin.Model, frame_id: int) -> int:

@@ -200,7 +200,7 @@ class ConvexMesh(Shape):
         object.__setattr__(self, "offset", offset)
         object.__setattr__(self, "vertices", points)
         object.__setattr__(self, "_hull", coal.Convex.convexHull(vertices, True, "Qt"))
-        object.__setattr__(self, "_planes", _distinct_planes(
+        object.__setattr__(self, "_planes", distinct_planes(
             np.array(self._hull.normals()), -np.array(self._hull.offsets())))
 
     def geometry(self) -> coal.ConvexBase:
@@ -211,7 +211,7 @@ class ConvexMesh(Shape):
         return self._planes
 
 
-def _distinct_planes(normals: np.ndarray, offsets: np.ndarray, tol: float = 1e-9
+def distinct_planes(normals: np.ndarray, offsets: np.ndarray, tol: float = 1e-9
                      ) -> tuple[np.ndarray, np.ndarray]:
     """The distinct planes among (F, 3) unit normals and (F,) offsets (coal's hull has one plane
     per triangle, ``normal @ x + offset = 0``; the offsets given here are already negated)."""

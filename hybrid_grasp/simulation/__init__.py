@@ -5,6 +5,8 @@
   :class:`ZeroTorque`, :class:`ConstantTorque`;
 * :mod:`~hybrid_grasp.simulation.bilateral` - the paper's contact model: bilateral point
   constraints, Pinocchio's ``constraintDynamics``, the projection onto the constraint;
+* :mod:`~hybrid_grasp.simulation.frictional` - the second contact model: unilateral Coulomb
+  contacts between the hand's and the object's shapes, Pinocchio's ADMM / PGS solvers;
 * :mod:`~hybrid_grasp.simulation.integrators` - commutator-free RK4 and semi-implicit Euler;
 * :mod:`~hybrid_grasp.simulation.simulator` - :class:`Simulator`, the run loop;
 * :mod:`~hybrid_grasp.simulation.recorder` - the records, and what is computed from them after
@@ -14,21 +16,32 @@
 """
 
 from .controllers import ConstantTorque, Controller, ZeroTorque
+from .frictional import FrictionalSettings
 from .integrators import INTEGRATORS
-from .results import DIMENSION_CHANGE, SINGULAR_CONSTRAINT, SLIP, Event, SimulationResult
+from .results import (
+    DIMENSION_CHANGE,
+    SEPARATION,
+    SINGULAR_CONSTRAINT,
+    SLIP,
+    Event,
+    SimulationResult,
+)
 from .settings import SimulationSettings
-from .simulator import DEFAULT_DT, Simulator
+from .simulator import CONTACT_MODELS, DEFAULT_DT, Simulator
 from .state import SimState
 
 __all__ = [
+    "CONTACT_MODELS",
     "DEFAULT_DT",
     "INTEGRATORS",
     "DIMENSION_CHANGE",
+    "SEPARATION",
     "SINGULAR_CONSTRAINT",
     "SLIP",
     "ConstantTorque",
     "Controller",
     "Event",
+    "FrictionalSettings",
     "SimState",
     "SimulationResult",
     "SimulationSettings",

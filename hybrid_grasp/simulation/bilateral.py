@@ -38,6 +38,9 @@ import pinocchio as pin
 from ..contacts import tangent_basis
 from ..friction import friction_margins, pyramid_constraints
 from ..grasp import Grasp
+from .integrators import STEPPERS
+from .results import SLIP, Event
+from .state import check_state
 
 #: Facets of the inscribed pyramid of the cheap per-step friction check (exact margins follow
 #: whenever the pyramid says a force may be outside its cone).
@@ -53,6 +56,8 @@ class BilateralContacts:
         grasp: the grasp; its model, contacts and initial state define the constraints.
         proximal_mu: damping of Pinocchio's proximal constraint solver (1e-12 .. 1e-9).
         max_iterations: cap on its proximal iterations (3 are typical).
+        integrator: ``"rk4"`` or ``"euler"`` (:mod:`~hybrid_grasp.simulation.integrators`), for
+            :meth:`advance`.
 
     Attributes:
         data: the plant's data; after :meth:`accelerations` it holds lambda_c, the constraint
@@ -60,7 +65,10 @@ class BilateralContacts:
         nc: rows of the constraint Jacobian (3 per contact).
     """
 
-    def __init__(self, grasp: Grasp, *, proximal_mu: float = 1e-12, max_iterations: int = 20):
+    name = "bilateral"
+
+    def __init__(self, grasp: Grasp, *, proximal_mu: float = 1e-12, max_iterations: int = 20,
+                 integrator: str = "rk4"):
         self.grasp = grasp
         model = grasp.model
         self.model = model
@@ -106,6 +114,65 @@ class BilateralContacts:
         self._check_rows[:, :, :d] = -rows  # applied to lambda = -f
         self._check_rows = self._check_rows.reshape(-1, self.nc)
         self._rhs = np.zeros((self.nc + model.nv, 2))
+        self._stepper = STEPPERS[integrator]
+        self._latest = None  # (q, v, tau_full, a, lambda) at the latest state held or reached
+        self._in_slip = np.zeros(L, dtype=bool)
+
+    # ------------------------------------------------------------------ the simulator's plant
+    def start(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The run's initial state, projected onto the constraint."""
+        q, v, _, _ = self.project(q, v, np.zeros(self.model.nv))
+        return q, v
+
+    def measure(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray) -> np.ndarray:
+        """f (L, d) at (q, v) under the torques held, as a force sensor reads them."""
+        self.accelerations(q, v, tau_full)
+        return self.forces()
+
+    def hold(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray) -> np.ndarray:
+        """Start holding tau_full (nv,) at (q, v): the forces f (L, d) it produces there."""
+        a = self.accelerations(q, v, tau_full)
+        lam = self.data.lambda_c.copy()
+        self._latest = (q, v, tau_full, a, lam)
+        return self.forces(lam)
+
+    def advance(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray, dt: float,
+                step: int, t_next: float) -> tuple[np.ndarray, np.ndarray]:
+        """One integration step of dt under tau_full, then the projection; the accelerations at
+        the start are reused from :meth:`hold` or the previous step when the state is theirs."""
+        latest = self._latest
+        if latest is not None and all(np.array_equal(a, b) for a, b in
+                                      zip(latest[:3], (q, v, tau_full), strict=True)):
+            a1 = latest[3]
+        else:
+            a1 = self.accelerations(q, v, tau_full)
+        q, v = self._stepper(self.model, lambda q_, v_: self.accelerations(q_, v_, tau_full),
+                             q, v, a1, dt)
+        check_state(q, v, step, t_next)
+        q, v, a, lam = self.project(q, v, tau_full)
+        self._latest = (q, v, tau_full, a, lam)
+        return q, v
+
+    def friction_events(self, t: float, step: int) -> tuple[list[Event], bool]:
+        """Slip events at the latest state (a force entering the outside of its cone, once per
+        episode), and whether some force is outside its cone now."""
+        lam = self._latest[4]
+        if not self.may_slip(lam):
+            self._in_slip[:] = False
+            return [], False
+        margins = self.friction_margins(lam)
+        outside = margins < 0.0
+        names = self.grasp.names
+        events = [Event(SLIP, t, step, int(i), names[i], float(margins[i]),
+                        f"contact {names[i]} (index {i}) left its friction cone: margin "
+                        f"{margins[i]:+.4g} N (mu = {self.mu[i]:g})")
+                  for i in np.flatnonzero(outside & ~self._in_slip)]
+        self._in_slip = outside
+        return events, bool(outside.any())
+
+    def report(self) -> dict[str, np.ndarray]:
+        """Records of the contact model at a control instant (none: the forces say it all)."""
+        return {}
 
     # ------------------------------------------------------------------ dynamics
     def accelerations(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray) -> np.ndarray:

@@ -33,11 +33,14 @@ class Recorder:
             "forces": np.empty((capacity, grasp.L, grasp.d)),
         }
         self.controller: dict[str, list] = {}
+        self.contact_records: dict[str, list] = {}
 
     def record(self, t: float, step: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-               forces: np.ndarray, report: dict | None) -> None:
+               forces: np.ndarray, report: dict | None, contact_report: dict | None = None
+               ) -> None:
         """Append one row: the state (q, v) of the whole model at t, the hand torque (M,) applied
-        from t on, the contact forces (L, d) it produces there, and the controller's report."""
+        from t on, the contact forces (L, d) it produces there, the controller's report and the
+        contact model's."""
         if self.n == self._arrays["t"].shape[0]:
             for name, a in self._arrays.items():
                 self._arrays[name] = np.concatenate([a, np.empty_like(a)])
@@ -45,11 +48,12 @@ class Recorder:
         row = self._arrays
         row["t"][r], row["step"][r], row["q"][r], row["v"][r] = t, step, q, v
         row["tau"][r], row["forces"][r] = tau, forces
-        for key, value in (report or {}).items():
-            self.controller.setdefault(str(key), [None] * r).append(np.array(value, dtype=float))
-        for column in self.controller.values():
-            if len(column) < r + 1:
-                column.append(None)
+        for columns, values in ((self.controller, report), (self.contact_records, contact_report)):
+            for key, value in (values or {}).items():
+                columns.setdefault(str(key), [None] * r).append(np.array(value, dtype=float))
+            for column in columns.values():
+                if len(column) < r + 1:
+                    column.append(None)
         self.n += 1
 
     def result(self, *, events: list[Event], **metadata) -> SimulationResult:
@@ -63,26 +67,29 @@ class Recorder:
                         key=lambda e: (e.t, e.kind))
         return SimulationResult(
             t=a["t"], q=a["q"], v=a["v"], tau=a["tau"], forces=a["forces"], **derived,
-            controller=self._controller_arrays(), events=tuple(events), mode=grasp.mode,
+            controller=_stacked(self.controller), contact_records=_stacked(self.contact_records),
+            events=tuple(events), mode=grasp.mode,
             object_height=grasp.object_height, contact_names=grasp.names,
             joint_names=_joint_names(grasp), mu=grasp.mu, **metadata)
 
-    def _controller_arrays(self) -> dict[str, np.ndarray]:
-        out = {}
-        for key, column in self.controller.items():
-            template = next(x for x in column if x is not None)
-            rows = []
-            for x in column:
-                if x is None:
-                    rows.append(np.full(template.shape, np.nan))
-                elif x.shape != template.shape:
-                    raise ShapeError(f"controller report {key!r} changed shape from "
-                                     f"{template.shape} to {x.shape}")
-                else:
-                    rows.append(x)
-            out[key] = np.stack(rows)
-        return out
 
+
+def _stacked(columns: dict[str, list]) -> dict[str, np.ndarray]:
+    """Each key's rows stacked into one array (T, ...), NaN where a row has no value."""
+    out = {}
+    for key, column in columns.items():
+        template = next(x for x in column if x is not None)
+        rows = []
+        for x in column:
+            if x is None:
+                rows.append(np.full(template.shape, np.nan))
+            elif x.shape != template.shape:
+                raise ShapeError(f"report {key!r} changed shape from {template.shape} to "
+                                 f"{x.shape}")
+            else:
+                rows.append(x)
+        out[key] = np.stack(rows)
+    return out
 
 def trajectory_quantities(grasp: Grasp, q: np.ndarray, v: np.ndarray,
                           forces: np.ndarray) -> dict[str, np.ndarray]:

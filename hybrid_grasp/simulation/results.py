@@ -31,6 +31,7 @@ _FORMAT_VERSION = 2
 
 #: Event kinds.
 SLIP = "slip"
+SEPARATION = "separation"
 SINGULAR_CONSTRAINT = "singular_constraint"
 DIMENSION_CHANGE = "dimension_change"
 
@@ -46,8 +47,10 @@ class Event:
     """Something noteworthy that happened during a run.
 
     Attributes:
-        kind: ``"slip"`` (a contact force left its friction cone: margin mu f_n - |f_t| < 0,
+        kind: ``"slip"`` (bilateral contacts: a contact force left its friction cone: margin
+            mu f_n - |f_t| < 0; frictional contacts: a designed contact started to slide;
             reported once per episode, i.e. again only after the force came back inside) or
+            ``"separation"`` (frictional contacts: a designed contact stopped pressing) or
             ``"singular_constraint"`` (the rank of the constraint Jacobian A_O dropped below its
             initial rank; reported once per episode, checked at control instants) or
             ``"dimension_change"`` (the controller met a configuration where the grasp's
@@ -56,8 +59,9 @@ class Event:
         step: index of that simulation step (t = step * dt).
         contact: contact index (``None`` for a constraint singularity).
         contact_name: the contact's name (``None`` for a constraint singularity).
-        value: the friction margin [N] (slip), the rank of A_O (singular constraint) or the new
-            a~ (dimension change).
+        value: the friction margin [N] (slip, bilateral), the slip so far [m] (slip,
+            frictional), the time separated so far [s] (separation), the rank of A_O (singular
+            constraint) or the new a~ (dimension change).
         message: a sentence for people.
     """
 
@@ -133,6 +137,12 @@ class SimulationResult:
         energy: (T,) their sum [J].
         controller: what ``controller.report()`` returned, stacked: key -> (T, ...) arrays (rows
             where a key was missing are NaN).
+        contact_records: what the contact model recorded, stacked the same way (frictional
+            contacts: ``contact_state`` (T, L) codes 0 stick, 1 slide, 2 separated; ``slip_m``
+            (T, L) accumulated slip [m]; ``separated_s`` (T, L) accumulated separation time [s];
+            ``penetration_m`` (T, 1) the largest penetration since the previous row [m];
+            ``contacts_found`` (T, 1); none for bilateral contacts).
+        contact_model: ``"bilateral"`` or ``"frictional"``.
         events: the events, in time order.
         mode: ``"planar"`` or ``"spatial"``.
         object_height: planar runs: the constant z of Sigma_O [m] (0 for spatial runs).
@@ -163,6 +173,8 @@ class SimulationResult:
     potential_energy: np.ndarray
     energy: np.ndarray
     controller: Mapping[str, np.ndarray] = field(default_factory=dict)
+    contact_records: Mapping[str, np.ndarray] = field(default_factory=dict)
+    contact_model: str = "bilateral"
     events: tuple[Event, ...] = ()
     mode: str = "spatial"
     object_height: float = 0.0
@@ -180,9 +192,9 @@ class SimulationResult:
         for name in _ARRAY_FIELDS:
             object.__setattr__(self, name, _readonly(getattr(self, name)))
         object.__setattr__(self, "mu", _readonly(self.mu))
-        object.__setattr__(
-            self, "controller", {str(k): _readonly(v) for k, v in dict(self.controller).items()}
-        )
+        for name in ("controller", "contact_records"):
+            object.__setattr__(self, name, {str(k): _readonly(v)
+                                            for k, v in dict(getattr(self, name)).items()})
         object.__setattr__(self, "events", tuple(self.events))
         object.__setattr__(self, "contact_names", tuple(self.contact_names))
         object.__setattr__(self, "joint_names", tuple(self.joint_names))
@@ -229,7 +241,9 @@ class SimulationResult:
     def summary(self) -> str:
         """A few lines for people: span, constraint violation, energy drift, margins, events."""
         if self.n_records:
-            head = (f"{self.mode} run, {self.integrator}, dt = {self.dt:g} s, control period = "
+            stepping = (self.integrator if self.contact_model == "bilateral"
+                        else "frictional contacts")
+            head = (f"{self.mode} run, {stepping}, dt = {self.dt:g} s, control period = "
                     f"{self.period:g} s: {self.steps} steps, {self.n_records} records, "
                     f"t = {self.t[0]:.4f} .. {self.t[-1]:.4f} s")
         else:
@@ -270,6 +284,7 @@ class SimulationResult:
             "dt": float(self.dt),
             "period": float(self.period),
             "integrator": self.integrator,
+            "contact_model": self.contact_model,
             "contact_names": list(self.contact_names),
             "joint_names": list(self.joint_names),
             "mu": self.mu.tolist(),
@@ -284,6 +299,7 @@ class SimulationResult:
         for name in _ARRAY_FIELDS:
             out[name] = getattr(self, name).tolist()
         out["controller"] = {k: v.tolist() for k, v in self.controller.items()}
+        out["contact_records"] = {k: v.tolist() for k, v in self.contact_records.items()}
         out["events"] = [e.to_dict() for e in self.events]
         return out
 
@@ -294,6 +310,9 @@ class SimulationResult:
         return cls(
             **arrays,
             controller={k: np.asarray(v, float) for k, v in data.get("controller", {}).items()},
+            contact_records={k: np.asarray(v, float)
+                             for k, v in data.get("contact_records", {}).items()},
+            contact_model=data.get("contact_model", "bilateral"),
             events=tuple(Event(**e) for e in data.get("events", ())),
             mode=data["mode"],
             object_height=float(data.get("object_height", 0.0)),
@@ -340,7 +359,7 @@ class SimulationResult:
             ("potential_energy", self.potential_energy),
             ("energy", self.energy),
         ]
-        for key, values in self.controller.items():
+        for key, values in [*self.controller.items(), *self.contact_records.items()]:
             flat = values.reshape(values.shape[0], -1)
             if flat.shape[1] == 1 and values.ndim == 1:
                 cols.append((key, flat[:, 0]))
@@ -362,6 +381,7 @@ class SimulationResult:
         arrays = {name: getattr(self, name) for name in _ARRAY_FIELDS}
         arrays["mu"] = self.mu
         arrays.update({f"controller/{k}": v for k, v in self.controller.items()})
+        arrays.update({f"contact_records/{k}": v for k, v in self.contact_records.items()})
         meta = self.metadata()
         meta["events"] = [e.to_dict() for e in self.events]
         arrays["metadata"] = np.array(json.dumps(meta))
@@ -377,7 +397,7 @@ class SimulationResult:
             data = dict(meta)
             for name in _ARRAY_FIELDS:
                 data[name] = npz[name]
-            data["controller"] = {
-                k.split("/", 1)[1]: npz[k] for k in npz.files if k.startswith("controller/")
-            }
+            for group in ("controller", "contact_records"):
+                data[group] = {k.split("/", 1)[1]: npz[k] for k in npz.files
+                               if k.startswith(f"{group}/")}
         return cls.from_dict(data)

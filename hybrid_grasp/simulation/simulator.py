@@ -1,15 +1,18 @@
 """Forward simulation of a grasp under a sampled controller (Sec. VIII): the run loop.
 
-The plant is the grasp's one Pinocchio model (hand + object joint) with bilateral point contacts
-(:mod:`~hybrid_grasp.simulation.bilateral`), integrated by
-:mod:`~hybrid_grasp.simulation.integrators` and projected back onto the constraint after every step.
+The plant is the grasp's one Pinocchio model (hand + object joint) with one of two contact models:
+the paper's bilateral point contacts (:mod:`~hybrid_grasp.simulation.bilateral`, integrated by
+:mod:`~hybrid_grasp.simulation.integrators` and projected back onto the constraint after every
+step), or unilateral Coulomb contacts between the hand's and the object's shapes
+(:mod:`~hybrid_grasp.simulation.frictional`, velocity-level time stepping).
 
 Control: a :class:`~hybrid_grasp.simulation.controllers.Controller` is sampled every
 ``controller.period`` (a multiple of dt) and its torque is held (zero-order hold). It receives the
 state at the sampling instant and ``f_measured``, the contact forces (Ld,) at that state under the
-torque held during the previous period (zero at t = 0), as a force sensor would report them. The
-friction cones are checked at every step (cheaply, with an inscribed pyramid first) and slip
-events recorded; the state, torque and forces are recorded at control instants
+torque held during the previous period (zero at t = 0), as a force sensor would report them. With
+bilateral contacts the friction cones are checked at every step (cheaply, with an inscribed
+pyramid first) and slip events recorded; frictional contacts report the steps where a designed
+contact starts to slide or separates; the state, torque and forces are recorded at control instants
 (:mod:`~hybrid_grasp.simulation.recorder`), everything else is computed from them after the run.
 """
 
@@ -29,38 +32,48 @@ from ..progress import Progress
 from ..spatial import body_velocity, world_acceleration
 from .bilateral import BilateralContacts
 from .controllers import Controller, check_period
-from .integrators import INTEGRATORS, STEPPERS
+from .frictional import FrictionalContacts, FrictionalSettings
+from .integrators import INTEGRATORS
 from .recorder import Recorder
-from .results import DIMENSION_CHANGE, SLIP, Event, SimulationResult
+from .results import DIMENSION_CHANGE, Event, SimulationResult
 from .state import SimState
 
 #: Default simulation time step [s].
 DEFAULT_DT = 1e-4
-#: |v| above which the state is a runaway [SI units of v].
-RUNAWAY_SPEED = 1e6
+#: The contact models of the plant.
+CONTACT_MODELS = ("bilateral", "frictional")
 #: Relative tolerance on "period is a multiple of dt".
 PERIOD_RTOL = 1e-9
 
 
 class Simulator:
-    """Forward dynamics of a grasp (hand + object + bilateral point contacts).
+    """Forward dynamics of a grasp (hand + object + contacts).
 
     Args:
         grasp: the grasp; its model (hand, object joint, gravity) and contacts define the system.
         dt: simulation time step [s].
         integrator: ``"rk4"`` (commutator-free Lie-group RK4, default) or ``"euler"``
-            (semi-implicit).
+            (semi-implicit) for bilateral contacts (frictional contacts step semi-implicitly).
         proximal_mu: damping of Pinocchio's proximal constraint solver (1e-12 .. 1e-9).
         max_iterations: cap on its proximal iterations (3 are typical).
+        contacts: ``"bilateral"`` (the paper's model) or ``"frictional"`` (unilateral Coulomb
+            contacts between the hand's collision shapes and the object's shape).
+        frictional: settings of the frictional model
+            (:class:`~hybrid_grasp.simulation.frictional.FrictionalSettings`).
 
     Attributes:
         model: the grasp's Pinocchio model (nq, nv); do not modify.
-        contacts: the contact dynamics
-            (:class:`~hybrid_grasp.simulation.bilateral.BilateralContacts`).
+        contacts: the plant's contact model
+            (:class:`~hybrid_grasp.simulation.bilateral.BilateralContacts` or
+            :class:`~hybrid_grasp.simulation.frictional.FrictionalContacts`).
+        bilateral: the paper's model of the grasp (the plant's own with bilateral contacts): the
+            constrained dynamics of :meth:`accelerations_and_forces` and the projection of
+            :meth:`initial_state`.
     """
 
     def __init__(self, grasp: Grasp, *, dt: float = DEFAULT_DT, integrator: str = "rk4",
-                 proximal_mu: float = 1e-12, max_iterations: int = 20):
+                 proximal_mu: float = 1e-12, max_iterations: int = 20,
+                 contacts: str = "bilateral", frictional: FrictionalSettings | None = None):
         if not isinstance(grasp, Grasp):
             raise SimulationError(f"expected a Grasp, got {type(grasp).__name__}")
         self.dt = validation.time_step(dt, "dt")
@@ -74,10 +87,12 @@ class Simulator:
         self.L, self.d, self.D, self.M = grasp.L, grasp.d, grasp.D, grasp.M
         self.model = grasp.model
         self.nq, self.nv = grasp.nq, grasp.nv
-        self.contacts = BilateralContacts(grasp, proximal_mu=proximal_mu,
-                                          max_iterations=max_iterations)
-        self._stepper = STEPPERS[self.integrator]
-        self._last_step = None  # (q, v, tau, a) after the last step(), to reuse its dynamics
+        self.contact_model = validation.choice(contacts, "contacts", CONTACT_MODELS)
+        self.bilateral = BilateralContacts(grasp, proximal_mu=proximal_mu,
+                                           max_iterations=max_iterations,
+                                           integrator=self.integrator)
+        self.contacts = (self.bilateral if self.contact_model == "bilateral"
+                         else FrictionalContacts(grasp, frictional))
 
     # ------------------------------------------------------------------ states
     def state(self, t: float, q, v) -> SimState:
@@ -116,7 +131,7 @@ class Simulator:
         v[self.M:] = body_velocity(grasp.object_pose0.rotation, d_obj, self.mode)
         tau = np.zeros(self.nv)
         for _ in range(2):
-            q, v, _, _ = self.contacts.project(q, v, tau)
+            q, v, _, _ = self.bilateral.project(q, v, tau)
         state = SimState(0.0, q, v, grasp=grasp)
         given = []
         if hand_v is not None:
@@ -146,15 +161,16 @@ class Simulator:
         return full
 
     def accelerations_and_forces(self, state: SimState, tau) -> tuple[np.ndarray, np.ndarray]:
-        """Constrained dynamics at a state under hand torques tau (M,).
+        """Constrained dynamics at a state under hand torques tau (M,), with the paper's bilateral
+        contacts (whatever the plant's contact model).
 
         Returns:
             a: (nv,) accelerations of the whole model (dv/dt; the object's part is the derivative of
                 its body-frame velocity; see :meth:`object_acceleration`).
             f: (Ld,) contact forces by the fingers on the object, world axes [N].
         """
-        a = self.contacts.accelerations(state.q, state.v, self._torque(tau))
-        return a, self.contacts.forces().reshape(-1)
+        a = self.bilateral.accelerations(state.q, state.v, self._torque(tau))
+        return a, self.bilateral.forces().reshape(-1)
 
     def object_acceleration(self, state: SimState, a: np.ndarray) -> np.ndarray:
         """v_O' (D,): time derivative of the world-aligned twist v_O, from the model's a (nv,)."""
@@ -162,7 +178,8 @@ class Simulator:
                                   np.asarray(a, float)[self.M:], self.mode)
 
     def step(self, state: SimState, tau) -> SimState:
-        """One integration step of dt under hand torques tau (M,), then the projection.
+        """One step of dt under hand torques tau (M,) (bilateral contacts: the integration step
+        and the projection).
 
         Raises:
             SimulationError: non-finite torque, or a non-finite or runaway state after the step
@@ -170,24 +187,9 @@ class Simulator:
         """
         step = int(round(state.t / self.dt)) + 1
         tau_full = self._torque(tau, step=step, t=state.t)
-        q, v = state.q.copy(), state.v.copy()
-        last = self._last_step
-        if last is not None and np.array_equal(last[0], q) and np.array_equal(last[1], v) \
-                and np.array_equal(last[2], tau_full):
-            a1 = last[3]  # the projection of the previous step evaluated it, as in run()
-        else:
-            a1 = self.contacts.accelerations(q, v, tau_full)
-        q, v, a_next = self._advance(q, v, tau_full, a1, step, state.t + self.dt)[:3]
-        self._last_step = (q, v, tau_full, a_next.copy())
+        q, v = self.contacts.advance(state.q.copy(), state.v.copy(), tau_full, self.dt, step,
+                                     state.t + self.dt)
         return SimState(state.t + self.dt, q, v, grasp=self.grasp)
-
-    def _advance(self, q, v, tau_full, a1, step: int, t_next: float):
-        """Integrate one step, check for a runaway, project: (q, v, a, lambda) at the new state."""
-        contacts = self.contacts
-        q, v = self._stepper(self.model, lambda q_, v_: contacts.accelerations(q_, v_, tau_full),
-                             q, v, a1, self.dt)
-        _check_runaway(q, v, step, t_next)
-        return contacts.project(q, v, tau_full)
 
     # ------------------------------------------------------------------ measurements
     def constraint_violation(self, state: SimState) -> tuple[float, float]:
@@ -199,7 +201,7 @@ class Simulator:
 
     def energies(self, state: SimState) -> tuple[float, float]:
         """(kinetic, potential) energy of the whole model [J]; potential of gravity."""
-        data = self.contacts.data
+        data = self.bilateral.data
         kinetic = pin.computeKineticEnergy(self.model, data, state.q, state.v)
         potential = pin.computePotentialEnergy(self.model, data, state.q)
         return float(kinetic), float(potential)
@@ -247,19 +249,16 @@ class Simulator:
             raise ShapeError("state0 must be a SimState of this simulator (see Simulator.state)")
         t0 = state0.t
         zero = np.zeros(self.nv)
-        q, v, _, _ = contacts.project(state0.q.copy(), state0.v.copy(), zero)
+        q, v = contacts.start(state0.q.copy(), state0.v.copy())
         controller.reset(SimState(t0, q, v, grasp=grasp))
 
         recorder = Recorder(grasp, n_ctrl + 1)
         events: list[Event] = []
-        in_slip = np.zeros(self.L, dtype=bool)
         tau_held = zero.copy()
-        names = grasp.names
         started = time.perf_counter()
         stopped_early = False
         k = 0
         t = t0
-        a1 = lam = None
         sampled = False  # whether the row of the current step is recorded
         try:
             with Progress(n_steps, "simulating", show=progress) as bar:
@@ -269,8 +268,7 @@ class Simulator:
                         # A control instant (the end of the run included): sample, hold the new
                         # torque, record; every row is the state, the controller's torque at it
                         # and the forces that torque produces there.
-                        contacts.accelerations(q, v, tau_held)
-                        f_measured = contacts.forces().reshape(-1)
+                        f_measured = contacts.measure(q, v, tau_held).reshape(-1)
                         state = SimState(t, q, v, grasp=grasp)
                         try:
                             tau = controller(t, state, f_measured)
@@ -280,30 +278,20 @@ class Simulator:
                             stopped_early, sampled = True, False
                             break
                         tau_full = self._torque(tau, step=k, t=t)
-                        a1 = contacts.accelerations(q, v, tau_full)
-                        lam = contacts.data.lambda_c.copy()
-                        recorder.record(t, k, q, v, tau_full[: self.M], contacts.forces(lam),
-                                        controller.report())
+                        recorder.record(t, k, q, v, tau_full[: self.M],
+                                        contacts.hold(q, v, tau_full), controller.report(),
+                                        contacts.report())
                         tau_held, sampled = tau_full, True
                     if k == n_steps:
                         break
-                    if contacts.may_slip(lam):
-                        margins = contacts.friction_margins(lam)
-                        outside = margins < 0.0
-                        for i in np.flatnonzero(outside & ~in_slip):
-                            events.append(Event(
-                                SLIP, t, k, int(i), names[i], float(margins[i]),
-                                f"contact {names[i]} (index {i}) left its friction cone: margin "
-                                f"{margins[i]:+.4g} N (mu = {contacts.mu[i]:g})"))
-                        in_slip = outside
-                        if stop_on_slip and outside.any():
-                            stopped_early = True
-                            break
-                    elif in_slip.any():
-                        in_slip = np.zeros(self.L, dtype=bool)
+                    new, slipping = contacts.friction_events(t, k)
+                    events += new
+                    if stop_on_slip and slipping:
+                        stopped_early = True
+                        break
                     k += 1
                     sampled = False
-                    q, v, a1, lam = self._advance(q, v, tau_held, a1, k, t0 + k * dt)
+                    q, v = contacts.advance(q, v, tau_held, dt, k, t0 + k * dt)
                     if (k & 255) == 0:
                         bar.update(k, f"t = {t0 + k * dt:.3f} s")
                 bar.update(k)
@@ -312,19 +300,10 @@ class Simulator:
         if stopped_early and not sampled:
             # The state where the run stopped, under the torque held; the controller was not
             # sampled there, so its columns are NaN in this row.
-            contacts.accelerations(q, v, tau_held)
-            recorder.record(t, k, q, v, tau_held[: self.M], contacts.forces(), {})
+            recorder.record(t, k, q, v, tau_held[: self.M], contacts.measure(q, v, tau_held), {},
+                            contacts.report())
         return recorder.result(events=events, dt=dt, period=period, integrator=self.integrator,
+                               contact_model=self.contact_model,
                                steps=k, wall_time=time.perf_counter() - started,
                                stopped_early=stopped_early)
 
-
-def _check_runaway(q, v, step: int, t: float) -> None:
-    """SimulationError unless v is finite with |v| < RUNAWAY_SPEED (q follows from v)."""
-    if not float(v @ v) < RUNAWAY_SPEED**2:  # also catches NaN
-        speed = float(np.linalg.norm(v))
-        if np.all(np.isfinite(v)) and np.all(np.isfinite(q)):
-            what = f"runaway state: |v| = {speed:.3g} > {RUNAWAY_SPEED:g}"
-        else:
-            what = "non-finite state (NaN or inf in q or v)"
-        raise SimulationError(what, step=step, time=t)

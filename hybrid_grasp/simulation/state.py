@@ -7,7 +7,23 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from ..exceptions import SimulationError
 from ..grasp import Grasp
+
+#: |v| above which the state is a runaway [SI units of v].
+RUNAWAY_SPEED = 1e6
+
+
+def check_state(q: np.ndarray, v: np.ndarray, step: int, t: float) -> None:
+    """SimulationError (naming the step and time) unless v (nv,) is finite with |v| <
+    RUNAWAY_SPEED and q (nq,) is finite."""
+    if not float(v @ v) < RUNAWAY_SPEED**2 or not np.all(np.isfinite(q)):  # also catches NaN
+        speed = float(np.linalg.norm(v))
+        if np.all(np.isfinite(v)) and np.all(np.isfinite(q)):
+            what = f"runaway state: |v| = {speed:.3g} > {RUNAWAY_SPEED:g}"
+        else:
+            what = "non-finite state (NaN or inf in q or v)"
+        raise SimulationError(what, step=step, time=t)
 
 
 @dataclass(frozen=True, eq=False)

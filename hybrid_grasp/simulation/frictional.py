@@ -1,0 +1,374 @@
+"""The second contact model: unilateral Coulomb contacts that stick, slide and separate.
+
+Where the paper pins each finger point to the object (:mod:`~hybrid_grasp.simulation.bilateral`),
+this model lets the hand's collision shapes and the object's shape touch as real bodies do. Every
+step of dt is a velocity-level (semi-implicit, impulse-based) time step of the grasp's one
+Pinocchio model (hand + object joint):
+
+1. **Contacts from geometry** at the step's configuration q
+   (:class:`~hybrid_grasp.contact_detection.ContactDetector`: one ``computeDistances`` over the
+   link-object pairs, coal's signed distances): for each touching pair within ``margin`` its
+   point on the link p_k, its point on the object, the inward normal n_k and the gap phi_k.
+2. **Contact velocities** in each contact's frame R_k = [t1, t2, -n_k] (the cone's axis, the third
+   one, points from the object toward the link: a positive normal velocity separates): u = J_c v,
+   J_c (3K, nv) = R_k^T (J_link(p_k) - J_object(p_k)), the point Jacobians of the link and the
+   object at the contact (Pinocchio's joint Jacobians in ``LOCAL_WORLD_ALIGNED``, shifted to the
+   point).
+3. **The frictional contact problem**: with the free velocity v_f = v + dt M^-1 (tau - h) (M, h
+   from ``computeAllTerms``), the Delassus matrix G = J_c M^-1 J_c^T and
+   g = J_c v_f + (stabilisation on the normal rows), find impulses lambda (3K,) [N s] in the
+   Coulomb cones ||lambda_t|| <= mu lambda_n with u = G lambda + g, u_n >= 0, u_n lambda_n = 0 and
+   maximal dissipation (the exact nonlinear complementarity problem, with De Saxce's correction,
+   not its convex relaxation). Pinocchio 4's ``ADMMConstraintSolver`` solves it (``solve_ncp``)
+   on a dense Delassus operator, the contacts' cones given as ``PointContactConstraintModel`` s
+   with their friction set; ``PGSConstraintSolver`` is the alternative (``solver = "pgs"``).
+4. **Update**: v+ = v_f + M^-1 J_c^T lambda, q+ = q (+) dt v+ (``pin.integrate``).
+
+Stabilisation (``baumgarte``): the normal rows ask for u_n >= -phi / dt where the shapes are
+apart (phi > 0: they may close the gap within the step, no more) and u_n >= -beta phi / dt where
+they overlap (phi < 0: a fraction beta of the penetration is removed per step), so penetrations
+stay at the size one step of the pressing force makes and do not drift.
+
+The force by the finger on the object at contact k, world axes, is f_k = -R_k lambda_k / dt (the
+impulse on the link is R_k lambda_k). Contacts found are matched to the grasp's designed contacts
+(same moving body, nearest design point on it, within ``match_radius``): the matched forces are
+the measurement a force sensor at the design contact would give (:meth:`FrictionalContacts.forces`),
+contacts elsewhere (a new link touching) act but are not measured.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .. import validation
+from ..contact_detection import ContactDetector, GeometricContact
+from ..exceptions import SimulationError
+from ..grasp import Grasp
+from ..spatial import skew
+from .results import SEPARATION, SLIP, Event
+from .state import check_state
+
+#: Solvers of the per-step frictional contact problem.
+SOLVERS = ("admm", "pgs")
+#: Contact states of the designed contacts, as recorded (``contact_state`` codes).
+STICK, SLIDE, SEPARATED = 0, 1, 2
+STATE_NAMES = ("stick", "slide", "separated")
+#: A designed contact pressing with less than this normal force [N] is separated.
+MIN_NORMAL_FORCE = 1e-9
+
+
+@dataclass(frozen=True)
+class FrictionalSettings:
+    """Settings of the frictional contact model (validated on construction).
+
+    Attributes:
+        solver: ``"admm"`` (Pinocchio's ``ADMMConstraintSolver``) or ``"pgs"``
+            (``PGSConstraintSolver``).
+        tolerance: absolute and relative feasibility and complementarity tolerance of the solver.
+        max_iterations: cap on the solver's iterations per step.
+        baumgarte: fraction beta of a penetration removed per step (0 .. 1).
+        compliance: regularisation of the Delassus matrix, relative to its largest diagonal
+            entry (G + compliance max(diag G) I): a soft contact that yields in proportion to
+            its impulse (biases the impulses by about that relative amount; 0: rigid).
+        margin: shapes closer than this are contacts [m] (they may close the gap within a step).
+        slip_speed: a contact whose tangential speed exceeds this slides [m/s].
+    """
+
+    solver: str = "admm"
+    tolerance: float = 1e-12
+    max_iterations: int = 1000
+    baumgarte: float = 0.2
+    compliance: float = 0.0
+    margin: float = 1e-3
+    slip_speed: float = 1e-6
+
+    def __post_init__(self):
+        validation.choice(self.solver, "solver", SOLVERS)
+        values = {
+            "tolerance": validation.real(self.tolerance, "tolerance", positive=True, high=1.0),
+            "max_iterations": validation.integer(self.max_iterations, "max_iterations",
+                                                 minimum=1, maximum=1_000_000),
+            "baumgarte": validation.real(self.baumgarte, "baumgarte", nonnegative=True,
+                                         high=1.0),
+            "compliance": validation.real(self.compliance, "compliance", nonnegative=True,
+                                          high=1.0),
+            "margin": validation.real(self.margin, "margin", positive=True,
+                                      high=validation.MAX_LENGTH, unit="[m]"),
+            "slip_speed": validation.real(self.slip_speed, "slip_speed", positive=True,
+                                          unit="[m/s]"),
+        }
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+
+@dataclass(frozen=True)
+class StepContacts:
+    """The contacts of one frictional step (K found; world axes).
+
+    Attributes:
+        found: the K contacts found from geometry at the step's start.
+        impulses: (K, 3) lambda in each contact's frame (t1, t2, -n) [N s].
+        velocities: (K, 3) contact velocities u after the step, same frames [m/s].
+        design: (K,) the designed contact each matches, or -1.
+    """
+
+    found: tuple[GeometricContact, ...]
+    impulses: np.ndarray
+    velocities: np.ndarray
+    design: np.ndarray
+
+
+class FrictionalContacts:
+    """Velocity-level time stepping of a grasp with unilateral Coulomb contacts (see the module
+    docstring).
+
+    Args:
+        grasp: the designed grasp; its model is the plant, its object's shape and its hand's
+            collision shapes touch, its contacts are where forces are measured.
+        settings: :class:`FrictionalSettings`.
+
+    Attributes:
+        last: the :class:`StepContacts` of the latest step (``None`` before the first).
+        state: (L,) each designed contact's state after the latest step (STICK, SLIDE or
+            SEPARATED).
+        slip: (L,) accumulated slip distance of each designed contact [m]: the integral of its
+            tangential speed relative to the object while it presses.
+        separated_time: (L,) accumulated time each designed contact was separated [s].
+        penetration: the largest penetration of any contact since the latest report [m].
+    """
+
+    name = "frictional"
+
+    def __init__(self, grasp: Grasp, settings: FrictionalSettings | None = None):
+        self.grasp = grasp
+        self.settings = settings or FrictionalSettings()
+        self.model = grasp.model
+        self.data = grasp.model.createData()
+        self.detector = ContactDetector(grasp.hand, grasp.object,
+                                        tolerance=self.settings.margin)
+        self.mu = np.array(grasp.mu, float)
+        self.planar = grasp.mode == "planar"
+        model = self.model
+        self._link_joint = {f.name: f.parentJoint for f in model.frames}
+        self._design_joint = np.array([model.frames[i].parentJoint for i in grasp.frame_ids])
+        self._design_points = np.array(grasp.points_in_link)  # in the link frames
+        self._design_placements = [model.frames[i].placement for i in grasp.frame_ids]
+        self._cones: dict[float, pin.PointContactConstraintModel] = {}
+        self.last: StepContacts | None = None
+        L = grasp.L
+        self.state = np.full(L, STICK)
+        self.slip = np.zeros(L)
+        self.separated_time = np.zeros(L)
+        self.penetration = 0.0
+        self._measured = np.zeros((L, grasp.d))
+        self._previous_state = self.state.copy()
+        self._frames = np.zeros((0, 3, 3))
+        s = self.settings
+        if s.solver == "admm":
+            self._solver = pin.ADMMConstraintSolver()
+            self._solver_settings = pin.ADMMSolverSettings()
+            self._result = pin.ADMMSolverResult()
+        else:
+            self._solver = pin.PGSConstraintSolver()
+            self._solver_settings = pin.PGSSolverSettings()
+            self._result = pin.PGSSolverResult()
+        ss = self._solver_settings
+        ss.max_iterations = s.max_iterations
+        ss.absolute_feasibility_tol = ss.absolute_complementarity_tol = s.tolerance
+        ss.relative_feasibility_tol = ss.relative_complementarity_tol = s.tolerance
+        ss.stat_record = False
+        ss.solve_ncp = True  # the exact Coulomb problem, not its convex relaxation
+
+    # ------------------------------------------------------------------ the simulator's plant
+    def start(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The run's initial state (as given: unilateral contacts need no projection)."""
+        return q, v
+
+    def measure(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray) -> np.ndarray:
+        """f (L, d): the designed contacts' forces in the latest step (impulses / dt), the reading
+        of a force sensor at each (zero before the first step and where nothing touches)."""
+        return self._measured.copy()
+
+    def hold(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray) -> np.ndarray:
+        """Start holding tau_full at (q, v): the forces recorded with it are the latest step's
+        (a velocity-level model knows a torque's forces only after a step)."""
+        return self._measured.copy()
+
+    def advance(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray, dt: float,
+                step: int, t_next: float) -> tuple[np.ndarray, np.ndarray]:
+        """One frictional step of dt (:meth:`step`), then the designed contacts' records."""
+        q, v = self.step(q, v, tau_full, dt)
+        check_state(q, v, step, t_next)
+        last = self.last
+        d = self.grasp.d
+        measured = np.zeros((self.grasp.L, 3))
+        pressing = np.zeros(self.grasp.L, dtype=bool)
+        speeds = np.zeros(self.grasp.L)
+        for k, i in enumerate(last.design):
+            if i < 0:
+                continue
+            measured[i] += -(self._frames[k] @ last.impulses[k]) / dt
+            if last.impulses[k, 2] / dt > MIN_NORMAL_FORCE:
+                pressing[i] = True
+                speeds[i] = float(np.linalg.norm(last.velocities[k, :2]))
+        self._measured = measured[:, :d]
+        self.slip += np.where(pressing, speeds * dt, 0.0)
+        self.separated_time += np.where(pressing, 0.0, dt)
+        self.state = np.where(~pressing, SEPARATED,
+                              np.where(speeds > self.settings.slip_speed, SLIDE, STICK))
+        if len(last.found):
+            self.penetration = max(self.penetration, -min(c.gap for c in last.found))
+        return q, v
+
+    def friction_events(self, t: float, step: int) -> tuple[list[Event], bool]:
+        """Events of the latest step: a designed contact that started to slide or separated
+        (once per episode); and whether some designed contact slides or is separated now."""
+        names = self.grasp.names
+        events = []
+        for i in np.flatnonzero(self.state != self._previous_state):
+            if self.state[i] == SLIDE:
+                events.append(Event(SLIP, t, step, int(i), names[i], float(self.slip[i]),
+                                    f"contact {names[i]} (index {i}) slides (slip so far "
+                                    f"{self.slip[i]:.3g} m, mu = {self.mu[i]:g})"))
+            elif self.state[i] == SEPARATED:
+                events.append(Event(SEPARATION, t, step, int(i), names[i],
+                                    float(self.separated_time[i]),
+                                    f"contact {names[i]} (index {i}) separated from the object"))
+        self._previous_state = self.state.copy()
+        return events, bool(np.any(self.state != STICK))
+
+    def report(self) -> dict[str, np.ndarray]:
+        """The designed contacts' records at a control instant: ``contact_state`` (L,) codes,
+        ``slip_m`` (L,), ``separated_s`` (L,), the largest ``penetration_m`` since the previous
+        report and ``contacts_found`` (the number of contacts in the latest step)."""
+        report = {"contact_state": self.state.astype(float), "slip_m": self.slip.copy(),
+                  "separated_s": self.separated_time.copy(),
+                  "penetration_m": np.array([self.penetration]),
+                  "contacts_found": np.array([0.0 if self.last is None
+                                              else float(len(self.last.found))])}
+        self.penetration = 0.0
+        return report
+
+    # ------------------------------------------------------------------ one step
+    def step(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray, dt: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """Advance the whole model's (q (nq,), v (nv,)) by dt [s] under the generalised torques
+        tau_full (nv,); the step's contacts are left in :attr:`last`."""
+        model, data, grasp = self.model, self.data, self.grasp
+        pin.computeAllTerms(model, data, q, v)
+        M = np.triu(data.M) + np.triu(data.M, 1).T
+        factor = np.linalg.cholesky(M)
+        v_free = v + dt * _cho_solve(factor, tau_full - data.nle)
+        hand_q, object_pose = grasp.split(q)[:2]
+        found = tuple(self.detector.find(hand_q, object_pose))
+        if not found:
+            self.last = StepContacts((), np.zeros((0, 3)), np.zeros((0, 3)),
+                                     np.zeros(0, dtype=int))
+            self._frames = np.zeros((0, 3, 3))
+            return pin.integrate(model, q, dt * v_free), v_free
+        frames = np.array([self._contact_frame(c.normal) for c in found])  # (K, 3, 3)
+        J_c = self._contact_jacobian(found, frames)
+        Minv_JT = _cho_solve(factor, J_c.T)
+        G = J_c @ Minv_JT
+        G = 0.5 * (G + G.T)
+        G[np.diag_indices_from(G)] += self.settings.compliance * float(np.max(np.diag(G)))
+        g = J_c @ v_free
+        gaps = np.array([c.gap for c in found])
+        beta = self.settings.baumgarte
+        g[2::3] += np.where(gaps > 0.0, gaps, beta * gaps) / dt
+        design = self._match(found, data)
+        mus = np.array([self.mu[i] if i >= 0 else float(np.min(self.mu)) for i in design])
+        impulses = self._solve(G, g, mus)
+        v_next = v_free + Minv_JT @ impulses
+        velocities = (J_c @ v_next).reshape(-1, 3)
+        self.last = StepContacts(found, impulses.reshape(-1, 3), velocities, design)
+        self._frames = frames
+        return pin.integrate(model, q, dt * v_next), v_next
+
+    def _contact_frame(self, n: np.ndarray) -> np.ndarray:
+        """R (3, 3) = [t1, t2, -n]: tangents, then the axis from the object toward the link (in
+        planar grasps t2 = z, the direction no planar velocity has)."""
+        if self.planar:
+            t2 = np.array([0.0, 0.0, 1.0])
+        else:  # (a fixed helper axis, so that nearby normals get nearby frames)
+            t2 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+            t2 /= np.linalg.norm(t2)
+        t1 = np.cross(t2, -n)
+        return np.column_stack([t1 / np.linalg.norm(t1), t2, -n])
+
+    def _contact_jacobian(self, found, frames: np.ndarray) -> np.ndarray:
+        """J_c (3K, nv): contact velocities in the contact frames (link point minus object point,
+        both at the contact), from the joint Jacobians computeAllTerms left in ``data``."""
+        rows = np.empty((3 * len(found), self.model.nv))
+        object_joint = self.grasp.object_joint
+        for k, contact in enumerate(found):
+            point = contact.point
+            relative = (self._point_jacobian(self._link_joint[contact.link], point)
+                        - self._point_jacobian(object_joint, point))
+            rows[3 * k: 3 * k + 3] = frames[k].T @ relative
+        return rows
+
+    def _point_jacobian(self, joint: int, point: np.ndarray) -> np.ndarray:
+        """(3, nv) world velocity of the material point of a joint's body at the world point."""
+        if joint == 0:
+            return np.zeros((3, self.model.nv))
+        J = pin.getJointJacobian(self.model, self.data, joint, pin.LOCAL_WORLD_ALIGNED)
+        r = point - self.data.oMi[joint].translation
+        return J[:3] - skew(r) @ J[3:]
+
+    def _match(self, found, data) -> np.ndarray:
+        """The designed contact (index, or -1) each contact found belongs to: the nearest one on
+        the same moving body, by its point on the link or its material point on the object
+        (whichever is nearer: a contact sliding on the object keeps its link point, one sliding
+        on the link its object point), as a force sensor on that body would measure it; -1 on a
+        body without designed contacts. The points of a patch contact all belong to one."""
+        design = np.full(len(found), -1)
+        on_links = np.array([data.oMi[j].act(self._design_placements[i].translation)
+                             for i, j in enumerate(self._design_joint.tolist())])
+        on_object = np.array([data.oMi[self.grasp.object_joint].act(p)
+                              for p in self.grasp.points_in_object])
+        for k, contact in enumerate(found):
+            same_body = np.flatnonzero(self._design_joint == self._link_joint[contact.link])
+            if same_body.size:
+                distance = np.minimum(
+                    np.linalg.norm(on_links[same_body] - contact.point, axis=1),
+                    np.linalg.norm(on_object[same_body] - contact.object_point, axis=1))
+                design[k] = same_body[int(np.argmin(distance))]
+        return design
+
+    def _solve(self, G: np.ndarray, g: np.ndarray, mus: np.ndarray) -> np.ndarray:
+        """Impulses lambda (3K,) of the frictional contact problem (G, g) with friction mus (K,)."""
+        models = pin.StdVec_ConstraintModel()
+        datas = pin.StdVec_ConstraintData()
+        for mu in mus:
+            cone = self._cone(float(mu))
+            models.append(cone)
+            datas.append(cone.createData())
+        delassus = pin.DelassusOperatorDense(G)
+        self._solver.solve(delassus, g, models, datas, self._solver_settings, self._result)
+        impulses = np.array(self._result.retrieveConstraintImpulses())
+        self.iterations, self.converged = self._result.iterations, self._result.converged
+        if not np.all(np.isfinite(impulses)):
+            raise SimulationError(f"the frictional contact solver returned non-finite impulses "
+                                  f"for {len(mus)} contacts")
+        return impulses
+
+    def _cone(self, mu: float) -> pin.PointContactConstraintModel:
+        """A point contact carrying a Coulomb cone of friction mu (its joints do not matter: the
+        solver reads only its cone)."""
+        if mu not in self._cones:
+            cone = pin.PointContactConstraintModel(self.model, 0)
+            cone.setFriction(mu)
+            self._cones[mu] = cone
+        return self._cones[mu]
+
+
+def _cho_solve(factor: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve M x = b with M = factor factor^T (lower Cholesky factor)."""
+    from scipy.linalg import solve_triangular
+
+    y = solve_triangular(factor, b, lower=True)
+    return solve_triangular(factor.T, y, lower=False)

@@ -1,0 +1,189 @@
+"""The frictional contact model (hybrid_grasp.simulation.frictional) against closed-form mechanics:
+a block sliding on a floor, a block on an incline, a block squeezed between two fingers under
+gravity; energy never gained; the records and events of a run."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from hybrid_grasp import Grasp, HandModel, RigidObject
+from hybrid_grasp.contacts import Contact
+from hybrid_grasp.exceptions import ConfigurationError
+from hybrid_grasp.shapes import Box
+from hybrid_grasp.simulation import (
+    SEPARATION,
+    SLIP,
+    ConstantTorque,
+    FrictionalSettings,
+    Simulator,
+    ZeroTorque,
+)
+from hybrid_grasp.simulation.frictional import SEPARATED, SLIDE, STICK
+
+G = 9.81
+#: The floor: a 4 x 4 m slab on the hand's base link, its top face at z = 0; a dummy prismatic
+#: joint (the hand needs one) carries a link far above it.
+FLOOR_URDF = """<?xml version="1.0"?>
+<robot name="floor">
+  <link name="floor">
+    <collision><origin xyz="0 0 -0.05"/><geometry><box size="4 4 0.1"/></geometry></collision>
+  </link>
+  <link name="arm">
+    <inertial><mass value="0.1"/>
+      <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
+  </link>
+  <joint name="slide" type="prismatic"><parent link="floor"/><child link="arm"/>
+    <origin xyz="0 0 1"/><axis xyz="1 0 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>
+"""
+#: Two fingers with spherical tips (radius 10 mm) on prismatic joints along x, touching the faces
+#: of a 50 mm cube at the origin at x = -/+ 25 mm; gravity along -z. (Point contacts: a flat
+#: fingertip on a face is a hyperstatic patch, see docs/contact-models.md.)
+FINGERS_URDF = """<?xml version="1.0"?>
+<robot name="pinch">
+  <link name="base"/>
+  <link name="left">
+    <inertial><mass value="0.1"/>
+      <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
+    <collision><geometry><sphere radius="0.01"/></geometry></collision>
+  </link>
+  <link name="right">
+    <inertial><mass value="0.1"/>
+      <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
+    <collision><geometry><sphere radius="0.01"/></geometry></collision>
+  </link>
+  <joint name="left_slide" type="prismatic"><parent link="base"/><child link="left"/>
+    <origin xyz="-0.035 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="-0.1" upper="0.1" effort="100" velocity="1"/></joint>
+  <joint name="right_slide" type="prismatic"><parent link="base"/><child link="right"/>
+    <origin xyz="0.035 0 0"/><axis xyz="-1 0 0"/>
+    <limit lower="-0.1" upper="0.1" effort="100" velocity="1"/></joint>
+</robot>
+"""
+BLOCK = 0.1  # [m] the sliding block's side
+MASS = 1.0  # [kg]
+
+
+def _block_on_floor(tmp_path, mu: float, gravity=(0.0, 0.0, -G)) -> Grasp:
+    """A 100 mm cube of 1 kg resting on the floor, its four bottom corners the designed
+    contacts."""
+    path = tmp_path / "floor.urdf"
+    path.write_text(FLOOR_URDF)
+    hand = HandModel.from_urdf(path, "spatial", gravity=np.array(gravity))
+    half = BLOCK / 2
+    obj = RigidObject.create(MASS, center_of_gravity=[0, 0, half],
+                             shape=Box((BLOCK, BLOCK, BLOCK)))
+    corners = [[sx * half, sy * half, 0.0] for sx in (-1, 1) for sy in (-1, 1)]
+    return Grasp(hand, obj, [Contact("floor", c, [0, 0, 1], mu, "world", f"c{i}")
+                             for i, c in enumerate(corners)], np.zeros(1))
+
+
+def _run(grasp: Grasp, v0: np.ndarray, duration: float, dt: float, controller=None):
+    sim = Simulator(grasp, dt=dt, contacts="frictional")
+    state = sim.state(0.0, grasp.initial_configuration(), v0)
+    controller = controller or ZeroTorque(period=dt)
+    return sim.run(controller, duration, state0=state, progress=False)
+
+
+def test_a_sliding_block_decelerates_at_mu_g_and_stops_where_it_should(tmp_path):
+    """v0 = 1 m/s, mu = 0.3: the speed drops by mu g dt per step (to 1e-9) while it slides and the
+    block stops after v0^2 / (2 mu g) = 0.1699 m (semi-implicit stepping: less v0 dt / 2; within
+    1 % either way), staying on the floor (no sinking, no hop: |z - z0| <= 1e-9 m)."""
+    mu, v0, dt = 0.3, 1.0, 5e-4
+    grasp = _block_on_floor(tmp_path, mu)
+    v = np.zeros(grasp.nv)
+    v[1] = v0  # the object's body-frame x velocity (the hand has one joint)
+    result = _run(grasp, v, 0.5, dt)
+    x = result.object_pose[:, 0]
+    speed = result.object_twist[:, 0]
+    stop = v0**2 / (2 * mu * G)
+    assert x[-1] == pytest.approx(stop - v0 * dt / 2, rel=1e-6)
+    assert x[-1] == pytest.approx(stop, rel=0.01)
+    sliding = speed > 2 * mu * G * dt
+    np.testing.assert_allclose(np.diff(speed)[sliding[1:]], -mu * G * dt, rtol=0, atol=1e-9)
+    assert np.abs(result.object_pose[:, 2] - BLOCK / 2).max() <= 1e-9
+    assert np.all(np.diff(result.kinetic_energy) <= 1e-12)  # a passive slide never gains energy
+    states = result.contact_records["contact_state"]
+    assert np.all(states[1:][sliding[1:]] == SLIDE) and np.all(states[-1] == STICK)
+    slip = result.contact_records["slip_m"][-1]
+    np.testing.assert_allclose(slip, x[-1], rtol=1e-9)  # every corner slid as far as the block
+    assert [e.kind for e in result.events] == [SLIP] * 4
+
+
+@pytest.mark.parametrize("ratio", [0.95, 1.05])
+def test_a_block_on_an_incline_sticks_iff_tan_angle_is_below_mu(tmp_path, ratio):
+    """Gravity tilted by an angle with tan(angle) = ratio * mu: below mu the block stays (moves
+    less than 1e-9 m in 0.2 s); above it slides down at g (sin - mu cos), x = a t^2 / 2 (to
+    1 %)."""
+    mu = 0.4
+    angle = np.arctan(ratio * mu)
+    gravity = (-G * np.sin(angle), 0.0, -G * np.cos(angle))
+    grasp = _block_on_floor(tmp_path, mu, gravity)
+    duration = 0.2
+    result = _run(grasp, np.zeros(grasp.nv), duration, 1e-3)
+    moved = -result.object_pose[-1, 0]
+    if ratio < 1.0:
+        assert abs(moved) <= 1e-9
+        assert np.all(result.contact_records["contact_state"] == STICK)
+    else:
+        a = G * (np.sin(angle) - mu * np.cos(angle))
+        assert moved == pytest.approx(a * duration**2 / 2, rel=0.01)
+
+
+def _pinch(tmp_path, mu: float) -> Grasp:
+    path = tmp_path / "pinch.urdf"
+    path.write_text(FINGERS_URDF)
+    hand = HandModel.from_urdf(path, "spatial", gravity=np.array([0.0, 0.0, -G]))
+    obj = RigidObject.create(0.2, center_of_gravity=[0, 0, 0], shape=Box((0.05, 0.05, 0.05)))
+    contacts = [Contact("left", [-0.025, 0, 0], [1, 0, 0], mu, "world", "left"),
+                Contact("right", [0.025, 0, 0], [-1, 0, 0], mu, "world", "right")]
+    return Grasp(hand, obj, contacts, np.zeros(2))
+
+
+@pytest.mark.parametrize("ratio", [0.98, 1.02])
+def test_a_squeezed_block_is_held_iff_the_squeeze_exceeds_m_g_over_2_mu(tmp_path, ratio):
+    """Two fingers push a 0.2 kg cube with F each: held (its drop after 0.2 s below 1e-6 m) iff
+    F > m g / (2 mu), decided within 2 % of the threshold; below it the cube falls at
+    g - 2 mu F / m (to 1 %)."""
+    mu, m = 0.5, 0.2
+    force = ratio * m * G / (2 * mu)
+    grasp = _pinch(tmp_path, mu)
+    duration = 0.2
+    result = _run(grasp, np.zeros(grasp.nv), duration, 1e-3,
+                  ConstantTorque([force, force], period=1e-3))
+    drop = -result.object_pose[-1, 2]
+    if ratio > 1.0:
+        assert drop <= 1e-6
+        # the measured normal forces are the squeeze, the friction carries the weight
+        np.testing.assert_allclose(result.normal_forces[-1], force, rtol=1e-6)
+        np.testing.assert_allclose(result.forces[-1, :, 2].sum(), m * G, rtol=1e-6)
+    else:
+        a = G - 2 * mu * force / m
+        assert drop == pytest.approx(a * duration**2 / 2, rel=0.01)
+        assert np.all(result.contact_records["contact_state"][-1] == SLIDE)
+
+
+def test_fingers_pulled_away_separate(tmp_path):
+    """Torques that pull both fingers off the cube: both designed contacts separate (events, the
+    state code, the separation time) and the cube falls freely."""
+    grasp = _pinch(tmp_path, 0.5)
+    result = _run(grasp, np.zeros(grasp.nv), 0.05, 1e-3, ConstantTorque([-1.0, -1.0],
+                                                                        period=1e-3))
+    assert [e.kind for e in result.events] == [SEPARATION, SEPARATION]
+    assert np.all(result.contact_records["contact_state"][-1] == SEPARATED)
+    np.testing.assert_allclose(result.contact_records["separated_s"][-1], 0.05, atol=1.5e-3)
+    assert -result.object_pose[-1, 2] == pytest.approx(G * 0.05**2 / 2, rel=0.05)
+
+
+def test_frictional_settings_are_validated():
+    with pytest.raises(ConfigurationError, match="solver"):
+        FrictionalSettings(solver="lcp")
+    with pytest.raises(ConfigurationError, match="baumgarte"):
+        FrictionalSettings(baumgarte=2.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        FrictionalSettings(solver="pgs", tolerance=1e-10)
