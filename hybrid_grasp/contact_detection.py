@@ -185,31 +185,34 @@ class ContactDetector:
 
     def _patch(self, contact: GeometricContact, index: int, face: int,
                shape_pose: pin.SE3) -> list[GeometricContact]:
-        """A line or patch contact: where the pair touches along a face (of the object, or of a
-        box or convex link shape), the extreme points of either shape that lie on the other's
-        surface (a rod's two ends on a face, a box's corners on a face, a box object's corners on
+        """A line or patch contact: where the pair touches inside a flat face (of a polyhedral
+        object, or of a box or convex link shape), the extreme points of the other shape that
+        lie on that face (a rod's two ends, a box's corners on a face, a box object's corners on
         a link's face), each with the pair's normal; empty when the contact is a single point."""
-        link_planes = self._link_planes[index]
         placement = self.geometry_data.oMg[index]
-        if face < 0 and (link_planes is None or not _on_one_face(
-                placement.actInv(contact.point), link_planes)):
+        link_planes = self._link_planes[index]
+        link_face = link_planes is not None and _on_one_face(placement.actInv(contact.point),
+                                                             link_planes)
+        if face < 0 and not link_face:
             return []
         n, tol = contact.normal, self.tolerance
         pairs = []  # (point on the link, point on the object, gap)
-        geometry = self.geometry_model.geometryObjects[index].geometry
-        ends = _support_points(geometry, placement.rotation.T @ n)
-        if ends is not None:
-            for point in ends @ placement.rotation.T + placement.translation:
+        if face >= 0:  # the link's extreme points on the object's face
+            geometry = self.geometry_model.geometryObjects[index].geometry
+            ends = _support_points(geometry, placement.rotation.T @ n)
+            for point in ([] if ends is None else
+                          ends @ placement.rotation.T + placement.translation):
                 gap = float((contact.object_point - point) @ n)
                 foot = point + gap * n
-                if gap <= tol and self._on_object(foot, shape_pose):
+                if gap <= tol and _inside(shape_pose.actInv(foot), self._planes, tol):
                     pairs.append((point, foot, gap))
-        ends = _support_points(self._shape, shape_pose.rotation.T @ -n)
-        if ends is not None:
-            for point in ends @ shape_pose.rotation.T + shape_pose.translation:
+        if link_face:  # the object's extreme points on the link's face
+            ends = _support_points(self._shape, shape_pose.rotation.T @ -n)
+            for point in ([] if ends is None else
+                          ends @ shape_pose.rotation.T + shape_pose.translation):
                 gap = float((point - contact.point) @ n)
                 foot = point - gap * n
-                if gap <= tol and _inside(placement.actInv(foot), link_planes, geometry, tol):
+                if gap <= tol and _inside(placement.actInv(foot), link_planes, tol):
                     pairs.append((foot, point, gap))
         kept = []
         for pair in pairs:  # coinciding corners of the two shapes are one point
@@ -220,10 +223,6 @@ class ContactDetector:
             return []
         return [GeometricContact(contact.link, point, on_object, n, contact.normal_on, gap)
                 for point, on_object, gap in kept]
-
-    def _on_object(self, point: np.ndarray, shape_pose: pin.SE3) -> bool:
-        """Whether a world point (3,) lies on (or in) the object's shape, within the tolerance."""
-        return _inside(shape_pose.actInv(point), self._planes, self._shape, self.tolerance)
 
     def link_gaps(self, q, object_pose: pin.SE3) -> dict[str, float]:
         """The signed distance [m] of each link with a collision shape to the object (its
@@ -327,12 +326,9 @@ def _on_one_face(point: np.ndarray, planes: tuple[np.ndarray, np.ndarray]) -> bo
     return int(np.sum(np.abs(normals @ point - offsets) <= FEATURE_TOL)) == 1
 
 
-def _inside(point: np.ndarray, planes, geometry, tolerance: float) -> bool:
-    """Whether a point (3,), in a shape's frame, lies within ``tolerance`` of its solid: the face
-    planes of a polyhedron, coal's signed distance for a curved shape."""
-    if planes is not None:
-        return bool(np.all(planes[0] @ point - planes[1] <= tolerance))
-    return _point_distance(point, geometry, pin.SE3.Identity()) <= tolerance
+def _inside(point: np.ndarray, planes: tuple[np.ndarray, np.ndarray], tolerance: float) -> bool:
+    """Whether a point (3,), in a polyhedron's frame, lies within ``tolerance`` of its solid."""
+    return bool(np.all(planes[0] @ point - planes[1] <= tolerance))
 
 
 def _frame_depth(model: pin.Model, frame_id: int) -> int:

@@ -20,6 +20,7 @@ from .frictional import FrictionalSettings
 from .integrators import INTEGRATORS
 from .results import (
     DIMENSION_CHANGE,
+    GRASP_LOST,
     SEPARATION,
     SINGULAR_CONSTRAINT,
     SLIP,
@@ -35,6 +36,7 @@ __all__ = [
     "DEFAULT_DT",
     "INTEGRATORS",
     "DIMENSION_CHANGE",
+    "GRASP_LOST",
     "SEPARATION",
     "SINGULAR_CONSTRAINT",
     "SLIP",

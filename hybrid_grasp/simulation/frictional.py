@@ -42,13 +42,14 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import cho_factor, cho_solve
 
 from .. import validation
 from ..contact_detection import ContactDetector, GeometricContact
 from ..exceptions import SimulationError
 from ..grasp import Grasp
 from ..spatial import skew
-from .results import SEPARATION, SLIP, Event
+from .results import GRASP_LOST, SEPARATION, SLIP, Event
 from .state import check_state
 
 #: Solvers of the per-step frictional contact problem.
@@ -58,6 +59,10 @@ STICK, SLIDE, SEPARATED = 0, 1, 2
 STATE_NAMES = ("stick", "slide", "separated")
 #: A designed contact pressing with less than this normal force [N] is separated.
 MIN_NORMAL_FORCE = 1e-9
+#: A friction impulse within this relative distance of the cone's boundary is saturated.
+SATURATION_RTOL = 1e-6
+#: A slip or separation episode ends after this long sticking [s].
+EPISODE_GAP = 0.01
 
 
 @dataclass(frozen=True)
@@ -74,7 +79,12 @@ class FrictionalSettings:
             entry (G + compliance max(diag G) I): a soft contact that yields in proportion to
             its impulse (biases the impulses by about that relative amount; 0: rigid).
         margin: shapes closer than this are contacts [m] (they may close the gap within a step).
-        slip_speed: a contact whose tangential speed exceeds this slides [m/s].
+        slip_speed: a contact whose friction is saturated (its impulse on the cone's boundary)
+            and whose tangential speed exceeds this slides [m/s].
+        lost_slip: the grasp is lost (the run stops with a ``"grasp_lost"`` event: the
+            controller's model of its grasp no longer describes it) when a designed contact
+            has slid this far [m] ...
+        lost_separation: ... or has been separated this long without a break [s].
     """
 
     solver: str = "admm"
@@ -84,6 +94,8 @@ class FrictionalSettings:
     compliance: float = 0.0
     margin: float = 1e-3
     slip_speed: float = 1e-6
+    lost_slip: float = 0.01
+    lost_separation: float = 0.02
 
     def __post_init__(self):
         validation.choice(self.solver, "solver", SOLVERS)
@@ -99,6 +111,9 @@ class FrictionalSettings:
                                       high=validation.MAX_LENGTH, unit="[m]"),
             "slip_speed": validation.real(self.slip_speed, "slip_speed", positive=True,
                                           unit="[m/s]"),
+            "lost_slip": validation.real(self.lost_slip, "lost_slip", positive=True,
+                                         high=validation.MAX_LENGTH, unit="[m]"),
+            "lost_separation": validation.duration(self.lost_separation, "lost_separation"),
         }
         for name, value in values.items():
             object.__setattr__(self, name, value)
@@ -132,10 +147,11 @@ class FrictionalContacts:
 
     Attributes:
         last: the :class:`StepContacts` of the latest step (``None`` before the first).
-        state: (L,) each designed contact's state after the latest step (STICK, SLIDE or
-            SEPARATED).
+        state: (L,) each designed contact's state after the latest step: SEPARATED (no normal
+            force), SLIDE (friction saturated and moving), else STICK.
         slip: (L,) accumulated slip distance of each designed contact [m]: the integral of its
-            tangential speed relative to the object while it presses.
+            tangential speed relative to the object while it presses (of its fastest point,
+            for a patch).
         separated_time: (L,) accumulated time each designed contact was separated [s].
         penetration: the largest penetration of any contact since the latest report [m].
     """
@@ -156,7 +172,8 @@ class FrictionalContacts:
         self._design_joint = np.array([model.frames[i].parentJoint for i in grasp.frame_ids])
         self._design_points = np.array(grasp.points_in_link)  # in the link frames
         self._design_placements = [model.frames[i].placement for i in grasp.frame_ids]
-        self._cones: dict[float, pin.PointContactConstraintModel] = {}
+        # the solver's cones (point contacts carrying a Coulomb cone), per tuple of mus
+        self._cone_sets: dict[tuple, tuple] = {}
         self.last: StepContacts | None = None
         L = grasp.L
         self.state = np.full(L, STICK)
@@ -164,7 +181,9 @@ class FrictionalContacts:
         self.separated_time = np.zeros(L)
         self.penetration = 0.0
         self._measured = np.zeros((L, grasp.d))
-        self._previous_state = self.state.copy()
+        self._in_episode = np.zeros(L, dtype=bool)
+        self._last_moving = np.full(L, -np.inf)  # when each contact last slid or separated [s]
+        self._separated_since = np.full(L, np.inf)  # start of each current separation [s]
         self._frames = np.zeros((0, 3, 3))
         s = self.settings
         if s.solver == "admm":
@@ -204,41 +223,64 @@ class FrictionalContacts:
         check_state(q, v, step, t_next)
         last = self.last
         d = self.grasp.d
-        measured = np.zeros((self.grasp.L, 3))
-        pressing = np.zeros(self.grasp.L, dtype=bool)
-        speeds = np.zeros(self.grasp.L)
+        L = self.grasp.L
+        measured = np.zeros((L, 3))
+        pressing, saturated = np.zeros(L, dtype=bool), np.zeros(L, dtype=bool)
+        speeds = np.zeros(L)
         for k, i in enumerate(last.design):
             if i < 0:
                 continue
-            measured[i] += -(self._frames[k] @ last.impulses[k]) / dt
-            if last.impulses[k, 2] / dt > MIN_NORMAL_FORCE:
+            impulse = last.impulses[k]
+            measured[i] += -(self._frames[k] @ impulse) / dt
+            if impulse[2] / dt > MIN_NORMAL_FORCE:
                 pressing[i] = True
-                speeds[i] = float(np.linalg.norm(last.velocities[k, :2]))
+                speeds[i] = max(speeds[i], float(np.linalg.norm(last.velocities[k, :2])))
+                saturated[i] |= bool(np.linalg.norm(impulse[:2]) >= self.mu[i] * impulse[2]
+                                     * (1.0 - SATURATION_RTOL))
         self._measured = measured[:, :d]
         self.slip += np.where(pressing, speeds * dt, 0.0)
         self.separated_time += np.where(pressing, 0.0, dt)
-        self.state = np.where(~pressing, SEPARATED,
-                              np.where(speeds > self.settings.slip_speed, SLIDE, STICK))
+        sliding = saturated & (speeds > self.settings.slip_speed)
+        self.state = np.where(~pressing, SEPARATED, np.where(sliding, SLIDE, STICK))
         if len(last.found):
             self.penetration = max(self.penetration, -min(c.gap for c in last.found))
         return q, v
 
     def friction_events(self, t: float, step: int) -> tuple[list[Event], bool]:
-        """Events of the latest step: a designed contact that started to slide or separated
-        (once per episode); and whether some designed contact slides or is separated now."""
+        """Events of the latest step: a designed contact that starts to slide or separates, once
+        per episode (an episode ends after EPISODE_GAP s of sticking, so the micro-slips of a
+        force near its cone's boundary are one episode), and ``"grasp_lost"`` (see
+        :class:`FrictionalSettings`), which ends the run; and whether some designed contact
+        slides or is separated now."""
         names = self.grasp.names
         events = []
-        for i in np.flatnonzero(self.state != self._previous_state):
+        moving = self.state != STICK
+        for i in np.flatnonzero(moving & ~self._in_episode):
             if self.state[i] == SLIDE:
                 events.append(Event(SLIP, t, step, int(i), names[i], float(self.slip[i]),
                                     f"contact {names[i]} (index {i}) slides (slip so far "
                                     f"{self.slip[i]:.3g} m, mu = {self.mu[i]:g})"))
-            elif self.state[i] == SEPARATED:
+            else:
                 events.append(Event(SEPARATION, t, step, int(i), names[i],
                                     float(self.separated_time[i]),
                                     f"contact {names[i]} (index {i}) separated from the object"))
-        self._previous_state = self.state.copy()
-        return events, bool(np.any(self.state != STICK))
+        self._last_moving = np.where(moving, t, self._last_moving)
+        self._in_episode = t - self._last_moving < EPISODE_GAP
+        self._separated_since = np.where(self.state == SEPARATED,
+                                         np.minimum(self._separated_since, t), np.inf)
+        settings = self.settings
+        for i in range(len(names)):
+            if self.slip[i] > settings.lost_slip:
+                why = f"slid {self.slip[i] * 1e3:.3g} mm (> {settings.lost_slip * 1e3:g} mm)"
+            elif t - self._separated_since[i] > settings.lost_separation:
+                why = (f"has been separated for {(t - self._separated_since[i]) * 1e3:.3g} ms "
+                       f"(> {settings.lost_separation * 1e3:g} ms)")
+            else:
+                continue
+            events.append(Event(GRASP_LOST, t, step, i, names[i], float(self.slip[i]),
+                                f"the grasp is lost: contact {names[i]} (index {i}) {why}"))
+            break
+        return events, bool(moving.any())
 
     def report(self) -> dict[str, np.ndarray]:
         """The designed contacts' records at a control instant: ``contact_state`` (L,) codes,
@@ -259,9 +301,8 @@ class FrictionalContacts:
         tau_full (nv,); the step's contacts are left in :attr:`last`."""
         model, data, grasp = self.model, self.data, self.grasp
         pin.computeAllTerms(model, data, q, v)
-        M = np.triu(data.M) + np.triu(data.M, 1).T
-        factor = np.linalg.cholesky(M)
-        v_free = v + dt * _cho_solve(factor, tau_full - data.nle)
+        factor = cho_factor(data.M)  # (computeAllTerms fills the upper triangle)
+        v_free = v + dt * cho_solve(factor, tau_full - data.nle)
         hand_q, object_pose = grasp.split(q)[:2]
         found = tuple(self.detector.find(hand_q, object_pose))
         if not found:
@@ -269,9 +310,9 @@ class FrictionalContacts:
                                      np.zeros(0, dtype=int))
             self._frames = np.zeros((0, 3, 3))
             return pin.integrate(model, q, dt * v_free), v_free
-        frames = np.array([self._contact_frame(c.normal) for c in found])  # (K, 3, 3)
+        frames = self._contact_frames(np.array([c.normal for c in found]))
         J_c = self._contact_jacobian(found, frames)
-        Minv_JT = _cho_solve(factor, J_c.T)
+        Minv_JT = cho_solve(factor, J_c.T)
         G = J_c @ Minv_JT
         G = 0.5 * (G + G.T)
         G[np.diag_indices_from(G)] += self.settings.compliance * float(np.max(np.diag(G)))
@@ -288,16 +329,20 @@ class FrictionalContacts:
         self._frames = frames
         return pin.integrate(model, q, dt * v_next), v_next
 
-    def _contact_frame(self, n: np.ndarray) -> np.ndarray:
-        """R (3, 3) = [t1, t2, -n]: tangents, then the axis from the object toward the link (in
-        planar grasps t2 = z, the direction no planar velocity has)."""
+    def _contact_frames(self, normals: np.ndarray) -> np.ndarray:
+        """R (K, 3, 3) = [t1, t2, -n] for inward normals (K, 3): tangents, then the axis from the
+        object toward the link (planar grasps: t2 = z, the direction no planar velocity has;
+        spatial: t2 normal to n and a fixed helper axis, so that nearby normals get nearby
+        frames)."""
         if self.planar:
-            t2 = np.array([0.0, 0.0, 1.0])
-        else:  # (a fixed helper axis, so that nearby normals get nearby frames)
-            t2 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-            t2 /= np.linalg.norm(t2)
-        t1 = np.cross(t2, -n)
-        return np.column_stack([t1 / np.linalg.norm(t1), t2, -n])
+            t2 = np.tile([0.0, 0.0, 1.0], (len(normals), 1))
+        else:
+            helper = np.where(np.abs(normals[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+            t2 = np.cross(normals, helper)
+            t2 /= np.linalg.norm(t2, axis=1)[:, None]
+        t1 = np.cross(t2, -normals)
+        t1 /= np.linalg.norm(t1, axis=1)[:, None]
+        return np.stack([t1, t2, -normals], axis=2)
 
     def _contact_jacobian(self, found, frames: np.ndarray) -> np.ndarray:
         """J_c (3K, nv): contact velocities in the contact frames (link point minus object point,
@@ -316,8 +361,7 @@ class FrictionalContacts:
         if joint == 0:
             return np.zeros((3, self.model.nv))
         J = pin.getJointJacobian(self.model, self.data, joint, pin.LOCAL_WORLD_ALIGNED)
-        r = point - self.data.oMi[joint].translation
-        return J[:3] - skew(r) @ J[3:]
+        return J[:3] - skew(point - self.data.oMi[joint].translation) @ J[3:]
 
     def _match(self, found, data) -> np.ndarray:
         """The designed contact (index, or -1) each contact found belongs to: the nearest one on
@@ -341,12 +385,16 @@ class FrictionalContacts:
 
     def _solve(self, G: np.ndarray, g: np.ndarray, mus: np.ndarray) -> np.ndarray:
         """Impulses lambda (3K,) of the frictional contact problem (G, g) with friction mus (K,)."""
-        models = pin.StdVec_ConstraintModel()
-        datas = pin.StdVec_ConstraintData()
-        for mu in mus:
-            cone = self._cone(float(mu))
-            models.append(cone)
-            datas.append(cone.createData())
+        key = tuple(mus.tolist())
+        if key not in self._cone_sets:
+            models, datas = pin.StdVec_ConstraintModel(), pin.StdVec_ConstraintData()
+            for mu in mus:
+                cone = pin.PointContactConstraintModel(self.model, 0)  # (only its cone is read)
+                cone.setFriction(float(mu))
+                models.append(cone)
+                datas.append(cone.createData())
+            self._cone_sets[key] = (models, datas)
+        models, datas = self._cone_sets[key]
         delassus = pin.DelassusOperatorDense(G)
         self._solver.solve(delassus, g, models, datas, self._solver_settings, self._result)
         impulses = np.array(self._result.retrieveConstraintImpulses())
@@ -355,20 +403,3 @@ class FrictionalContacts:
             raise SimulationError(f"the frictional contact solver returned non-finite impulses "
                                   f"for {len(mus)} contacts")
         return impulses
-
-    def _cone(self, mu: float) -> pin.PointContactConstraintModel:
-        """A point contact carrying a Coulomb cone of friction mu (its joints do not matter: the
-        solver reads only its cone)."""
-        if mu not in self._cones:
-            cone = pin.PointContactConstraintModel(self.model, 0)
-            cone.setFriction(mu)
-            self._cones[mu] = cone
-        return self._cones[mu]
-
-
-def _cho_solve(factor: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Solve M x = b with M = factor factor^T (lower Cholesky factor)."""
-    from scipy.linalg import solve_triangular
-
-    y = solve_triangular(factor, b, lower=True)
-    return solve_triangular(factor.T, y, lower=False)

@@ -32,6 +32,7 @@ _FORMAT_VERSION = 2
 #: Event kinds.
 SLIP = "slip"
 SEPARATION = "separation"
+GRASP_LOST = "grasp_lost"
 SINGULAR_CONSTRAINT = "singular_constraint"
 DIMENSION_CHANGE = "dimension_change"
 
@@ -51,6 +52,8 @@ class Event:
             mu f_n - |f_t| < 0; frictional contacts: a designed contact started to slide;
             reported once per episode, i.e. again only after the force came back inside) or
             ``"separation"`` (frictional contacts: a designed contact stopped pressing) or
+            ``"grasp_lost"`` (frictional contacts: a designed contact slid or stayed separated
+            beyond the limits of ``FrictionalSettings``; the run stops there) or
             ``"singular_constraint"`` (the rank of the constraint Jacobian A_O dropped below its
             initial rank; reported once per episode, checked at control instants) or
             ``"dimension_change"`` (the controller met a configuration where the grasp's
@@ -60,8 +63,8 @@ class Event:
         contact: contact index (``None`` for a constraint singularity).
         contact_name: the contact's name (``None`` for a constraint singularity).
         value: the friction margin [N] (slip, bilateral), the slip so far [m] (slip,
-            frictional), the time separated so far [s] (separation), the rank of A_O (singular
-            constraint) or the new a~ (dimension change).
+            frictional; grasp lost), the time separated so far [s] (separation), the rank of
+            A_O (singular constraint) or the new a~ (dimension change).
         message: a sentence for people.
     """
 

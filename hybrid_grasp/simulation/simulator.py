@@ -35,7 +35,7 @@ from .controllers import Controller, check_period
 from .frictional import FrictionalContacts, FrictionalSettings
 from .integrators import INTEGRATORS
 from .recorder import Recorder
-from .results import DIMENSION_CHANGE, Event, SimulationResult
+from .results import DIMENSION_CHANGE, GRASP_LOST, Event, SimulationResult
 from .state import SimState
 
 #: Default simulation time step [s].
@@ -223,7 +223,8 @@ class Simulator:
 
         A controller that raises :class:`~hybrid_grasp.exceptions.GraspDimensionChange` (a
         singular configuration) ends the run there with a ``"dimension_change"`` event
-        (``stopped_early``), like a slip with ``stop_on_slip``.
+        (``stopped_early``), like a slip with ``stop_on_slip`` and, with frictional contacts,
+        a lost grasp (a ``"grasp_lost"`` event).
 
         Raises:
             SimulationError: non-finite torque, non-finite or runaway state (naming step and time),
@@ -286,7 +287,7 @@ class Simulator:
                         break
                     new, slipping = contacts.friction_events(t, k)
                     events += new
-                    if stop_on_slip and slipping:
+                    if (stop_on_slip and slipping) or any(e.kind == GRASP_LOST for e in new):
                         stopped_early = True
                         break
                     k += 1
