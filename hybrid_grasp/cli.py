@@ -81,7 +81,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     print(f"running {scenario.name} ({scenario.source}): {scenario.description}", flush=True)
     out = run_scenario(scenario, args.out, duration=args.duration, lambda_choice=args.lambda_choice,
-                       control_period=args.period, html=args.html,
+                       control_period=args.period, contacts=args.contacts, html=args.html,
                        progress=False if args.no_progress else None)
     s = out.summary
     print("\n".join("  " + line for line in run_report(s)))
@@ -111,21 +111,34 @@ def run_report(s: dict) -> list[str]:
         "condition numbers: " + ", ".join(
             f"{name} {'-' if value is None else format(value, '.3g')}"
             for name, value in s["condition_numbers"].items()),
-        f"orthogonality residual {s['orthogonality_residual']:.2e}; decoupling residuals "
-        f"motion {s['decoupling_residual_motion']:.2e}, force {s['decoupling_residual_force']:.2e} "
-        + _verdict(max(s["decoupling_residual_motion"], s["decoupling_residual_force"]),
-                   BARS["decoupling_residual"]),
-        f"max constraint violation {s['max_constraint_violation_m']:.2e} m "
-        + _verdict(s["max_constraint_violation_m"], BARS["max_constraint_violation_m"]),
     ]
+    residuals = (f"decoupling residuals motion {s['decoupling_residual_motion']:.2e}, force "
+                 f"{s['decoupling_residual_force']:.2e}")
+    if "friction" in s:  # the bars are the exact bilateral simulation's: reported, not judged
+        lines += [f"orthogonality residual {s['orthogonality_residual']:.2e}; {residuals} (of "
+                  "the controller's bilateral model at the states visited)",
+                  f"contact drift from the design (finger point to object point): up to "
+                  f"{s['max_constraint_violation_m']:.2e} m"]
+    else:
+        lines += [
+            f"orthogonality residual {s['orthogonality_residual']:.2e}; {residuals} "
+            + _verdict(max(s["decoupling_residual_motion"], s["decoupling_residual_force"]),
+                       BARS["decoupling_residual"]),
+            f"max constraint violation {s['max_constraint_violation_m']:.2e} m "
+            + _verdict(s["max_constraint_violation_m"], BARS["max_constraint_violation_m"])]
     late = s["min_friction_margin_after_0.2s_N"]
-    lines.append(
-        f"min friction margin {s['min_friction_margin_N']:+.4f} N"
-        + (f", after 0.2 s {late:+.4f} N" if late is not None else
-           " (the run is shorter than 0.2 s)")
-        + f"; {_plural(len(s['slip_events']), 'slip event')}"
-        + (" -- FRICTION VIOLATED (the no-sliding assumption fails)" if s["friction_violated"]
-           else " (friction held)"))
+    if "friction" in s:
+        lines += _holding_report(s["friction"], s["slip_events"])
+    else:
+        lines.append(
+            f"min friction margin {s['min_friction_margin_N']:+.4f} N"
+            + (f", after 0.2 s {late:+.4f} N" if late is not None else
+               " (the run is shorter than 0.2 s)")
+            + f"; {_plural(len(s['slip_events']), 'slip event')}"
+            + (" -- FRICTION VIOLATED (the no-sliding assumption fails)"
+               if s["friction_violated"] else " (friction held)"))
+        lines.append("these contacts are the paper's bilateral pins; to see whether the grasp "
+                     "also holds under Coulomb friction, run again with --contacts frictional")
     for event in s["other_events"]:
         lines.append(f"{event['kind']}: {event['message']}")
     if s["stopped_early"]:
@@ -164,6 +177,24 @@ def run_report(s: dict) -> list[str]:
         lines.append("no internal-force components (b = 0)")
     lines.append(f"simulated {s['duration_s']:.3f} s in {s['wall_time_s']:.2f} s wall "
                  f"(real-time factor {s['real_time_factor']:.2f})")
+    return lines
+
+
+def _holding_report(verdict: dict, slip_events: list) -> list[str]:
+    """The lines of a frictional run's verdict (:func:`hybrid_grasp.holding.holding_verdict`)."""
+    slips = ", ".join(f"{name} {x * 1e3:.3g}" for name, x in verdict["slip_m"].items())
+    separated = ", ".join(f"{name} {x * 1e3:.3g}" for name, x in verdict["separated_s"].items())
+    lines = [f"frictional contacts: slip [mm] {slips}; separated [ms] {separated}; max "
+             f"penetration {verdict['max_penetration_m']:.2e} m; "
+             f"{_plural(len(slip_events), 'slip event')}"]
+    if verdict["max_position_deviation_vs_bilateral_m"] is not None:
+        lines.append(f"object vs the bilateral run: up to "
+                     f"{verdict['max_position_deviation_vs_bilateral_m'] * 1e3:.3g} mm and "
+                     f"{verdict['max_rotation_deviation_vs_bilateral_deg']:.3g} deg")
+    if verdict["held"]:
+        lines.append("HELD: the grasp holds under Coulomb friction (docs: contact models)")
+    else:
+        lines.append("NOT HELD: " + "; ".join(verdict["why_not"]))
     return lines
 
 
@@ -229,6 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--lambda", dest="lambda_choice", choices=("ext", "paper"), default=None,
                      help="override controller.lambda")
     run.add_argument("--period", type=float, default=None, help="override controller.period [s]")
+    run.add_argument("--contacts", choices=("bilateral", "frictional"), default=None,
+                     help="override simulation.contacts: the paper's bilateral contacts, or "
+                          "unilateral Coulomb contacts between the hand's and the object's "
+                          "shapes (then the bilateral run too, as the reference)")
     run.add_argument("--html", action="store_true", help="also write the meshcat scene.html")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)

@@ -1,7 +1,9 @@
 """The main job: run a scenario's controlled simulation and write what a reader needs to check it.
 
 ``run_scenario`` ties the layers together: scenario -> grasp -> closure analysis -> controller (law
-(36), online or offline internal-force design) -> simulator (holonomic contacts) -> files:
+(36), online or offline internal-force design) -> simulator (the paper's bilateral contacts, or
+unilateral Coulomb contacts, then also the bilateral run as the reference of
+:func:`~hybrid_grasp.holding.holding_verdict`) -> files:
 
 * ``trajectory.csv``: one row per control period (see :func:`trajectory_columns`);
 * ``summary.json``: dimensions, residuals and the acceptance figures (see :func:`summarise`);
@@ -28,6 +30,7 @@ import numpy as np
 from .closure import ClosureDecomposition, decompose
 from .controller import HybridClosureController
 from .files import staged_folder, write_csv, write_json
+from .holding import holding_verdict
 from .internal_forces import InternalForceOptimizer
 from .plots import figure3, friction_figure, hand_skeleton, object_outline
 from .scenario import Scenario, check_timing
@@ -267,6 +270,7 @@ def summarise(scenario: Scenario, result: SimulationResult, controller: HybridCl
         "dt_s": result.dt,
         "control_period_s": result.period,
         "integrator": result.integrator,
+        "contact_model": result.contact_model,
         "wall_time_s": wall_time,
         "real_time_factor": duration / wall_time if wall_time > 0 else None,
     }
@@ -292,8 +296,9 @@ def default_out_dir(scenario: Scenario) -> Path:
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
                  duration: float | None = None, lambda_choice: str | None = None,
-                 control_period: float | None = None, html: bool = False,
-                 progress: bool | None = None, write: bool = True) -> RunOutput:
+                 control_period: float | None = None, contacts: str | None = None,
+                 html: bool = False, progress: bool | None = None,
+                 write: bool = True) -> RunOutput:
     """Simulate a scenario under the hybrid closure controller and write its files.
 
     Args:
@@ -305,40 +310,63 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
         lambda_choice: overrides ``controller.lambda``.
         control_period: overrides ``controller.period`` [s] (checked by the same rules as the
             scenario file's).
+        contacts: overrides ``simulation.contacts`` (``"bilateral"`` or ``"frictional"``; a
+            frictional run is preceded by the bilateral run of the same scenario, its
+            reference).
         html: also export the meshcat scene (``scene.html``).
         progress: progress bar (None: automatic).
         write: write the files (False: only compute the summary).
     """
     out = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
     sim_settings = scenario.simulation
-    if duration is not None:
-        sim_settings = dataclasses.replace(sim_settings, duration=duration)
+    overrides = {name: value for name, value in (("duration", duration), ("contacts", contacts))
+                 if value is not None}
+    sim_settings = dataclasses.replace(sim_settings, **overrides)
     grasp = scenario.grasp()
-    controller = build_controller(scenario, grasp, lambda_choice=lambda_choice,
-                                  period=control_period)
-    check_timing(controller.settings, sim_settings)
+    check_timing(build_controller(scenario, grasp, lambda_choice=lambda_choice,
+                                  period=control_period).settings, sim_settings)
     initial = grasp.initial_state()
     decomposition = decompose(initial.J, initial.G_O)
-    simulator = Simulator(grasp, dt=sim_settings.dt, integrator=sim_settings.integrator)
-    monitor = DecouplingMonitor(controller, simulator)
     files: dict[str, Path] = {}
     # the folder is checked and staged before the simulation, and appears only when complete
     with staged_folder(out) if write else contextlib.nullcontext() as staging:
         started = time.perf_counter()
-        result = simulator.run(monitor, sim_settings.duration,
-                               stop_on_slip=sim_settings.stop_on_slip, progress=progress)
+        reference = None
+        if sim_settings.contacts == "frictional":
+            reference, _, _ = _simulate(scenario, dataclasses.replace(
+                sim_settings, contacts="bilateral"), lambda_choice, control_period, progress)
+        result, controller, grasp = _simulate(scenario, sim_settings, lambda_choice,
+                                              control_period, progress)
         wall = time.perf_counter() - started
         summary = summarise(scenario, result, controller, decomposition, wall)
+        if reference is not None:
+            summary["friction"] = holding_verdict(result, reference)
         if write:
             files = write_outputs(scenario, grasp, result, summary, staging, html=html,
-                                  decomposition=decomposition)
+                                  decomposition=decomposition, reference=reference)
     return RunOutput(summary, result, out, {key: out / p.name for key, p in files.items()})
 
 
+def _simulate(scenario: Scenario, settings, lambda_choice: str | None,
+              control_period: float | None, progress: bool | None
+              ) -> tuple[SimulationResult, HybridClosureController, object]:
+    """One controlled run of a scenario with the given simulation settings: (result, controller,
+    grasp), each run with its own grasp and controller."""
+    grasp = scenario.grasp()
+    controller = build_controller(scenario, grasp, lambda_choice=lambda_choice,
+                                  period=control_period)
+    simulator = Simulator(grasp, dt=settings.dt, integrator=settings.integrator,
+                          contacts=settings.contacts, frictional=settings.frictional)
+    result = simulator.run(DecouplingMonitor(controller, simulator), settings.duration,
+                           stop_on_slip=settings.stop_on_slip, progress=progress)
+    return result, controller, grasp
+
+
 def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: dict, out: Path,
-                  *, html: bool, decomposition) -> dict[str, Path]:
+                  *, html: bool, decomposition, reference: SimulationResult | None = None
+                  ) -> dict[str, Path]:
     """Write trajectory.csv, summary.json, figure3.png, friction.png, result.npz
-    (and scene.html)."""
+    (and scene.html); a frictional run's figures also show its bilateral ``reference``."""
     files = {}
     cols = trajectory_columns(scenario, result)
     files["trajectory"] = write_csv(out / "trajectory.csv", cols)
@@ -350,19 +378,30 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
     snapshots = [(float(result.t[k]), hand_skeleton(grasp, result.q[k, :hand_nq]),
                   object_outline(grasp, result.pose_at(k))) for k in picks]
     planar = result.mode == "planar"
-    if planar and _is_pure_rotation(decomposition.E_P2_tilde, "planar"):
+    phi = planar and _is_pure_rotation(decomposition.E_P2_tilde, "planar")
+    if phi:
         named = dict(cols)
         active, active_d, label = (named["phi_deg"][:, None], named["phi_d_deg"][:, None],
                                    "phi [deg]")
     else:
         unit = summary["active_coordinates_unit"]
         active, active_d, label = c["zeta"], c["zeta_d"], f"active coordinates zeta~ [{unit}]"
+    if result.contact_model == "frictional":  # slides and separations, not margins, fail it
+        failing = np.any(result.contact_records["contact_state"] != 0, axis=1)
+    else:
+        failing = np.min(result.friction_margins, axis=1) < 0.0
+    overlay = None
+    if reference is not None:
+        overlay = (reference.t, np.degrees(reference.object_pose[:, 2:3]) if phi
+                   else reference.controller["zeta"])
     files["figure3"] = figure3(
         out / "figure3.png", times=result.t, active=active, active_d=active_d,
         f_tilde=c["f_tilde"], f_tilde_d=c["f_tilde_d"], active_label=label, snapshots=snapshots,
-        title=f"{scenario.name}: Lambda = {summary['lambda']}", planar=planar,
-        f_tilde_before=c["f_tilde_measured"][0],
-        friction_violated=np.min(result.friction_margins, axis=1) < 0.0,
+        title=f"{scenario.name}: Lambda = {summary['lambda']}"
+        + (", frictional contacts" if result.contact_model == "frictional" else ""),
+        planar=planar, f_tilde_before=c["f_tilde_measured"][0], friction_violated=failing,
+        bilateral=overlay, violation="friction violated" if reference is None
+        else "contacts slide or separate",
     )
     files["friction"] = friction_figure(result, out / "friction.png",
                                         title=f"{scenario.name}, Lambda = {summary['lambda']}")

@@ -94,7 +94,9 @@ def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d
             snapshots: Sequence[tuple[float, list[np.ndarray], np.ndarray | None]] = (),
             title: str = "", planar: bool = True,
             f_tilde_before: np.ndarray | None = None,
-            friction_violated: np.ndarray | None = None) -> Path:
+            friction_violated: np.ndarray | None = None,
+            bilateral: tuple[np.ndarray, np.ndarray] | None = None,
+            violation: str = "friction violated") -> Path:
     """Panels like Fig. 3: (a) outlines of hand and object, (b) the active coordinate(s) and their
     desired values, (c)... one panel per internal-force component f~_i with f~_d,i.
 
@@ -114,7 +116,10 @@ def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d
         friction_violated: (N,) whether some contact force is outside its friction cone at each
             time: those intervals are shaded red in every time panel and the title says so (the
             bilateral simulation holds the object regardless; the curves are then not what a real
-            hand would do).
+            hand would do). For a frictional run: where a contact slides or is separated.
+        bilateral: (times (N',), active (N', k)) of the same scenario's bilateral run, drawn
+            dotted in panel (b) over a frictional run's curves.
+        violation: what the shaded intervals are (legend and title).
 
     The desired curves are drawn dashed on top of the actual ones: where tracking is exact the
     dashes lie on the solid line.
@@ -147,6 +152,9 @@ def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d
                 label=f"actual{suffix}")
         ax.plot(times, active_d[:, k], "--", color=f"C{2 * k + 1}", lw=1.2,
                 label=f"desired{suffix} (dashed, on top)")
+        if bilateral is not None:
+            ax.plot(bilateral[0], bilateral[1][:, k], ":", color="k", lw=1.2,
+                    label=f"bilateral contacts{suffix} (dotted)")
     ax.set_title(f"(b) {active_label}")
     ax.set_xlabel("t [s]")
     ax.grid(alpha=0.3)
@@ -166,53 +174,85 @@ def figure3(path: str | Path, *, times: np.ndarray, active: np.ndarray, active_d
     violated = friction_violated is not None and bool(np.any(friction_violated))
     for ax in time_axes:
         if violated:
-            _shade(ax, times, np.asarray(friction_violated, bool))
+            _shade(ax, times, np.asarray(friction_violated, bool), violation)
         if ax.get_legend_handles_labels()[0]:  # (no active coordinate: a power grasp)
             ax.legend(fontsize=7)
     for ax in axes[n_panels:]:
         ax.axis("off")
     if violated:
-        title = (f"{title}: " if title else "") + "FRICTION VIOLATED in the shaded intervals"
+        title = (f"{title}: " if title else "") + f"{violation.upper()} in the shaded intervals"
     if title:
         fig.suptitle(title, color="C3" if violated else "black")
     return save_png(fig, path)
 
 
-def _shade(ax, times: np.ndarray, mask: np.ndarray) -> None:
+def _shade(ax, times: np.ndarray, mask: np.ndarray, label: str) -> None:
     """Shade the intervals of ``times`` where ``mask`` holds (one legend entry)."""
     edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
     for j, (start, stop) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
         ax.axvspan(times[start], times[min(stop, times.size - 1)], color="C3", alpha=0.15, lw=0,
-                   label="friction violated" if j == 0 else None)
+                   label=label if j == 0 else None)
 
 
 def friction_figure(result: SimulationResult, path: str | os.PathLike, title: str = "") -> Path:
-    """A PNG of three panels: friction margins, constraint violation, energy.
+    """A PNG of the run's contacts: friction margins, then the constraint violation (bilateral
+    contacts) or each contact's accumulated slip and its stick / slide / separated state
+    (frictional contacts), and the energy.
 
     ``title`` is prefixed to the figure's title (e.g. the scenario's name)."""
-    fig = new_figure(8.0, 9.0)
-    ax_margin, ax_violation, ax_energy = fig.subplots(3, 1, sharex=True)
+    frictional = result.contact_model == "frictional"
+    fig = new_figure(8.0, 11.0 if frictional else 9.0)
+    axes = fig.subplots(4 if frictional else 3, 1, sharex=True)
+    ax_margin, ax_energy = axes[0], axes[-1]
     for i, name in enumerate(result.contact_names):
         ax_margin.plot(result.t, result.friction_margins[:, i],
                        label=f"{name} (mu = {result.mu[i]:g})")
     ax_margin.axhline(0.0, color="k", lw=0.8)
     for j, e in enumerate(result.slip_events):
         ax_margin.axvline(e.t, color="r", lw=0.8, ls=":",
-                          label="slip event (a force leaves its cone)" if j == 0 else None)
+                          label=("slip event (a contact starts to slide)" if frictional else
+                                 "slip event (a force leaves its cone)") if j == 0 else None)
     ax_margin.set_ylabel("friction margin\nmu f_n - |f_t| [N]")
     if result.contact_names:
         ax_margin.legend(loc="best", fontsize="small")
     ax_margin.set_title("friction margins (below 0: outside the cone)", fontsize="medium")
-    floor = 1e-18
-    ax_violation.semilogy(result.t, np.maximum(result.position_violation, floor),
-                          label="position [m]")
-    ax_violation.semilogy(result.t, np.maximum(result.velocity_violation, floor),
-                          label="velocity [m/s]")
-    ax_violation.set_ylabel("constraint violation")
-    ax_violation.legend(loc="best", fontsize="small")
+    if frictional:
+        _contact_state_panels(result, axes[1], axes[2])
+    else:
+        floor = 1e-18
+        axes[1].semilogy(result.t, np.maximum(result.position_violation, floor),
+                         label="position [m]")
+        axes[1].semilogy(result.t, np.maximum(result.velocity_violation, floor),
+                         label="velocity [m/s]")
+        axes[1].set_ylabel("constraint violation")
+        axes[1].legend(loc="best", fontsize="small")
     ax_energy.plot(result.t, result.energy - (result.energy[0] if result.n_records else 0.0))
     ax_energy.set_ylabel("E(t) - E(0) [J]")
     ax_energy.set_xlabel("t [s]")
+    stepping = "frictional contacts" if frictional else result.integrator
     fig.suptitle((f"{title}: " if title else "")
-                 + f"{result.mode} simulation, {result.integrator}, dt = {result.dt:g} s")
+                 + f"{result.mode} simulation, {stepping}, dt = {result.dt:g} s")
     return save_png(fig, path, dpi=100)
+
+
+def _contact_state_panels(result: SimulationResult, ax_slip, ax_state) -> None:
+    """A frictional run's accumulated slip [mm] per designed contact, and its states (one row
+    per contact: stick, slide, separated)."""
+    records = result.contact_records
+    for i, name in enumerate(result.contact_names):
+        ax_slip.plot(result.t, 1e3 * records["slip_m"][:, i], label=name)
+    ax_slip.set_ylabel("accumulated slip [mm]")
+    ax_slip.legend(loc="best", fontsize="small")
+    ax_slip.set_title("slip over the object's surface", fontsize="medium")
+    styles = {0: ("stick", "C2"), 1: ("slide", "C1"), 2: ("separated", "C3")}
+    for label, colour in styles.values():  # (one legend entry each, drawn or not)
+        ax_state.plot([], [], "|", color=colour, ms=8, label=label)
+    for i, _ in enumerate(result.contact_names):
+        state = records["contact_state"][:, i]
+        for code, (_, colour) in styles.items():
+            on = state == code
+            ax_state.plot(result.t[on], np.full(on.sum(), i), "|", color=colour, ms=8)
+    ax_state.set_yticks(range(len(result.contact_names)), result.contact_names)
+    ax_state.set_ylim(-0.5, len(result.contact_names) - 0.5)
+    ax_state.legend(loc="upper right", fontsize="small", ncol=3)
+    ax_state.set_title("contact states", fontsize="medium")

@@ -51,6 +51,7 @@ from .hand import HandModel
 from .internal_forces import InternalForceSettings
 from .rigid_object import RigidObject
 from .shapes import Shape, shape_from_table
+from .simulation.frictional import FrictionalSettings
 from .simulation.settings import SimulationSettings
 from .trajectory import MotionSettings
 
@@ -218,7 +219,10 @@ _INTERNAL = ("mode", "criterion", "safety", "min_normal_force", "max_normal_forc
              "cones", "fallback", "external_wrench")
 _MOTION = ("duration", "axis", "start", "end")
 _DISPLACEMENT = ("rotation_deg", "translation")
-_SIMULATION = ("dt", "duration", "integrator", "gravity", "stop_on_slip")
+_SIMULATION = ("dt", "duration", "integrator", "gravity", "stop_on_slip", "contacts",
+               "frictional")
+_FRICTIONAL = ("solver", "tolerance", "max_iterations", "baumgarte", "compliance", "margin",
+               "slip_speed", "lost_slip", "lost_separation")
 
 
 def _string(table: _Table, name: str, default: Any = ...) -> str:
@@ -261,8 +265,11 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
                                                      "fallback")})
     motion = _motion(top.table("motion", _MOTION), hand.mode)
     sim_t = top.table("simulation", _SIMULATION)
-    simulation = _build(sim_t.key, SimulationSettings, **{k: sim_t.get(k, ABSENT)
-                                                          for k in _SIMULATION})
+    fr_t = sim_t.table("frictional", _FRICTIONAL)
+    frictional = _build(fr_t.key, FrictionalSettings, **{k: fr_t.get(k, ABSENT)
+                                                         for k in _FRICTIONAL})
+    simulation = _build(sim_t.key, SimulationSettings, frictional=frictional,
+                        **{k: sim_t.get(k, ABSENT) for k in _SIMULATION if k != "frictional"})
     check_timing(controller, simulation)
     if not simulation.gravity:
         hand = HandModel(hand.model, hand.mode, gravity=np.zeros(3), urdf_path=hand.urdf_path)

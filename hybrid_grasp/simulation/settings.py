@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .. import validation
+from .frictional import FrictionalSettings
 from .integrators import INTEGRATORS
-from .simulator import DEFAULT_DT
+from .simulator import CONTACT_MODELS, DEFAULT_DT
 
 
 @dataclass(frozen=True)
@@ -16,9 +17,14 @@ class SimulationSettings:
     Attributes:
         dt: dynamics time step [s].
         duration: simulated time [s].
-        integrator: ``"rk4"`` or ``"euler"`` (:mod:`hybrid_grasp.simulation.integrators`).
+        integrator: ``"rk4"`` or ``"euler"`` (:mod:`hybrid_grasp.simulation.integrators`), for
+            bilateral contacts.
         gravity: False: zero gravity for the whole run.
-        stop_on_slip: stop at the first friction-cone violation.
+        stop_on_slip: stop at the first friction-cone violation (bilateral) or slide or
+            separation (frictional).
+        contacts: ``"bilateral"`` (the paper's model) or ``"frictional"``
+            (:mod:`hybrid_grasp.simulation.frictional`).
+        frictional: the frictional model's settings.
     """
 
     dt: float = DEFAULT_DT
@@ -26,6 +32,8 @@ class SimulationSettings:
     integrator: str = "rk4"
     gravity: bool = True
     stop_on_slip: bool = False
+    contacts: str = "bilateral"
+    frictional: FrictionalSettings = field(default_factory=FrictionalSettings)
 
     def __post_init__(self):
         values = {
@@ -35,5 +43,6 @@ class SimulationSettings:
             "stop_on_slip": validation.boolean(self.stop_on_slip, "stop_on_slip"),
         }
         validation.choice(self.integrator, "integrator", INTEGRATORS)
+        validation.choice(self.contacts, "contacts", CONTACT_MODELS)
         for name, value in values.items():
             object.__setattr__(self, name, value)
