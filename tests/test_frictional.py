@@ -14,6 +14,7 @@ from hybrid_grasp.contacts import Contact
 from hybrid_grasp.exceptions import ConfigurationError
 from hybrid_grasp.shapes import Box
 from hybrid_grasp.simulation import (
+    GRASP_LOST,
     SEPARATION,
     SLIP,
     ConstantTorque,
@@ -21,7 +22,13 @@ from hybrid_grasp.simulation import (
     Simulator,
     ZeroTorque,
 )
-from hybrid_grasp.simulation.frictional import SEPARATED, SLIDE, STICK
+from hybrid_grasp.simulation.contact_states import (
+    SEPARATED,
+    SLIDE,
+    STICK,
+    ContactStates,
+    StateRules,
+)
 
 G = 9.81
 #: The floor: a 4 x 4 m slab on the hand's base link, its top face at z = 0; a dummy prismatic
@@ -83,7 +90,10 @@ def _block_on_floor(tmp_path, mu: float, gravity=(0.0, 0.0, -G)) -> Grasp:
 
 
 def _run(grasp: Grasp, v0: np.ndarray, duration: float, dt: float, controller=None):
-    sim = Simulator(grasp, dt=dt, contacts="frictional")
+    """A run from (q0, v0) under zero torque (or ``controller``); sliding and falling are what
+    is tested here, not a lost grasp (limits of 1 m and 1 s)."""
+    sim = Simulator(grasp, dt=dt, contacts="frictional",
+                    frictional=FrictionalSettings(lost_slip=1.0, lost_separation=1.0))
     state = sim.state(0.0, grasp.initial_configuration(), v0)
     controller = controller or ZeroTorque(period=dt)
     return sim.run(controller, duration, state0=state, progress=False)
@@ -187,3 +197,29 @@ def test_frictional_settings_are_validated():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         FrictionalSettings(solver="pgs", tolerance=1e-10)
+
+
+def test_contact_states_count_episodes_and_declare_a_lost_grasp():
+    """A contact flickering between stick and slide makes one slip event per episode (a new one
+    only after EPISODE_GAP of sticking); slip beyond lost_slip, or a separation longer than
+    lost_separation, is a grasp_lost event naming the contact."""
+    rules = StateRules(slip_speed=1e-6, lost_slip=1e-3, lost_separation=0.02)
+    states = ContactStates(["a", "b"], [0.5, 0.5], rules)
+    dt, kinds = 1e-3, []
+    yes, no = np.array([True, True]), np.array([False, False])
+    for k in range(30):  # a slides every other step at 1e-5 m/s, b sticks
+        speeds = np.array([1e-5 if k % 2 else 0.0, 0.0])
+        states.update(yes, speeds, np.array([k % 2 == 1, False]), dt, 1e-7, 2)
+        kinds += [(e.kind, e.contact_name) for e in states.events(k * dt, k)[0]]
+    assert kinds == [(SLIP, "a")]
+    np.testing.assert_allclose(states.slip, [15 * 1e-8, 0.0], rtol=1e-12)
+    for k in range(30, 60):  # then b separates for good
+        states.update(np.array([True, False]), np.zeros(2), no, dt, 0.0, 1)
+        kinds += [(e.kind, e.contact_name) for e in states.events(k * dt, k)[0]]
+    assert kinds[1] == (SEPARATION, "b")
+    assert kinds[-1] == (GRASP_LOST, "b")
+    assert states.report()["separated_s"][1] == pytest.approx(0.03)
+    fast = ContactStates(["a"], [0.5], rules)
+    fast.update(np.array([True]), np.array([2.0]), np.array([True]), dt, 0.0, 1)
+    events, moving = fast.events(0.0, 0)
+    assert moving and events[-1].kind == GRASP_LOST and "slid 2 mm" in events[-1].message

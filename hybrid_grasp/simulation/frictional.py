@@ -49,20 +49,14 @@ from ..contact_detection import ContactDetector, GeometricContact
 from ..exceptions import SimulationError
 from ..grasp import Grasp
 from ..spatial import skew
-from .results import GRASP_LOST, SEPARATION, SLIP, Event
+from .contact_states import MIN_NORMAL_FORCE, ContactStates, StateRules
+from .results import Event
 from .state import check_state
 
 #: Solvers of the per-step frictional contact problem.
 SOLVERS = ("admm", "pgs")
-#: Contact states of the designed contacts, as recorded (``contact_state`` codes).
-STICK, SLIDE, SEPARATED = 0, 1, 2
-STATE_NAMES = ("stick", "slide", "separated")
-#: A designed contact pressing with less than this normal force [N] is separated.
-MIN_NORMAL_FORCE = 1e-9
 #: A friction impulse within this relative distance of the cone's boundary is saturated.
 SATURATION_RTOL = 1e-6
-#: A slip or separation episode ends after this long sticking [s].
-EPISODE_GAP = 0.01
 
 
 @dataclass(frozen=True)
@@ -79,12 +73,8 @@ class FrictionalSettings:
             entry (G + compliance max(diag G) I): a soft contact that yields in proportion to
             its impulse (biases the impulses by about that relative amount; 0: rigid).
         margin: shapes closer than this are contacts [m] (they may close the gap within a step).
-        slip_speed: a contact whose friction is saturated (its impulse on the cone's boundary)
-            and whose tangential speed exceeds this slides [m/s].
-        lost_slip: the grasp is lost (the run stops with a ``"grasp_lost"`` event: the
-            controller's model of its grasp no longer describes it) when a designed contact
-            has slid this far [m] ...
-        lost_separation: ... or has been separated this long without a break [s].
+        slip_speed, lost_slip, lost_separation: when a designed contact slides and when the
+            grasp is lost (:class:`~hybrid_grasp.simulation.contact_states.StateRules`).
     """
 
     solver: str = "admm"
@@ -109,14 +99,17 @@ class FrictionalSettings:
                                           high=1.0),
             "margin": validation.real(self.margin, "margin", positive=True,
                                       high=validation.MAX_LENGTH, unit="[m]"),
-            "slip_speed": validation.real(self.slip_speed, "slip_speed", positive=True,
-                                          unit="[m/s]"),
-            "lost_slip": validation.real(self.lost_slip, "lost_slip", positive=True,
-                                         high=validation.MAX_LENGTH, unit="[m]"),
-            "lost_separation": validation.duration(self.lost_separation, "lost_separation"),
         }
         for name, value in values.items():
             object.__setattr__(self, name, value)
+        rules = self.rules  # (validated there)
+        for name in ("slip_speed", "lost_slip", "lost_separation"):
+            object.__setattr__(self, name, getattr(rules, name))
+
+    @property
+    def rules(self) -> StateRules:
+        """The rules of the contact states (slip speed, lost grasp)."""
+        return StateRules(self.slip_speed, self.lost_slip, self.lost_separation)
 
 
 @dataclass(frozen=True)
@@ -147,13 +140,8 @@ class FrictionalContacts:
 
     Attributes:
         last: the :class:`StepContacts` of the latest step (``None`` before the first).
-        state: (L,) each designed contact's state after the latest step: SEPARATED (no normal
-            force), SLIDE (friction saturated and moving), else STICK.
-        slip: (L,) accumulated slip distance of each designed contact [m]: the integral of its
-            tangential speed relative to the object while it presses (of its fastest point,
-            for a patch).
-        separated_time: (L,) accumulated time each designed contact was separated [s].
-        penetration: the largest penetration of any contact since the latest report [m].
+        states: the designed contacts' :class:`~hybrid_grasp.simulation.contact_states.
+            ContactStates` (the slip of a patch is its fastest point's).
     """
 
     name = "frictional"
@@ -175,15 +163,8 @@ class FrictionalContacts:
         # the solver's cones (point contacts carrying a Coulomb cone), per tuple of mus
         self._cone_sets: dict[tuple, tuple] = {}
         self.last: StepContacts | None = None
-        L = grasp.L
-        self.state = np.full(L, STICK)
-        self.slip = np.zeros(L)
-        self.separated_time = np.zeros(L)
-        self.penetration = 0.0
-        self._measured = np.zeros((L, grasp.d))
-        self._in_episode = np.zeros(L, dtype=bool)
-        self._last_moving = np.full(L, -np.inf)  # when each contact last slid or separated [s]
-        self._separated_since = np.full(L, np.inf)  # start of each current separation [s]
+        self.states = ContactStates(grasp.names, grasp.mu, self.settings.rules)
+        self._measured = np.zeros((grasp.L, grasp.d))
         self._frames = np.zeros((0, 3, 3))
         s = self.settings
         if s.solver == "admm":
@@ -238,61 +219,19 @@ class FrictionalContacts:
                 saturated[i] |= bool(np.linalg.norm(impulse[:2]) >= self.mu[i] * impulse[2]
                                      * (1.0 - SATURATION_RTOL))
         self._measured = measured[:, :d]
-        self.slip += np.where(pressing, speeds * dt, 0.0)
-        self.separated_time += np.where(pressing, 0.0, dt)
-        sliding = saturated & (speeds > self.settings.slip_speed)
-        self.state = np.where(~pressing, SEPARATED, np.where(sliding, SLIDE, STICK))
-        if len(last.found):
-            self.penetration = max(self.penetration, -min(c.gap for c in last.found))
+        self.states.update(pressing, speeds, saturated, dt,
+                           max((-c.gap for c in last.found), default=0.0), len(last.found))
         return q, v
 
     def friction_events(self, t: float, step: int) -> tuple[list[Event], bool]:
-        """Events of the latest step: a designed contact that starts to slide or separates, once
-        per episode (an episode ends after EPISODE_GAP s of sticking, so the micro-slips of a
-        force near its cone's boundary are one episode), and ``"grasp_lost"`` (see
-        :class:`FrictionalSettings`), which ends the run; and whether some designed contact
-        slides or is separated now."""
-        names = self.grasp.names
-        events = []
-        moving = self.state != STICK
-        for i in np.flatnonzero(moving & ~self._in_episode):
-            if self.state[i] == SLIDE:
-                events.append(Event(SLIP, t, step, int(i), names[i], float(self.slip[i]),
-                                    f"contact {names[i]} (index {i}) slides (slip so far "
-                                    f"{self.slip[i]:.3g} m, mu = {self.mu[i]:g})"))
-            else:
-                events.append(Event(SEPARATION, t, step, int(i), names[i],
-                                    float(self.separated_time[i]),
-                                    f"contact {names[i]} (index {i}) separated from the object"))
-        self._last_moving = np.where(moving, t, self._last_moving)
-        self._in_episode = t - self._last_moving < EPISODE_GAP
-        self._separated_since = np.where(self.state == SEPARATED,
-                                         np.minimum(self._separated_since, t), np.inf)
-        settings = self.settings
-        for i in range(len(names)):
-            if self.slip[i] > settings.lost_slip:
-                why = f"slid {self.slip[i] * 1e3:.3g} mm (> {settings.lost_slip * 1e3:g} mm)"
-            elif t - self._separated_since[i] > settings.lost_separation:
-                why = (f"has been separated for {(t - self._separated_since[i]) * 1e3:.3g} ms "
-                       f"(> {settings.lost_separation * 1e3:g} ms)")
-            else:
-                continue
-            events.append(Event(GRASP_LOST, t, step, i, names[i], float(self.slip[i]),
-                                f"the grasp is lost: contact {names[i]} (index {i}) {why}"))
-            break
-        return events, bool(moving.any())
+        """The designed contacts' events of the latest step and whether one slides or is
+        separated (:meth:`~hybrid_grasp.simulation.contact_states.ContactStates.events`)."""
+        return self.states.events(t, step)
 
     def report(self) -> dict[str, np.ndarray]:
-        """The designed contacts' records at a control instant: ``contact_state`` (L,) codes,
-        ``slip_m`` (L,), ``separated_s`` (L,), the largest ``penetration_m`` since the previous
-        report and ``contacts_found`` (the number of contacts in the latest step)."""
-        report = {"contact_state": self.state.astype(float), "slip_m": self.slip.copy(),
-                  "separated_s": self.separated_time.copy(),
-                  "penetration_m": np.array([self.penetration]),
-                  "contacts_found": np.array([0.0 if self.last is None
-                                              else float(len(self.last.found))])}
-        self.penetration = 0.0
-        return report
+        """The designed contacts' records at a control instant
+        (:meth:`~hybrid_grasp.simulation.contact_states.ContactStates.report`)."""
+        return self.states.report()
 
     # ------------------------------------------------------------------ one step
     def step(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray, dt: float
