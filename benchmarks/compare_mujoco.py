@@ -5,8 +5,9 @@ Problem: the library integrates the closed-chain grasp with bilateral constraint
 step); MuJoCo solves soft constraints. What does each cost per step, and how well does each keep
 the contacts closed and the energy constant? Strategy: for each model (default: the paper's planar
 hand, the Allegro grasps with 4 and 8 contacts) build the MuJoCo twin from the grasp
-(:mod:`mujoco_peer`), start both from the same consistent state (the object turning at 1 rad/s,
-hand velocities from the contact constraint, tau = 0, gravity off), then
+(:mod:`hybrid_grasp.simulation.mujoco_peer`), start both from the same consistent state (the
+object turning at 1 rad/s, hand velocities from the contact constraint, tau = 0, gravity off),
+then
 
 * time single steps (RK4, dt = 1e-4 s) after a warm-up: median and p90;
 * run 1 s of passive motion and sample every 1 ms: the largest contact separation [m], the
@@ -36,12 +37,12 @@ except ImportError:  # pragma: no cover - the optional peer
     sys.exit("compare_mujoco.py needs MuJoCo: pip install -e '.[bench]'")
 
 import pinocchio as pin
-from hybrid_grasp.simulator import ZeroTorque
-from mujoco_peer import MujocoPeer, PeerSettings
 from scenes import SCENES, setup
 from timing import percentiles, step_times
 
 import hybrid_grasp
+from hybrid_grasp.simulation import ZeroTorque
+from hybrid_grasp.simulation.mujoco_peer import MujocoPeer, PeerSettings
 
 DEFAULT_MODELS = ("paper", "allegro-4", "allegro-8")
 #: MuJoCo configurations: the issue's constraint settings and a stiffer impedance.

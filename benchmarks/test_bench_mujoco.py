@@ -3,11 +3,12 @@
 Problem: is one step of the library's simulator (proximal constrained dynamics, Lie-group RK4,
 projection) competitive with MuJoCo's RK4 step on the same mechanism? Strategy: for the paper's
 planar hand and the Allegro grasp with 8 contacts, build the MuJoCo twin from the grasp itself
-(:mod:`mujoco_peer`: same kinematics and inertias, contacts as ``connect`` equalities, collisions
-and gravity off), start both from the same consistent passive state (the object turning at
-1 rad/s, tau = 0), and time one step of each in the same pytest run. The library's figure runs
-first; the MuJoCo benchmark stores the ratio (ours / MuJoCo, medians) in both ``extra_info``.
-Accuracy (constraint violation, energy drift over 1 s) is ``compare_mujoco.py``'s job.
+(:mod:`hybrid_grasp.simulation.mujoco_peer`: same kinematics and inertias, contacts as
+``connect`` equalities, collisions and gravity off), start both from the same consistent passive
+state (the object turning at 1 rad/s, tau = 0), and time one step of each in the same pytest
+run. The library's figure runs first; the MuJoCo benchmark stores the ratio (ours / MuJoCo,
+medians) in both ``extra_info``. Accuracy (constraint violation, energy drift over 1 s) is
+``compare_mujoco.py``'s job.
 """
 
 from __future__ import annotations
@@ -18,9 +19,10 @@ mujoco = pytest.importorskip(
     "mujoco", reason="MuJoCo is the optional peer: pip install -e '.[bench]' to compare with it"
 )
 
-from mujoco_peer import MujocoPeer  # noqa: E402  (needs mujoco)
 from scenes import setup  # noqa: E402
 from timing import median_of, pedantic  # noqa: E402
+
+from hybrid_grasp.simulation.mujoco_peer import MujocoPeer  # noqa: E402  (needs mujoco)
 
 #: The scenes built in both simulators.
 PEER_SCENES = ("paper", "allegro-8")

@@ -108,7 +108,7 @@ class ContactDetector:
         self.object = obj
         self.tolerance = validation.real(tolerance, "tolerance", positive=True,
                                          high=validation.MAX_LENGTH, unit="[m]")
-        self.geometry_model = _collision_model(hand)
+        self.geometry_model = collision_model(hand)
         if self.geometry_model.ngeoms == 0:
             raise ModelError(f"{hand.urdf_path}: no <collision> geometry: contacts from geometry "
                              "need the links' collision shapes")
@@ -340,7 +340,7 @@ def _frame_depth(model: pin.Model, frame_id: int) -> int:
     return depth
 
 
-def _collision_model(hand: HandModel) -> pin.GeometryModel:
+def collision_model(hand: HandModel) -> pin.GeometryModel:
     """The hand's URDF ``<collision>`` shapes as a Pinocchio geometry model."""
     return pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path), pin.GeometryType.COLLISION,
                                  package_dirs=package_dirs_for(hand.urdf_path))
@@ -372,7 +372,7 @@ def link_surface_distances(hand: HandModel, q, links: Sequence[str],
     points = validation.array(points, "points", shape=(len(links), 3))
     if hand.urdf_path is None:
         return [None] * len(links)
-    model = _collision_model(hand)
+    model = collision_model(hand)
     data = model.createData()
     pin.updateGeometryPlacements(hand.model, hand.model.createData(), model, data,
                                  hand.configuration(q))

@@ -333,7 +333,15 @@ ERRORS = [
     (("simulation", "dt"), -1, "simulation.dt",
      "simulation.dt: must be a finite number in [1e-09, 1] [s], got -1"),
     (("simulation", "steps"), 10, "simulation", "simulation: unknown key 'steps' (known keys: "
-     "dt, duration, integrator, gravity, stop_on_slip)"),
+     "dt, duration, integrator, gravity, stop_on_slip, contacts, frictional)"),
+    (("simulation", "contacts"), "soft", "simulation.contacts",
+     "simulation.contacts: must be one of 'bilateral', 'frictional', 'mujoco', got 'soft'"),
+    (("simulation", "frictional"), {"solver": "lcp"}, "simulation.frictional.solver",
+     "simulation.frictional.solver: must be one of 'admm', 'pgs', got 'lcp'"),
+    (("simulation", "frictional"), {"baumgarte": 2}, "simulation.frictional.baumgarte",
+     "simulation.frictional.baumgarte: must be a finite number in [0, 1], got 2"),
+    (("simulation", "frictional"), {"lost_slip": -1}, "simulation.frictional.lost_slip",
+     "simulation.frictional.lost_slip: must be a finite number"),
     (("colour",), "red", "<top level>", "<top level>: unknown key 'colour' (known keys: name, "
      "description, hand, object, contacts, geometry, closing, controller, internal_forces, "
      "motion, simulation)"),

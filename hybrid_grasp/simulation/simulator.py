@@ -40,8 +40,8 @@ from .state import SimState
 
 #: Default simulation time step [s].
 DEFAULT_DT = 1e-4
-#: The contact models of the plant.
-CONTACT_MODELS = ("bilateral", "frictional")
+#: The contact models of the plant ("mujoco": the MuJoCo peer of the frictional model).
+CONTACT_MODELS = ("bilateral", "frictional", "mujoco")
 #: Relative tolerance on "period is a multiple of dt".
 PERIOD_RTOL = 1e-9
 
@@ -56,8 +56,10 @@ class Simulator:
             (semi-implicit) for bilateral contacts (frictional contacts step semi-implicitly).
         proximal_mu: damping of Pinocchio's proximal constraint solver (1e-12 .. 1e-9).
         max_iterations: cap on its proximal iterations (3 are typical).
-        contacts: ``"bilateral"`` (the paper's model) or ``"frictional"`` (unilateral Coulomb
-            contacts between the hand's collision shapes and the object's shape).
+        contacts: ``"bilateral"`` (the paper's model), ``"frictional"`` (unilateral Coulomb
+            contacts between the hand's collision shapes and the object's shape) or
+            ``"mujoco"`` (the same contacts simulated by MuJoCo,
+            :class:`~hybrid_grasp.simulation.mujoco_peer.MujocoContacts`).
         frictional: settings of the frictional model
             (:class:`~hybrid_grasp.simulation.frictional.FrictionalSettings`).
 
@@ -91,8 +93,14 @@ class Simulator:
         self.bilateral = BilateralContacts(grasp, proximal_mu=proximal_mu,
                                            max_iterations=max_iterations,
                                            integrator=self.integrator)
-        self.contacts = (self.bilateral if self.contact_model == "bilateral"
-                         else FrictionalContacts(grasp, frictional))
+        if self.contact_model == "bilateral":
+            self.contacts = self.bilateral
+        elif self.contact_model == "frictional":
+            self.contacts = FrictionalContacts(grasp, frictional)
+        else:
+            from .mujoco_peer import MujocoContacts  # (MuJoCo: an optional dependency)
+
+            self.contacts = MujocoContacts(grasp, (frictional or FrictionalSettings()).rules)
 
     # ------------------------------------------------------------------ states
     def state(self, t: float, q, v) -> SimState:
