@@ -71,6 +71,7 @@ nav:
   - The spaces of a grasp: closure.md
   - The controller and the internal forces: controller.md
   - The simulator: simulator.md
+  - "Contact models: does the grasp really hold?": contact-models.md
   - "The main job: reproducing Sec. VIII": main-job.md
   - Scenario files: scenario-files.md
   - Spatial hands and pictures: spatial-hands.md
@@ -109,11 +110,15 @@ nav:
           - hybrid_grasp.simulation.state: api/simulation.state.md
           - hybrid_grasp.simulation.controllers: api/simulation.controllers.md
           - hybrid_grasp.simulation.bilateral: api/simulation.bilateral.md
+          - hybrid_grasp.simulation.frictional: api/simulation.frictional.md
+          - hybrid_grasp.simulation.contact_states: api/simulation.contact_states.md
+          - hybrid_grasp.simulation.mujoco_peer: api/simulation.mujoco_peer.md
           - hybrid_grasp.simulation.integrators: api/simulation.integrators.md
           - hybrid_grasp.simulation.simulator: api/simulation.simulator.md
           - hybrid_grasp.simulation.recorder: api/simulation.recorder.md
           - hybrid_grasp.simulation.results: api/simulation.results.md
           - hybrid_grasp.simulation.settings: api/simulation.settings.md
+          - hybrid_grasp.holding: api/holding.md
       - The main job and pictures:
           - hybrid_grasp.experiment: api/experiment.md
           - hybrid_grasp.plots: api/plots.md

@@ -13,6 +13,10 @@ medians) in both ``extra_info``. Accuracy (constraint violation, energy drift ov
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
+
+import numpy as np
 import pytest
 
 mujoco = pytest.importorskip(
@@ -22,7 +26,21 @@ mujoco = pytest.importorskip(
 from scenes import setup  # noqa: E402
 from timing import median_of, pedantic  # noqa: E402
 
-from hybrid_grasp.simulation.mujoco_peer import MujocoPeer  # noqa: E402  (needs mujoco)
+from hybrid_grasp import load_scenario  # noqa: E402
+from hybrid_grasp.experiment import build_controller  # noqa: E402
+from hybrid_grasp.scenario import (  # noqa: E402
+    closed_scenario,
+    load_closing_problem,
+    parse_scenario,
+)
+from hybrid_grasp.simulation import Simulator  # noqa: E402
+from hybrid_grasp.simulation.frictional import FrictionalContacts  # noqa: E402
+from hybrid_grasp.simulation.mujoco_peer import (  # noqa: E402  (needs mujoco)
+    FRICTIONAL_PEER,
+    MujocoPeer,
+)
+
+CLOSING = Path(__file__).parents[1] / "scenarios" / "closing"
 
 #: The scenes built in both simulators.
 PEER_SCENES = ("paper", "allegro-8")
@@ -59,3 +77,63 @@ def test_peer_step_mujoco(benchmark, key):
         _OURS[key]["extra_info"]["ratio_ours_over_mujoco"] = ratio
     peer.refresh()
     assert peer.separation() < 1e-4
+
+
+#: The grasps stepped with frictional contacts: the paper's, and the Allegro hand closed on a box
+#: (scenarios/closing/allegro-box.toml: 9 contacts found, box patches among them).
+FRICTIONAL_SCENES = ("paper", "allegro-box")
+FRICTIONAL_ROUNDS = {"rounds": 300, "warmup_rounds": 30}
+_OURS_FRICTIONAL: dict[str, dict] = {}
+
+
+def _frictional_scene(key: str):
+    """(grasp, whole-model q, v, the controller's first torque (nv,)) of a frictional scene."""
+    if key == "paper":
+        scenario = load_scenario("paper-sec8")
+    else:
+        problem = load_closing_problem(CLOSING / f"{key}.toml")
+        closed = problem.close()
+        scenario = parse_scenario(closed_scenario(problem, closed.q, closed.contacts),
+                                  source=f"{key} (closed)")
+    grasp = scenario.grasp()
+    controller = build_controller(scenario, grasp)
+    sim = Simulator(grasp, contacts="frictional")
+    state = sim.initial_state()
+    controller.reset(state)
+    tau = np.zeros(grasp.nv)
+    tau[: grasp.M] = controller(0.0, state, np.zeros(grasp.Ld))
+    return grasp, state.q.copy(), state.v.copy(), tau
+
+
+@pytest.mark.parametrize("key", FRICTIONAL_SCENES)
+def test_frictional_step_hybrid_grasp(benchmark, key):
+    """One step of the library's frictional contact model (contacts from geometry, Delassus,
+    ADMM, update) under the controller's first torque, dt = 1e-4 s."""
+    benchmark.group = f"frictional-step-{key}"
+    grasp, q, v, tau = _frictional_scene(key)
+    plant = FrictionalContacts(grasp)
+    state = [q, v]
+
+    def step():
+        state[0], state[1] = plant.step(state[0], state[1], tau, 1e-4)
+
+    pedantic(benchmark, step, **FRICTIONAL_ROUNDS, engine="hybrid_grasp", contacts=grasp.L)
+    _OURS_FRICTIONAL[key] = {"median_s": median_of(benchmark),
+                             "extra_info": benchmark.extra_info}
+
+
+@pytest.mark.parametrize("key", FRICTIONAL_SCENES)
+def test_frictional_step_mujoco(benchmark, key):
+    """One ``mj_step`` of the MuJoCo peer on the same shapes (its own collision detection,
+    elliptic cones, implicitfast), same torque and dt."""
+    benchmark.group = f"frictional-step-{key}"
+    grasp, q, v, tau = _frictional_scene(key)
+    peer = MujocoPeer(grasp, dataclasses.replace(FRICTIONAL_PEER, timestep=1e-4))
+    peer.set_qv(q, v)
+    pedantic(benchmark, lambda: peer.step(tau[: grasp.M]), **FRICTIONAL_ROUNDS,
+             engine=f"mujoco {mujoco.__version__}", contacts=grasp.L)
+    ours, theirs = _OURS_FRICTIONAL.get(key, {}).get("median_s"), median_of(benchmark)
+    if ours is not None and theirs:
+        ratio = ours / theirs
+        benchmark.extra_info["ratio_ours_over_mujoco"] = ratio
+        _OURS_FRICTIONAL[key]["extra_info"]["ratio_ours_over_mujoco"] = ratio
