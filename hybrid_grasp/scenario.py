@@ -221,7 +221,7 @@ _MOTION = ("duration", "axis", "start", "end")
 _DISPLACEMENT = ("rotation_deg", "translation")
 _SIMULATION = ("dt", "duration", "integrator", "gravity", "stop_on_slip", "contacts",
                "frictional")
-_FRICTIONAL = ("solver", "tolerance", "max_iterations", "baumgarte", "compliance", "margin",
+_FRICTIONAL = ("solver", "tolerance", "max_iterations", "baumgarte", "slop", "compliance", "margin",
                "slip_speed", "lost_slip", "lost_separation")
 
 

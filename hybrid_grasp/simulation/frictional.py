@@ -24,10 +24,12 @@ Pinocchio model (hand + object joint):
    with their friction set; ``PGSConstraintSolver`` is the alternative (``solver = "pgs"``).
 4. **Update**: v+ = v_f + M^-1 J_c^T lambda, q+ = q (+) dt v+ (``pin.integrate``).
 
-Stabilisation (``baumgarte``): the normal rows ask for u_n >= -phi / dt where the shapes are
-apart (phi > 0: they may close the gap within the step, no more) and u_n >= -beta phi / dt where
-they overlap (phi < 0: a fraction beta of the penetration is removed per step), so penetrations
-stay at the size one step of the pressing force makes and do not drift.
+Stabilisation (``baumgarte``, ``slop``): the normal rows ask for u_n >= -phi / dt where the shapes
+are apart (phi > 0: they may close the gap within the step, no more) and u_n >= -beta (phi +
+slop) / dt where they overlap by more than the slop (a fraction beta of the excess is removed per
+step); a contact inside the slop (1 um) is left where it is. Penetrations therefore stay below
+the slop plus what one step of the pressing force makes, do not drift, and a resting contact does
+not chatter between touching and apart (which would let it creep).
 
 The force by the finger on the object at contact k, world axes, is f_k = -R_k lambda_k / dt (the
 impulse on the link is R_k lambda_k). Contacts found are matched to the grasp's designed contacts
@@ -68,7 +70,9 @@ class FrictionalSettings:
             (``PGSConstraintSolver``).
         tolerance: absolute and relative feasibility and complementarity tolerance of the solver.
         max_iterations: cap on the solver's iterations per step.
-        baumgarte: fraction beta of a penetration removed per step (0 .. 1).
+        baumgarte: fraction beta of a penetration beyond ``slop`` removed per step (0 .. 1).
+        slop: penetration left uncorrected [m] (a contact resting inside it has no restoring
+            velocity, so it does not chatter between touching and apart).
         compliance: regularisation of the Delassus matrix, relative to its largest diagonal
             entry (G + compliance max(diag G) I): a soft contact that yields in proportion to
             its impulse (biases the impulses by about that relative amount; 0: rigid).
@@ -81,6 +85,7 @@ class FrictionalSettings:
     tolerance: float = 1e-12
     max_iterations: int = 1000
     baumgarte: float = 0.2
+    slop: float = 1e-6
     compliance: float = 0.0
     margin: float = 1e-3
     slip_speed: float = 1e-6
@@ -95,6 +100,8 @@ class FrictionalSettings:
                                                  minimum=1, maximum=1_000_000),
             "baumgarte": validation.real(self.baumgarte, "baumgarte", nonnegative=True,
                                          high=1.0),
+            "slop": validation.real(self.slop, "slop", nonnegative=True,
+                                    high=validation.MAX_LENGTH, unit="[m]"),
             "compliance": validation.real(self.compliance, "compliance", nonnegative=True,
                                           high=1.0),
             "margin": validation.real(self.margin, "margin", positive=True,
@@ -257,8 +264,8 @@ class FrictionalContacts:
         G[np.diag_indices_from(G)] += self.settings.compliance * float(np.max(np.diag(G)))
         g = J_c @ v_free
         gaps = np.array([c.gap for c in found])
-        beta = self.settings.baumgarte
-        g[2::3] += np.where(gaps > 0.0, gaps, beta * gaps) / dt
+        beta, slop = self.settings.baumgarte, self.settings.slop
+        g[2::3] += np.where(gaps > 0.0, gaps, beta * np.minimum(gaps + slop, 0.0)) / dt
         design = self._match(found, data)
         mus = np.array([self.mu[i] if i >= 0 else float(np.min(self.mu)) for i in design])
         impulses = self._solve(G, g, mus)
