@@ -5,9 +5,9 @@ including the ones inside functions. Layers, bottom to top:
 
 * utilities (no concept module below them): exceptions, validation, spatial, inertia, files,
   progress, descriptions, subspaces, qp, conic;
-* concepts, in the paper's order: hand, rigid_object, contacts, grasp, inverse_kinematics,
-  closure, dynamics, friction, internal_forces, trajectory, controller, simulation, plots,
-  visualization;
+* concepts, in the paper's order: hand, shapes, rigid_object, contacts, contact_detection,
+  closing, grasp, inverse_kinematics, closure, dynamics, friction, internal_forces, trajectory,
+  controller, simulation, holding, plots, visualization;
 * applications: scenario, problems, experiment, cli.
 """
 
