@@ -340,7 +340,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
         wall = time.perf_counter() - started
         summary = summarise(scenario, result, controller, decomposition, wall)
         if reference is not None:
-            summary["friction"] = holding_verdict(result, reference)
+            motion = DesiredMotion(grasp.object_pose0, scenario.motion, grasp.mode)
+            summary["friction"] = holding_verdict(
+                result, reference, [motion.at(float(t)).pose for t in result.t])
         if write:
             files = write_outputs(scenario, grasp, result, summary, staging, html=html,
                                   decomposition=decomposition, reference=reference)

@@ -15,6 +15,8 @@ of its grasp). The grasp is **held** when all of these are true:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import pinocchio as pin
 
@@ -30,25 +32,30 @@ MAX_POSITION_DEVIATION = 1e-3
 MAX_ROTATION_DEVIATION = 1.0
 
 
-def pose_deviation(result: SimulationResult, reference: SimulationResult
+def pose_deviation(result: SimulationResult, reference: SimulationResult | Sequence[pin.SE3]
                    ) -> tuple[np.ndarray, np.ndarray]:
-    """The object's distance [m] and rotation angle [deg] from the reference run's pose, at the
-    records both runs have (the first min(T, T_ref) rows; the same control instants when both
-    use the same period)."""
-    n = min(result.n_records, reference.n_records)
+    """The object's distance [m] and rotation angle [deg] from the reference run's pose (or from
+    given poses, one per record), at the records both have (the first min(T, T_ref) rows; the
+    same control instants when both runs use the same period)."""
+    poses = ([reference.pose_at(k) for k in range(reference.n_records)]
+             if isinstance(reference, SimulationResult) else list(reference))
+    n = min(result.n_records, len(poses))
     distance, angle = np.empty(n), np.empty(n)
     for k in range(n):
-        a, b = result.pose_at(k), reference.pose_at(k)
+        a, b = result.pose_at(k), poses[k]
         distance[k] = np.linalg.norm(a.translation - b.translation)
         angle[k] = np.degrees(np.linalg.norm(pin.log3(b.rotation.T @ a.rotation)))
     return distance, angle
 
 
-def holding_verdict(result: SimulationResult, reference: SimulationResult | None) -> dict:
+def holding_verdict(result: SimulationResult, reference: SimulationResult | None,
+                    desired: Sequence[pin.SE3] | None = None) -> dict:
     """The held verdict of a frictional run (see the module docstring) and its figures,
     JSON-ready: per designed contact its accumulated slip [m] and separation [s]; the largest
     penetration [m]; the pose deviation from the bilateral reference run (``None`` without
-    one); ``held``, and ``why_not`` (the criteria that failed)."""
+    one) and, for information, from the ``desired`` poses of Sigma_O at the records (both runs
+    share the controller's transient, so the verdict compares the runs); ``held``, and
+    ``why_not`` (the criteria that failed)."""
     records = result.contact_records
     slip = records["slip_m"][-1] if result.n_records else np.zeros(len(result.contact_names))
     separated = (records["separated_s"][-1] if result.n_records
@@ -67,6 +74,10 @@ def holding_verdict(result: SimulationResult, reference: SimulationResult | None
         "max_position_deviation_vs_bilateral_m": None,
         "max_rotation_deviation_vs_bilateral_deg": None,
     }
+    if desired is not None:
+        distance, angle = pose_deviation(result, desired)
+        verdict["max_position_error_vs_desired_m"] = float(np.max(distance, initial=0.0))
+        verdict["max_rotation_error_vs_desired_deg"] = float(np.max(angle, initial=0.0))
     if reference is not None:
         distance, angle = pose_deviation(result, reference)
         verdict["max_position_deviation_vs_bilateral_m"] = float(np.max(distance, initial=0.0))

@@ -51,6 +51,8 @@ def test_the_papers_grasp_with_lambda_ext_holds_under_friction(held):
     assert max(verdict["separated_s"].values()) == 0.0
     assert verdict["max_penetration_m"] <= 1e-4
     assert verdict["max_rotation_deviation_vs_bilateral_deg"] <= 0.01
+    # against the desired motion: the controller's 1 deg initial error, and its transient
+    assert 0.9 <= verdict["max_rotation_error_vs_desired_deg"] <= 1.2
     assert held.summary["contact_model"] == "frictional"
     assert held.result.contact_model == "frictional"
     assert not held.result.stopped_early
