@@ -260,10 +260,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--lambda", dest="lambda_choice", choices=("ext", "paper"), default=None,
                      help="override controller.lambda")
     run.add_argument("--period", type=float, default=None, help="override controller.period [s]")
-    run.add_argument("--contacts", choices=("bilateral", "frictional"), default=None,
+    run.add_argument("--contacts", choices=("bilateral", "frictional", "mujoco"), default=None,
                      help="override simulation.contacts: the paper's bilateral contacts, or "
                           "unilateral Coulomb contacts between the hand's and the object's "
-                          "shapes (then the bilateral run too, as the reference)")
+                          "shapes (frictional: the library's; mujoco: the MuJoCo peer's), then "
+                          "the bilateral run too, as the reference")
     run.add_argument("--html", action="store_true", help="also write the meshcat scene.html")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)

@@ -332,7 +332,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
     with staged_folder(out) if write else contextlib.nullcontext() as staging:
         started = time.perf_counter()
         reference = None
-        if sim_settings.contacts == "frictional":
+        if sim_settings.contacts != "bilateral":
             reference, _, _ = _simulate(scenario, dataclasses.replace(
                 sim_settings, contacts="bilateral"), lambda_choice, control_period, progress)
         result, controller, grasp = _simulate(scenario, sim_settings, lambda_choice,
@@ -388,7 +388,7 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
     else:
         unit = summary["active_coordinates_unit"]
         active, active_d, label = c["zeta"], c["zeta_d"], f"active coordinates zeta~ [{unit}]"
-    if result.contact_model == "frictional":  # slides and separations, not margins, fail it
+    if result.contact_model != "bilateral":  # slides and separations, not margins, fail it
         failing = np.any(result.contact_records["contact_state"] != 0, axis=1)
     else:
         failing = np.min(result.friction_margins, axis=1) < 0.0
@@ -400,7 +400,7 @@ def write_outputs(scenario: Scenario, grasp, result: SimulationResult, summary: 
         out / "figure3.png", times=result.t, active=active, active_d=active_d,
         f_tilde=c["f_tilde"], f_tilde_d=c["f_tilde_d"], active_label=label, snapshots=snapshots,
         title=f"{scenario.name}: Lambda = {summary['lambda']}"
-        + (", frictional contacts" if result.contact_model == "frictional" else ""),
+        + ("" if result.contact_model == "bilateral" else f", {result.contact_model} contacts"),
         planar=planar, f_tilde_before=c["f_tilde_measured"][0], friction_violated=failing,
         bilateral=overlay, violation="friction violated" if reference is None
         else "contacts slide or separate",

@@ -200,7 +200,7 @@ def friction_figure(result: SimulationResult, path: str | os.PathLike, title: st
     (frictional contacts), and the energy.
 
     ``title`` is prefixed to the figure's title (e.g. the scenario's name)."""
-    frictional = result.contact_model == "frictional"
+    frictional = result.contact_model != "bilateral"  # (the library's, or the MuJoCo peer's)
     fig = new_figure(8.0, 11.0 if frictional else 9.0)
     axes = fig.subplots(4 if frictional else 3, 1, sharex=True)
     ax_margin, ax_energy = axes[0], axes[-1]
@@ -229,7 +229,7 @@ def friction_figure(result: SimulationResult, path: str | os.PathLike, title: st
     ax_energy.plot(result.t, result.energy - (result.energy[0] if result.n_records else 0.0))
     ax_energy.set_ylabel("E(t) - E(0) [J]")
     ax_energy.set_xlabel("t [s]")
-    stepping = "frictional contacts" if frictional else result.integrator
+    stepping = f"{result.contact_model} contacts" if frictional else result.integrator
     fig.suptitle((f"{title}: " if title else "")
                  + f"{result.mode} simulation, {stepping}, dt = {result.dt:g} s")
     return save_png(fig, path, dpi=100)

@@ -221,8 +221,9 @@ _MOTION = ("duration", "axis", "start", "end")
 _DISPLACEMENT = ("rotation_deg", "translation")
 _SIMULATION = ("dt", "duration", "integrator", "gravity", "stop_on_slip", "contacts",
                "frictional")
-_FRICTIONAL = ("solver", "tolerance", "max_iterations", "baumgarte", "slop", "compliance", "margin",
-               "slip_speed", "lost_slip", "lost_separation")
+_FRICTIONAL = ("solver", "tolerance", "max_iterations", "baumgarte", "slop",
+               "max_correction_speed", "compliance", "margin", "slip_speed", "lost_slip",
+               "lost_separation")
 
 
 def _string(table: _Table, name: str, default: Any = ...) -> str:

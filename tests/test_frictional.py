@@ -201,8 +201,8 @@ def test_frictional_settings_are_validated():
 
 def test_contact_states_count_episodes_and_declare_a_lost_grasp():
     """A contact flickering between stick and slide makes one slip event per episode (a new one
-    only after EPISODE_GAP of sticking); slip beyond lost_slip, or a separation longer than
-    lost_separation, is a grasp_lost event naming the contact."""
+    only after EPISODE_GAP of sticking); slip beyond lost_slip (naming the contact), or every
+    contact separated for longer than lost_separation, is a grasp_lost event."""
     rules = StateRules(slip_speed=1e-6, lost_slip=1e-3, lost_separation=0.02)
     states = ContactStates(["a", "b"], [0.5, 0.5], rules)
     dt, kinds = 1e-3, []
@@ -213,12 +213,16 @@ def test_contact_states_count_episodes_and_declare_a_lost_grasp():
         kinds += [(e.kind, e.contact_name) for e in states.events(k * dt, k)[0]]
     assert kinds == [(SLIP, "a")]
     np.testing.assert_allclose(states.slip, [15 * 1e-8, 0.0], rtol=1e-12)
-    for k in range(30, 60):  # then b separates for good
+    for k in range(30, 45):  # then b separates: an event, not a lost grasp (a holds on)
         states.update(np.array([True, False]), np.zeros(2), no, dt, 0.0, 1)
         kinds += [(e.kind, e.contact_name) for e in states.events(k * dt, k)[0]]
-    assert kinds[1] == (SEPARATION, "b")
-    assert kinds[-1] == (GRASP_LOST, "b")
-    assert states.report()["separated_s"][1] == pytest.approx(0.03)
+    assert kinds[1:] == [(SEPARATION, "b")]
+    for k in range(45, 80):  # then a too: no contact for longer than lost_separation, lost
+        states.update(no, np.zeros(2), no, dt, 0.0, 0)
+        kinds += [(e.kind, e.contact_name) for e in states.events(k * dt, k)[0]]
+    assert kinds[2] == (SEPARATION, "a")
+    assert kinds[3] == (GRASP_LOST, None)
+    np.testing.assert_allclose(states.report()["separated_s"], [0.035, 0.05], rtol=1e-9)
     fast = ContactStates(["a"], [0.5], rules)
     fast.update(np.array([True]), np.array([2.0]), np.array([True]), dt, 0.0, 1)
     events, moving = fast.events(0.0, 0)

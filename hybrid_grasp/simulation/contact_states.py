@@ -35,7 +35,9 @@ class StateRules:
         lost_slip: the grasp is lost (the run stops with a ``"grasp_lost"`` event: the
             controller's model of its grasp no longer describes it) when a designed contact
             has slid this far [m] ...
-        lost_separation: ... or has been separated this long without a break [s].
+        lost_separation: ... or when every designed contact has been separated this long
+            without a break [s] (the object is free; one contact of an enveloping grasp that
+            opens fails the held verdict but does not end the run).
     """
 
     slip_speed: float = 1e-6
@@ -85,7 +87,7 @@ class ContactStates:
         self.found = 0
         self._in_episode = np.zeros(L, dtype=bool)
         self._last_moving = np.full(L, -np.inf)  # when each contact last slid or separated [s]
-        self._separated_since = np.full(L, np.inf)  # start of each current separation [s]
+        self._free_since = np.inf  # since when no contact presses [s]
 
     def update(self, pressing: np.ndarray, speeds: np.ndarray, saturated: np.ndarray,
                dt: float, penetration: float, found: int) -> None:
@@ -118,20 +120,19 @@ class ContactStates:
                                     f"contact {names[i]} (index {i}) separated from the object"))
         self._last_moving = np.where(moving, t, self._last_moving)
         self._in_episode = t - self._last_moving < EPISODE_GAP
-        self._separated_since = np.where(self.state == SEPARATED,
-                                         np.minimum(self._separated_since, t), np.inf)
-        rules = self.rules
-        for i in range(len(names)):
-            if self.slip[i] > rules.lost_slip:
-                why = f"slid {self.slip[i] * 1e3:.3g} mm (> {rules.lost_slip * 1e3:g} mm)"
-            elif t - self._separated_since[i] > rules.lost_separation:
-                why = (f"has been separated for {(t - self._separated_since[i]) * 1e3:.3g} ms "
-                       f"(> {rules.lost_separation * 1e3:g} ms)")
-            else:
-                continue
-            events.append(Event(GRASP_LOST, t, step, i, names[i], float(self.slip[i]),
-                                f"the grasp is lost: contact {names[i]} (index {i}) {why}"))
-            break
+        self._free_since = (min(self._free_since, t) if np.all(self.state == SEPARATED)
+                            else np.inf)
+        rules, worst = self.rules, int(np.argmax(self.slip))
+        if self.slip[worst] > rules.lost_slip:
+            slid = self.slip[worst]
+            events.append(Event(GRASP_LOST, t, step, worst, names[worst], float(slid),
+                                f"the grasp is lost: contact {names[worst]} (index {worst}) slid "
+                                f"{slid * 1e3:.3g} mm (> {rules.lost_slip * 1e3:g} mm)"))
+        elif t - self._free_since > rules.lost_separation:
+            events.append(Event(GRASP_LOST, t, step, None, None, float(self.slip[worst]),
+                                f"the grasp is lost: no contact has pressed for "
+                                f"{(t - self._free_since) * 1e3:.3g} ms (> "
+                                f"{rules.lost_separation * 1e3:g} ms)"))
         return events, bool(moving.any())
 
     def report(self) -> dict[str, np.ndarray]:

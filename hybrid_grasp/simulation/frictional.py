@@ -27,9 +27,10 @@ Pinocchio model (hand + object joint):
 Stabilisation (``baumgarte``, ``slop``): the normal rows ask for u_n >= -phi / dt where the shapes
 are apart (phi > 0: they may close the gap within the step, no more) and u_n >= -beta (phi +
 slop) / dt where they overlap by more than the slop (a fraction beta of the excess is removed per
-step); a contact inside the slop (1 um) is left where it is. Penetrations therefore stay below
-the slop plus what one step of the pressing force makes, do not drift, and a resting contact does
-not chatter between touching and apart (which would let it creep).
+step, at most ``max_correction_speed``); a contact inside the slop (1 um) is left where it is.
+Penetrations therefore stay below the slop plus what one step of the pressing force makes, do not
+drift, and a resting contact does not chatter between touching and apart (which would let it
+creep).
 
 The force by the finger on the object at contact k, world axes, is f_k = -R_k lambda_k / dt (the
 impulse on the link is R_k lambda_k). Contacts found are matched to the grasp's designed contacts
@@ -73,6 +74,8 @@ class FrictionalSettings:
         baumgarte: fraction beta of a penetration beyond ``slop`` removed per step (0 .. 1).
         slop: penetration left uncorrected [m] (a contact resting inside it has no restoring
             velocity, so it does not chatter between touching and apart).
+        max_correction_speed: the fastest a penetration is pushed out [m/s] (a grasp closed
+            with links a fraction of a millimetre inside the object is eased out, not kicked).
         compliance: regularisation of the Delassus matrix, relative to its largest diagonal
             entry (G + compliance max(diag G) I): a soft contact that yields in proportion to
             its impulse (biases the impulses by about that relative amount; 0: rigid).
@@ -86,6 +89,7 @@ class FrictionalSettings:
     max_iterations: int = 1000
     baumgarte: float = 0.2
     slop: float = 1e-6
+    max_correction_speed: float = 1e-3
     compliance: float = 0.0
     margin: float = 1e-3
     slip_speed: float = 1e-6
@@ -102,6 +106,9 @@ class FrictionalSettings:
                                          high=1.0),
             "slop": validation.real(self.slop, "slop", nonnegative=True,
                                     high=validation.MAX_LENGTH, unit="[m]"),
+            "max_correction_speed": validation.real(self.max_correction_speed,
+                                                    "max_correction_speed", positive=True,
+                                                    unit="[m/s]"),
             "compliance": validation.real(self.compliance, "compliance", nonnegative=True,
                                           high=1.0),
             "margin": validation.real(self.margin, "margin", positive=True,
@@ -264,8 +271,10 @@ class FrictionalContacts:
         G[np.diag_indices_from(G)] += self.settings.compliance * float(np.max(np.diag(G)))
         g = J_c @ v_free
         gaps = np.array([c.gap for c in found])
-        beta, slop = self.settings.baumgarte, self.settings.slop
-        g[2::3] += np.where(gaps > 0.0, gaps, beta * np.minimum(gaps + slop, 0.0)) / dt
+        s = self.settings
+        push = np.maximum(s.baumgarte * np.minimum(gaps + s.slop, 0.0) / dt,
+                          -s.max_correction_speed)  # (penetration beyond the slop: pushed out)
+        g[2::3] += np.where(gaps > 0.0, gaps / dt, push)
         design = self._match(found, data)
         mus = np.array([self.mu[i] if i >= 0 else float(np.min(self.mu)) for i in design])
         impulses = self._solve(G, g, mus)

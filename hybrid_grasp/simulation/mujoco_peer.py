@@ -356,11 +356,23 @@ class MujocoPeer:
         return grasp.configuration(hand_q, pose), grasp.velocity(pose, hand_v, twist)
 
     def step(self, tau: np.ndarray | None = None) -> None:
-        """One ``mj_step`` under hand torques tau (M,) (default none)."""
-        self.data.qfrc_applied[:] = 0.0
+        """One ``mj_step`` under hand torques tau (M,) (default none).
+
+        Raises:
+            SimulationError: MuJoCo found its accelerations non-finite or huge (it then resets
+                its state, which must not pass for a result).
+        """
+        d = self.data
+        d.qfrc_applied[:] = 0.0
         if tau is not None:
-            self.data.qfrc_applied[self._hand_dof] = tau
-        self._mujoco.mj_step(self.model, self.data)
+            d.qfrc_applied[self._hand_dof] = tau
+        warning = d.warning[self._mujoco.mjtWarning.mjWARN_BADQACC]
+        before = warning.number
+        self._mujoco.mj_step(self.model, d)
+        if warning.number > before:
+            raise SimulationError(f"MuJoCo became unstable at t = {d.time:.4f} s (non-finite or "
+                                  f"huge accelerations at dof {warning.lastinfo}); try a smaller "
+                                  "timestep or a softer solref")
 
     def refresh(self) -> None:
         """Recompute positions and energy at the current state (``mj_forward``)."""
