@@ -1,0 +1,531 @@
+"""How good is a grasp? Classical quality measures and the hybrid-closure ones.
+
+Every measure is computed at one state of a :class:`~hybrid_grasp.grasp.Grasp` (its contacts,
+their friction coefficients, the closure decomposition), world axes, SI units, planar and spatial
+grasps alike (D = 3 or 6, d = 2 or 3):
+
+**The grasp wrench space** (Ferrari and Canny, "Planning optimal grasps", ICRA 1992). Each
+contact's friction cone is replaced by the pyramid of ``facets`` edges n + mu (cos a t1 + sin a t2)
+(planar: the two edges n +- mu t, which are the cone), each edge a unit-normal-force contact force
+whose wrench about the centre of gravity G is (f, (r x f) / length): torques divided by a
+characteristic ``length`` (default: the largest distance from G to a contact) so that every
+component is in newtons.
+
+* ``epsilon_l1``: the radius of the largest ball about the origin inside the convex hull of all
+  edge wrenches (the wrenches the contacts resist with a total normal force of 1 N), qhull through
+  scipy; 0 when the hull does not surround the origin (no force closure);
+* ``volume_l1``: the hull's volume [N^D];
+* ``epsilon_linf``: the same for the Minkowski sum of the contacts' hulls conv({0} and its edges)
+  (each normal force at most 1 N);
+* ``epsilon_exact``: ``epsilon_l1`` with the exact circular cones: the minimum over unit
+  directions u of the support function h(u) = max_i (u . G_i n_i + mu_i ||(u . G_i t_1,
+  u . G_i t_2)||), found from the facet normals of a fine pyramid's hull (the pyramid is
+  inscribed: epsilon_l1 <= epsilon_exact) and refined on the sphere; h is the value of a
+  second-order-cone program (max u . G f over the cones with total normal force 1), solved with
+  Clarabel in the tests.
+
+**The grasp matrix**: its singular values, the smallest (how weak the worst object direction is)
+and the isotropy sigma_min / sigma_max (1: every direction alike), with G_O taken about G with
+the torque rows divided by ``length``.
+
+**Manipulability** (the SAFC twists reachable with unit joint speeds): the joint speeds that keep
+every contact (J q' in Im G_O^T), mapped to object twists v_O = (G_O^T)^+ J q'; the ellipsoid's
+semi-axes are the singular values [m/s or rad/s per unit joint speed] and their directions; the
+force ellipsoid is its dual (semi-axes 1 / sigma, same directions).
+
+**Hybrid closure** (the paper's decomposition, Sec. IV-VII), at the designed contact forces f0
+that hold the object at rest (the controller's design: the particular solution of the required
+wrench plus the chosen Lambda's internal force of the internal-force optimiser):
+
+* ``passive_capacity``: along each SPFC direction xi (each column of Xi, both signs) the largest
+  external wrench s xi [N, N m] the structure holds with the joint torques unchanged (extra forces
+  in ker J^T, every contact inside its cone), and the worst over a set of unit directions of the
+  SPFC (an upper bound of the true worst to within that sampling);
+* ``active_margin``: along each SAFC direction e_j the interval [lowest, highest] of accelerations
+  zeta~'' = s e_j of the active coordinates the torques can command while some internal force
+  keeps every contact inside its cone with normal forces up to ``max_normal_force`` (without
+  such a bound a squeeze would make any acceleration feasible) [m/s^2 or rad/s^2]; the margin is
+  min(-lowest, highest), negative when the grasp cannot even hold the object at rest;
+* ``mu_star``: the smallest friction coefficient, the same at every contact, for which contact
+  forces inside the cones balance the wrench that holds the object at rest: ``statics`` over
+  every contact force (G_O f = w_O), ``commanded`` over the forces the controller can command
+  (f = f0 + F f~, the particular solution plus Lambda's internal forces); by bisection on mu,
+  each step a conic feasibility problem (Clarabel).
+
+**Stiffness** (SynGrasp's model: Malvezzi et al., "SynGrasp: a MATLAB toolbox for underactuated
+and compliant hands", IEEE RAM 2015): contact stiffness k_c I (d x d per contact) [N/m] and joint
+stiffness k_q I [N m/rad], the object's stiffness K_O = G_O K (G_O)^T with K = (K_c^-1 + J
+K_q^-1 J^T)^-1 (D x D), and the hyperstatic forces it resolves: the contact forces of least
+elastic energy that balance a wrench with given torques.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.spatial import ConvexHull, QhullError
+
+from . import validation
+from .closure import ClosureDecomposition, decompose
+from .conic import Cone, solve_conic
+from .controller import evaluate_state
+from .exceptions import ShapeError
+from .grasp import Grasp, GraspState
+from .internal_forces import InternalForceMap, InternalForceOptimizer, internal_force_map
+from .spatial import skew
+
+#: Relative tolerance of the bisections on mu.
+MU_RTOL = 1e-6
+
+
+@dataclass(frozen=True)
+class QualitySettings:
+    """How the measures are computed (validated on construction).
+
+    Attributes:
+        facets: edges of each contact's friction pyramid in 3-D (planar: always 2, the cone).
+        exact_facets: edges of the fine pyramid that starts the exact-cone search.
+        length: characteristic length [m] dividing torques; ``None``: the largest distance from
+            G to a contact.
+        directions: unit SPFC directions of the worst passive capacity (beyond the +- columns).
+        mu_max: the largest friction coefficient the mu* bisections try (above: infinite).
+        max_normal_force: the normal-force bound of the active margin [N].
+        max_wrench: capacities and margins larger than this are reported as infinite.
+        contact_stiffness: k_c [N/m] of the stiffness model.
+        joint_stiffness: k_q [N m/rad] of the stiffness model.
+    """
+
+    facets: int = 8
+    exact_facets: int = 16
+    length: float | None = None
+    directions: int = 200
+    mu_max: float = 10.0
+    max_normal_force: float = 50.0
+    max_wrench: float = 1e6
+    contact_stiffness: float = 1e4
+    joint_stiffness: float = 10.0
+
+    def __post_init__(self):
+        values = {
+            "facets": validation.integer(self.facets, "facets", minimum=3, maximum=1024),
+            "exact_facets": validation.integer(self.exact_facets, "exact_facets", minimum=3,
+                                               maximum=4096),
+            "directions": validation.integer(self.directions, "directions", minimum=0,
+                                             maximum=100_000),
+            "mu_max": validation.real(self.mu_max, "mu_max", positive=True, high=1e6),
+            "max_normal_force": validation.real(self.max_normal_force, "max_normal_force",
+                                                positive=True, unit="[N]"),
+            "max_wrench": validation.real(self.max_wrench, "max_wrench", positive=True),
+            "contact_stiffness": validation.real(self.contact_stiffness, "contact_stiffness",
+                                                 positive=True, unit="[N/m]"),
+            "joint_stiffness": validation.real(self.joint_stiffness, "joint_stiffness",
+                                               positive=True, unit="[N m/rad]"),
+        }
+        if self.length is not None:
+            values["length"] = validation.real(self.length, "length", positive=True,
+                                               high=validation.MAX_LENGTH, unit="[m]")
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+
+# ---------------------------------------------------------------------- the wrench space
+def contact_wrench_maps(state: GraspState, centre: np.ndarray, length: float,
+                        mode: str) -> np.ndarray:
+    """G_i (L, D, 3): the wrench about ``centre`` (3,) [m] of a unit force (3,) at each contact,
+    torque rows divided by ``length`` [m]; planar: (fx, fy, tau_z / length)."""
+    L = state.points.shape[0]
+    maps = np.zeros((L, 6, 3))
+    for i, point in enumerate(state.points):
+        maps[i, :3] = np.eye(3)
+        maps[i, 3:] = skew(point - centre) / length
+    if mode == "planar":
+        return maps[:, [0, 1, 5], :]
+    return maps
+
+
+def edge_forces(state: GraspState, mu: np.ndarray, facets: int, mode: str) -> np.ndarray:
+    """(L, m, 3) the friction pyramid's edges of unit normal force at each contact (planar: the
+    two edges n +- mu t)."""
+    n, t = state.normals, state.tangents
+    if mode == "planar":
+        signs = np.array([1.0, -1.0])
+        return n[:, None, :] + (mu[:, None, None] * signs[None, :, None] * t[:, :1, :])
+    angles = 2.0 * np.pi * np.arange(facets) / facets
+    directions = (np.cos(angles)[None, :, None] * t[:, None, 0, :]
+                  + np.sin(angles)[None, :, None] * t[:, None, 1, :])
+    return n[:, None, :] + mu[:, None, None] * directions
+
+
+def hull_epsilon(points: np.ndarray) -> tuple[float, float, np.ndarray | None]:
+    """(epsilon, volume, the facet planes (F, D + 1)) of the convex hull of points (N, D):
+    epsilon the distance from the origin to the nearest facet, 0 when the hull is flat or does not
+    surround the origin (volume 0 when flat)."""
+    try:
+        hull = ConvexHull(points)
+    except (QhullError, ValueError):  # flat (no interior) or too few points
+        return 0.0, 0.0, None
+    distances = -hull.equations[:, -1]  # outward unit normals: n . x + c <= 0 inside
+    return max(0.0, float(distances.min())), float(hull.volume), hull.equations
+
+
+def minkowski_hull(sets: list[np.ndarray]) -> np.ndarray:
+    """The vertices of the Minkowski sum of convex sets given by points (N_i, D), pruned to the
+    hull's vertices after each sum (qhull)."""
+    total = sets[0]
+    for points in sets[1:]:
+        total = (total[:, None, :] + points[None, :, :]).reshape(-1, total.shape[1])
+        try:
+            total = total[ConvexHull(total).vertices]
+        except (QhullError, ValueError):
+            total = np.unique(np.round(total, 12), axis=0)
+    return total
+
+
+def support_exact(u: np.ndarray, maps: np.ndarray, state: GraspState, mu: np.ndarray) -> float:
+    """h(u) = max_i (u . G_i n_i + mu_i ||(u . G_i t_k)_k||): the support function of the exact
+    cones' wrench set with total normal force 1, in direction u (D,)."""
+    a = np.einsum("d,ldk,lk->l", u, maps, state.normals)
+    b = np.einsum("d,ldk,ltk->lt", u, maps, state.tangents)
+    return float(np.max(a + mu * np.linalg.norm(b, axis=1)))
+
+
+def epsilon_exact_cones(state: GraspState, mu: np.ndarray, maps: np.ndarray, mode: str,
+                        facets: int) -> float:
+    """epsilon with exact cones (see the module docstring): min over unit u of
+    :func:`support_exact`, started at the facet normals of the fine pyramid's hull and refined
+    on the sphere; 0 without force closure."""
+    wrenches = np.einsum("ldk,lmk->lmd", maps, edge_forces(state, mu, facets, mode))
+    epsilon, _, planes = hull_epsilon(wrenches.reshape(-1, maps.shape[1]))
+    if planes is None or epsilon <= 0.0:
+        return 0.0
+    if mode == "planar":  # the two edges are the cone: the pyramid is exact
+        return epsilon
+    normals = planes[:, :-1]
+    a_rows = np.einsum("ldk,lk->ld", maps, state.normals)  # a_i(u) = a_rows[i] . u
+    b_rows = np.einsum("ldk,ltk->ltd", maps, state.tangents)  # b_i(u) = b_rows[i] @ u
+    values = np.max(normals @ a_rows.T + mu * np.linalg.norm(
+        np.einsum("ltd,fd->flt", b_rows, normals), axis=2), axis=1)  # h at every facet normal
+    constraints = [  # s >= a_i(u) + mu_i |b_i(u)| for every contact, |u| = 1
+        {"type": "ineq", "fun": lambda x: x[-1] - (a_rows @ x[:-1] + mu * np.linalg.norm(
+            b_rows @ x[:-1], axis=1))},
+        {"type": "eq", "fun": lambda x: x[:-1] @ x[:-1] - 1.0}]
+    best = float(values.min())
+    for start in normals[np.argsort(values)[:5]]:
+        x0 = np.concatenate([start, [support_exact(start, maps, state, mu)]])
+        result = minimize(lambda x: x[-1], x0, method="SLSQP", constraints=constraints,
+                          options={"ftol": 1e-13, "maxiter": 200})
+        u = result.x[:-1] / np.linalg.norm(result.x[:-1])
+        best = min(best, support_exact(u, maps, state, mu))
+    return max(0.0, best)
+
+
+# ---------------------------------------------------------------------- the measures
+@dataclass(frozen=True)
+class GraspQuality:
+    """The measures of one grasp state (see the module docstring; every array read-only).
+
+    Attributes:
+        length: the characteristic length dividing torques [m].
+        epsilon_l1, epsilon_linf, epsilon_exact: Ferrari-Canny epsilons [N].
+        volume_l1: the L1 grasp wrench space's volume [N^D].
+        grasp_singular_values: (rank,) of G_O about G (torque rows / length).
+        grasp_isotropy: sigma_min / sigma_max of those.
+        velocity_ellipsoid: (axes (k,), directions (D, k)) of the SAFC twists per unit joint
+            speed; the force ellipsoid has axes 1 / axes.
+        passive_capacity: (p, 2) the largest external wrench along -xi_j and +xi_j [N, N m].
+        passive_capacity_worst: the smallest over the sampled SPFC directions [N, N m].
+        active_margin: (a~, 2) the lowest and highest feasible zeta~'' along e_j.
+        mu_star_statics, mu_star_commanded: the smallest friction coefficients (inf above
+            ``mu_max``).
+        stiffness: (D, D) the object's stiffness K_O [N/m, N m/rad].
+    """
+
+    length: float
+    epsilon_l1: float
+    epsilon_linf: float
+    epsilon_exact: float
+    volume_l1: float
+    grasp_singular_values: np.ndarray
+    grasp_isotropy: float
+    velocity_ellipsoid: tuple[np.ndarray, np.ndarray]
+    passive_capacity: np.ndarray
+    passive_capacity_worst: float
+    active_margin: np.ndarray
+    mu_star_statics: float
+    mu_star_commanded: float
+    stiffness: np.ndarray
+
+    def to_dict(self) -> dict:
+        """JSON-ready (infinite values as None)."""
+        def plain(x):
+            if isinstance(x, np.ndarray):
+                return [plain(v) for v in x.tolist()] if x.ndim else plain(float(x))
+            if isinstance(x, list):
+                return [plain(v) for v in x]
+            return None if isinstance(x, float) and not math.isfinite(x) else x
+
+        axes, directions = self.velocity_ellipsoid
+        return {
+            "length_m": self.length, "epsilon_l1": self.epsilon_l1,
+            "epsilon_linf": self.epsilon_linf, "epsilon_exact": self.epsilon_exact,
+            "volume_l1": self.volume_l1,
+            "grasp_singular_values": plain(self.grasp_singular_values),
+            "grasp_isotropy": self.grasp_isotropy,
+            "velocity_ellipsoid_axes": plain(axes), "velocity_ellipsoid_directions":
+            plain(directions), "passive_capacity": plain(self.passive_capacity),
+            "passive_capacity_worst": plain(self.passive_capacity_worst),
+            "active_margin": plain(self.active_margin),
+            "mu_star_statics": plain(self.mu_star_statics),
+            "mu_star_commanded": plain(self.mu_star_commanded),
+            "stiffness": plain(self.stiffness),
+        }
+
+
+def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str = "ext",
+                  optimizer: InternalForceOptimizer | None = None,
+                  settings: QualitySettings | None = None) -> GraspQuality:
+    """Every measure of a grasp at a state (default its initial one), held at rest with the
+    controller's design (``lambda_choice``, the internal-force ``optimizer``: default settings).
+    """
+    s = settings or QualitySettings()
+    q = grasp.q0 if q is None else q
+    pose = grasp.object_pose0 if object_pose is None else object_pose
+    mode, mu = grasp.mode, np.array(grasp.mu, float)
+    kin = grasp.state(q, pose)
+    dec = decompose(kin.J, kin.G_O, warn=False)
+    centre = pose.act(np.array(grasp.object.com))
+    length = s.length or float(np.max(np.linalg.norm(kin.points - centre, axis=1)))
+    if not length > 0.0:
+        raise ShapeError("the contacts are at the centre of gravity: give QualitySettings.length")
+    maps = contact_wrench_maps(kin, centre, length, mode)
+    edges = edge_forces(kin, mu, s.facets, mode)
+    wrenches = np.einsum("ldk,lmk->lmd", maps, edges)  # (L, m, D)
+    D = maps.shape[1]
+    epsilon_l1, volume, _ = hull_epsilon(wrenches.reshape(-1, D))
+    with_zero = [np.vstack([np.zeros((1, D)), w]) for w in wrenches]
+    epsilon_linf = hull_epsilon(minkowski_hull(with_zero))[0]
+    G_scaled = np.concatenate([maps[i][:, : grasp.d] if mode == "spatial" else maps[i][:, :2]
+                               for i in range(grasp.L)], axis=1)
+    sigma = np.linalg.svd(G_scaled, compute_uv=False)
+    sigma = sigma[sigma > dec.rtol * max(sigma[0], 1e-300)]
+    design = _design(grasp, q, pose, lambda_choice, optimizer)
+    capacity, worst = passive_capacity(kin, dec, mu, design.f, s)
+    return GraspQuality(
+        length=length, epsilon_l1=epsilon_l1, epsilon_linf=epsilon_linf,
+        epsilon_exact=epsilon_exact_cones(kin, mu, maps, mode, s.exact_facets),
+        volume_l1=volume, grasp_singular_values=_readonly(sigma),
+        grasp_isotropy=float(sigma[-1] / sigma[0]) if sigma.size else 0.0,
+        velocity_ellipsoid=velocity_ellipsoid(kin, dec),
+        passive_capacity=_readonly(capacity), passive_capacity_worst=worst,
+        active_margin=_readonly(active_margin(kin, design, mu, s)),
+        mu_star_statics=mu_star(kin, None, design.w_O, s),
+        mu_star_commanded=mu_star(kin, design.force_map, design.w_O, s),
+        stiffness=_readonly(object_stiffness(kin, s.contact_stiffness, s.joint_stiffness)),
+    )
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class RestDesign:
+    """The controller's design that holds the object at rest at a state.
+
+    Attributes:
+        w_O: (D,) the wrench the contacts provide [N, N m].
+        force_map: f = f0 + F f~ for that wrench (particular solution + Lambda's forces).
+        f: (Ld,) the designed contact forces [N] (the optimiser's f~; f0 if it finds none).
+        dec: the decomposition; E_P2 (a~, D) its SAFC rows; M_Or (D, D).
+    """
+
+    w_O: np.ndarray
+    force_map: InternalForceMap
+    f: np.ndarray
+    dec: ClosureDecomposition
+    E_P2: np.ndarray
+    M_Or: np.ndarray
+
+
+def _design(grasp: Grasp, q, pose, lambda_choice: str,
+            optimizer: InternalForceOptimizer | None) -> RestDesign:
+    M, D = grasp.M, grasp.D
+    state = evaluate_state(grasp, q, np.zeros(M), pose, np.zeros(D), lambda_choice=lambda_choice)
+    w_O = state.required_wrench(np.zeros(state.E_P2.shape[0]))
+    force_map = internal_force_map(state.dec, state.Lambda, w_O, least_norm=True)
+    f = force_map.f0
+    if force_map.F.shape[1]:
+        optimizer = optimizer or InternalForceOptimizer(fallback=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # (an infeasible design is what mu* is about)
+            f = optimizer.solve(state.grasp_state, grasp.mu, force_map).f
+    return RestDesign(w_O, force_map, f, state.dec, state.E_P2, state.grasp_state.M_Or)
+
+
+def velocity_ellipsoid(kin: GraspState, dec: ClosureDecomposition
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """(semi-axes (k,), directions (D, k)) of the object twists v_O = (G_O^T)^+ J q' for unit
+    joint speeds that keep every contact (J q' in Im G_O^T)."""
+    J, G_T = kin.J, kin.G_O.T
+    U, s, _ = np.linalg.svd(G_T, full_matrices=True)
+    rank = int(np.sum(s > dec.rtol * max(s[0], 1e-300)))
+    off = U[:, rank:].T @ J  # the part of J q' outside Im G_O^T must vanish
+    if off.size:
+        _, s_off, Vt = np.linalg.svd(off)
+        r = int(np.sum(s_off > dec.rtol * max(s_off[0] if s_off.size else 0.0, 1e-300)))
+        N = Vt[r:].T
+    else:
+        N = np.eye(J.shape[1])
+    A = np.linalg.pinv(G_T, rcond=dec.rtol) @ J @ N
+    if A.size == 0:
+        return _readonly(np.zeros(0)), _readonly(np.zeros((G_T.shape[1], 0)))
+    Ua, sa, _ = np.linalg.svd(A, full_matrices=False)
+    keep = sa > dec.rtol * max(sa[0] if sa.size else 0.0, 1e-300)
+    return _readonly(sa[keep]), _readonly(Ua[:, keep])
+
+
+def _cone_rows(kin: GraspState, mu: np.ndarray, d: int) -> tuple[np.ndarray, list[Cone]]:
+    """R (L d, L d) and the cones: R f lies in the cones iff each contact's force is inside its
+    Coulomb cone (rows (mu f . n, f . t_1, ...) per contact)."""
+    L = kin.normals.shape[0]
+    R = np.zeros((L * d, L * d))
+    for i in range(L):
+        R[i * d, i * d: i * d + d] = mu[i] * kin.normals[i, :d]
+        for k in range(d - 1):
+            R[i * d + 1 + k, i * d: i * d + d] = kin.tangents[i, k, :d]
+    return R, [Cone("second_order", d)] * L
+
+
+def _largest_along(A_eq: np.ndarray, direction_cols: np.ndarray, f0: np.ndarray, F: np.ndarray,
+                   R: np.ndarray, cones: list[Cone], cap: float,
+                   bound: tuple[np.ndarray, float] | None = None) -> float:
+    """max s over (s, y) with A_eq [s; y] = 0 and R (f0 + [direction_cols, F] [s; y]) in the
+    cones, s <= cap, and N_rows f <= limit for ``bound`` = (N_rows, limit) (returns inf at the
+    cap; -inf when infeasible)."""
+    n = 1 + F.shape[1]
+    B = np.hstack([direction_cols, F])
+    rows, limits = (np.zeros((0, f0.size)), np.zeros(0)) if bound is None else (
+        bound[0], np.full(bound[0].shape[0], bound[1]))
+    A = np.vstack([A_eq if A_eq.size else np.zeros((0, n)), -R @ B,
+                   np.eye(1, n), rows @ B])  # zero rows, cone rows, s <= cap, bounds
+    b = np.concatenate([np.zeros(A_eq.shape[0]), R @ f0, [cap], limits - rows @ f0])
+    blocks = ([Cone("zero", A_eq.shape[0])] if A_eq.shape[0] else []) + cones + \
+        [Cone("nonnegative", 1 + rows.shape[0])]
+    q = np.zeros(n)
+    q[0] = -1.0
+    sol = solve_conic(q, A, b, blocks)
+    if not sol.found:
+        return -math.inf
+    return math.inf if sol.x[0] >= cap * (1 - 1e-6) else float(sol.x[0])
+
+
+def passive_capacity(kin: GraspState, dec: ClosureDecomposition, mu: np.ndarray, f: np.ndarray,
+                     settings: QualitySettings) -> tuple[np.ndarray, float]:
+    """((p, 2) capacities along -xi_j, +xi_j; the worst over sampled unit SPFC directions) with
+    the designed forces f (Ld,) and the torques unchanged (see the module docstring)."""
+    d, Xi = kin.J.shape[0] // kin.normals.shape[0], dec.Xi
+    R, cones = _cone_rows(kin, mu, d)
+    N = dec.ker_J_T  # extra forces that change no torque: delta f = N y
+    G = kin.G_O
+
+    def capacity(xi: np.ndarray) -> float:
+        # G (N y) + s xi = 0 (the structure balances the external wrench s xi)
+        A_eq = np.hstack([xi[:, None], G @ N])
+        return _largest_along(A_eq, np.zeros((f.size, 1)), f, N, R, cones, settings.max_wrench)
+
+    p = Xi.shape[1]
+    table = np.array([[capacity(sign * Xi[:, j]) for sign in (-1.0, 1.0)] for j in range(p)])
+    if p == 0:
+        return table.reshape(0, 2), math.inf
+    rng = np.random.default_rng(0)
+    samples = rng.normal(size=(settings.directions, p))
+    samples /= np.linalg.norm(samples, axis=1)[:, None]
+    worst = min([float(table.min())] + [capacity(Xi @ c) for c in samples])
+    return table, max(worst, 0.0)
+
+
+def active_margin(kin: GraspState, design: RestDesign, mu: np.ndarray,
+                  settings: QualitySettings) -> np.ndarray:
+    """(a~, 2): the lowest and highest zeta~'' along e_j that the torques command while some
+    internal force keeps every contact inside its cone with bounded normal forces (see the
+    module docstring)."""
+    E_P2, fm = design.E_P2, design.force_map
+    if E_P2.shape[0] == 0:
+        return np.zeros((0, 2))
+    d = kin.J.shape[0] // kin.normals.shape[0]
+    R, cones = _cone_rows(kin, mu, d)
+    dec = design.dec
+    # f0 is linear in w_O: its change per unit zeta~'' along e_j through M_Or E~_P2^T
+    base = fm.f0
+    L = kin.normals.shape[0]
+    normal_rows = np.zeros((L, base.size))
+    for i in range(L):
+        normal_rows[i, i * d: i * d + d] = kin.normals[i, :d]
+    table = np.empty((E_P2.shape[0], 2))
+    for j in range(E_P2.shape[0]):
+        dw = design.M_Or @ E_P2[j]
+        df = internal_force_map(dec, fm.Lambda, design.w_O + dw, least_norm=True).f0 - base
+        for k, sign in enumerate((-1.0, 1.0)):
+            table[j, k] = sign * _largest_along(
+                np.zeros((0, 1 + fm.F.shape[1])), sign * df[:, None], base, fm.F, R, cones,
+                settings.max_wrench, (normal_rows, settings.max_normal_force))
+    return table
+
+
+def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray,
+            settings: QualitySettings) -> float:
+    """The smallest mu, the same at every contact, for which forces inside the cones balance w_O
+    (D,): any contact forces (``force_map`` None: G_O f = w_O) or the commandable ones
+    (f = f0 + F f~); bisection to MU_RTOL, inf above ``mu_max``."""
+    L, Ld = kin.normals.shape[0], kin.J.shape[0]
+    d = Ld // L
+
+    def feasible(mu: float) -> bool:
+        R, cones = _cone_rows(kin, np.full(L, mu), d)
+        if force_map is None:
+            A = np.vstack([kin.G_O, -R])
+            b = np.concatenate([w_O, np.zeros(Ld)])
+            blocks = [Cone("zero", kin.G_O.shape[0]), *cones]
+            n = Ld
+        else:
+            F, f0 = force_map.F, force_map.f0
+            n = max(F.shape[1], 1)
+            A = -R @ (F if F.shape[1] else np.zeros((Ld, 1)))
+            b = R @ f0
+            blocks = cones
+        return solve_conic(np.zeros(n), A, b, blocks).found
+
+    low, high = 0.0, settings.mu_max
+    if not feasible(high):
+        return math.inf
+    while high - low > MU_RTOL * high:
+        middle = 0.5 * (low + high)
+        low, high = (low, middle) if feasible(middle) else (middle, high)
+    return high
+
+
+def object_stiffness(kin: GraspState, k_contact: float, k_joint: float) -> np.ndarray:
+    """K_O (D, D) = G_O (K_c^-1 + J K_q^-1 J^T)^-1 G_O^T (SynGrasp's model, see the module
+    docstring) [N/m, N m/rad]."""
+    J, G = kin.J, kin.G_O
+    compliance = np.eye(J.shape[0]) / k_contact + J @ J.T / k_joint
+    return G @ np.linalg.solve(compliance, G.T)
+
+
+def resolved_forces(kin: GraspState, w_O: np.ndarray, tau: np.ndarray,
+                    k_contact: float | np.ndarray = 1e4) -> np.ndarray:
+    """The contact forces (Ld,) of least elastic energy sum_i |f_i|^2 / (2 k_i) with G_O f = w_O
+    (D,) and J^T f = tau (M,): how elastic contacts of stiffnesses k_contact (scalar or (L,))
+    [N/m] share the hyperstatic forces that rigid ones leave undetermined (equal stiffnesses: the
+    least-norm solution). f = K^1/2 (A K^1/2)^+ b with A = [G_O; J^T], K = diag(k)."""
+    L, Ld = kin.normals.shape[0], kin.J.shape[0]
+    root = np.sqrt(np.repeat(np.broadcast_to(np.asarray(k_contact, float), (L,)), Ld // L))
+    A = np.vstack([kin.G_O, kin.J.T])
+    b = np.concatenate([w_O, tau])
+    return root * np.linalg.lstsq(A * root, b, rcond=None)[0]  # f = K^1/2 (A K^1/2)^+ b

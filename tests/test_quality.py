@@ -1,0 +1,283 @@
+"""hybrid_grasp.quality: the measures against cases computed by hand and second formulations
+(hull vs LP and SOCP, pyramid vs exact cones), invariances, and the paper's grasp."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.optimize import linprog
+
+from hybrid_grasp import load_scenario
+from hybrid_grasp.closure import decompose
+from hybrid_grasp.conic import Cone, solve_conic
+from hybrid_grasp.exceptions import ConfigurationError, InfeasibleInternalForces
+from hybrid_grasp.internal_forces import InternalForceOptimizer
+from hybrid_grasp.problems import load_problem
+from hybrid_grasp.quality import (
+    QualitySettings,
+    _design,
+    contact_wrench_maps,
+    edge_forces,
+    epsilon_exact_cones,
+    grasp_quality,
+    hull_epsilon,
+    minkowski_hull,
+    mu_star,
+    object_stiffness,
+    passive_capacity,
+    resolved_forces,
+    support_exact,
+)
+
+
+def _contacts(points, normals, mode: str) -> SimpleNamespace:
+    """The contact frames (points, inward normals, tangents) of a grasp state, world axes."""
+    points, normals = np.asarray(points, float), np.asarray(normals, float)
+    if mode == "planar":
+        tangents = np.stack([np.cross([0.0, 0.0, 1.0], n) for n in normals])[:, None, :]
+    else:
+        t1 = np.stack([np.cross(n, [0.0, 0.0, 1.0] if abs(n[2]) < 0.9 else [1.0, 0.0, 0.0])
+                       for n in normals])
+        t1 /= np.linalg.norm(t1, axis=1)[:, None]
+        tangents = np.stack([t1, np.cross(normals, t1)], axis=1)
+    return SimpleNamespace(points=points, normals=normals, tangents=tangents)
+
+
+def _wrenches(kin, mu, facets, mode, length=1.0, centre=None):
+    maps = contact_wrench_maps(kin, np.zeros(3) if centre is None else centre, length, mode)
+    return np.einsum("ldk,lmk->lmd", maps, edge_forces(kin, mu, facets, mode)), maps
+
+
+@pytest.mark.parametrize("mu", [0.2, 0.5, 1.0])
+def test_a_planar_pinch_has_the_epsilon_computed_by_hand(mu):
+    """A square of half side a pinched at the middles of two opposite faces: its four edge wrenches
+    (+-1, +-mu, -+mu) with the torque over a form a tetrahedron whose faces lie at
+    mu / sqrt(mu^2 + 2) from the origin (derived by hand: in (x, y / mu, z / mu) it is the regular
+    tetrahedron of the cube's alternate corners, faces at 1 / sqrt(3))."""
+    a = 0.03
+    kin = _contacts([[-a, 0, 0], [a, 0, 0]], [[1, 0, 0], [-1, 0, 0]], "planar")
+    wrenches, _ = _wrenches(kin, np.full(2, mu), 2, "planar", length=a)
+    epsilon, volume, _ = hull_epsilon(wrenches.reshape(-1, 3))
+    assert epsilon == pytest.approx(mu / math.sqrt(mu**2 + 2), rel=1e-12)
+    # the tetrahedron's volume: 1/3 of the cube [-1, 1] x [-mu, mu]^2, i.e. 8 mu^2 / 3
+    assert volume == pytest.approx(8 * mu**2 / 3, rel=1e-12)
+
+
+def test_the_l1_epsilon_agrees_with_an_lp_of_ball_containment():
+    """Second formulation on a random spatial grasp: r u lies in the hull (an LP over convex
+    weights) for random unit u at r = epsilon, and (1 + 1e-6) epsilon u* does not for the nearest
+    facet's normal u*."""
+    rng = np.random.default_rng(1)
+    corners = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / math.sqrt(3)
+    normals = -corners @ pin.exp3(rng.normal(size=3)).T  # a turned tetrahedron, inward
+    kin = _contacts(-0.05 * normals, normals, "spatial")
+    wrenches, _ = _wrenches(kin, np.full(4, 0.6), 8, "spatial", length=0.05)
+    W = wrenches.reshape(-1, 6)
+    epsilon, _, planes = hull_epsilon(W)
+    assert epsilon > 0.0
+
+    def inside(x):
+        res = linprog(np.zeros(len(W)), A_eq=np.vstack([W.T, np.ones(len(W))]),
+                      b_eq=np.concatenate([x, [1.0]]), bounds=(0, None), method="highs")
+        return res.status == 0
+
+    for u in rng.normal(size=(20, 6)):
+        assert inside(epsilon * (1 - 1e-9) * u / np.linalg.norm(u))
+    nearest = planes[np.argmin(-planes[:, -1]), :-1]
+    assert not inside(epsilon * (1 + 1e-6) * nearest)
+
+
+def test_exact_cones_bound_and_limit_the_pyramids():
+    """support_exact is the value of the SOCP max u . G f over the exact cones with total normal
+    force 1 (Clarabel, to 1e-7); epsilon_l1 with 8 and 32 edges lies below epsilon_exact, and the
+    32-edge one above epsilon_exact cos(pi / 32) (the pyramid contains the cone scaled by it)."""
+    grasp = load_problem("allegro-4")
+    kin = grasp.initial_state()
+    mu = np.array(grasp.mu, float)
+    centre = grasp.object_pose0.act(np.array(grasp.object.com))
+    maps = contact_wrench_maps(kin, centre, 0.05, "spatial")
+    rng = np.random.default_rng(2)
+    L = grasp.L
+    for u in rng.normal(size=(5, 6)):
+        u /= np.linalg.norm(u)
+        # variables f (3L); max u . sum G_i f_i s.t. (mu n.f, t.f) in SOC, sum n.f <= 1
+        q = -np.concatenate([maps[i].T @ u for i in range(L)])
+        rows, cones = [], []
+        for i in range(L):
+            block = np.zeros((3, 3 * L))
+            block[0, 3 * i: 3 * i + 3] = mu[i] * kin.normals[i]
+            block[1:, 3 * i: 3 * i + 3] = kin.tangents[i]
+            rows.append(-block)
+            cones.append(Cone("second_order", 3))
+        total = np.concatenate([kin.normals[i] for i in range(L)])[None, :]
+        sol = solve_conic(q, np.vstack([*rows, total]), np.concatenate([np.zeros(3 * L), [1.0]]),
+                          [*cones, Cone("nonnegative", 1)])
+        assert sol.found
+        assert support_exact(u, maps, kin, mu) == pytest.approx(-sol.objective, abs=1e-7)
+    coarse = hull_epsilon(np.einsum("ldk,lmk->lmd", maps, edge_forces(kin, mu, 8, "spatial"))
+                          .reshape(-1, 6))[0]
+    fine = hull_epsilon(np.einsum("ldk,lmk->lmd", maps, edge_forces(kin, mu, 32, "spatial"))
+                        .reshape(-1, 6))[0]
+    exact = epsilon_exact_cones(kin, mu, maps, "spatial", 16)
+    assert 0.0 < coarse <= fine <= exact * (1 + 1e-9)
+    assert fine >= exact * math.cos(math.pi / 32) * (1 - 1e-9)
+
+
+def test_the_linf_space_contains_the_l1_space():
+    """Each contact's normal force up to 1 N (L-inf) allows every wrench of a total of 1 N (L1):
+    epsilon_linf >= epsilon_l1; the Minkowski sum of two segments is their parallelogram."""
+    kin = _contacts([[-0.03, 0, 0], [0.03, 0, 0], [0, 0.03, 0]],
+                    [[1, 0, 0], [-1, 0, 0], [0, -1, 0]], "planar")
+    wrenches, _ = _wrenches(kin, np.full(3, 0.4), 2, "planar", length=0.03)
+    l1 = hull_epsilon(wrenches.reshape(-1, 3))[0]
+    linf = hull_epsilon(minkowski_hull([np.vstack([np.zeros((1, 3)), w]) for w in wrenches]))[0]
+    assert 0.0 < l1 <= linf
+    square = minkowski_hull([np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[0.0, 0.0],
+                                                                          [0.0, 1.0]])])
+    assert sorted(map(tuple, square.tolist())) == [(0, 0), (0, 1), (1, 0), (1, 1)]
+
+
+def test_measures_do_not_depend_on_contact_order_or_the_world_frame():
+    """Reordering the contacts and rotating and shifting the whole grasp leave epsilon, the volume
+    and G_O's singular values unchanged (to 1e-10)."""
+    rng = np.random.default_rng(4)
+    normals = rng.normal(size=(4, 3))
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    points = -0.04 * normals + rng.normal(scale=0.005, size=(4, 3))
+    mu = np.array([0.5, 0.6, 0.7, 0.8])
+
+    def measures(points, normals, mu, centre):
+        kin = _contacts(points, normals, "spatial")
+        wrenches, maps = _wrenches(kin, mu, 8, "spatial", 0.05, centre)
+        epsilon, volume, _ = hull_epsilon(wrenches.reshape(-1, 6))
+        sigma = np.linalg.svd(np.concatenate(list(maps), axis=1), compute_uv=False)
+        return np.array([epsilon, volume, *sigma])
+
+    base = measures(points, normals, mu, np.zeros(3))
+    order = [2, 0, 3, 1]
+    R, t = pin.exp3(rng.normal(size=3)), rng.normal(size=3)
+    moved = measures((points @ R.T + t)[order], (normals @ R.T)[order], mu[order], t)
+    # (a rotation of the tangents about the normal turns each pyramid: compare with many edges)
+    np.testing.assert_allclose(moved[2:], base[2:], rtol=1e-10)
+    np.testing.assert_allclose(moved[:2], base[:2], rtol=0.02)
+    same = measures(points[order], normals[order], mu[order], np.zeros(3))
+    np.testing.assert_allclose(same, base, rtol=1e-10)
+
+
+def test_a_planar_grasp_and_its_spatial_embedding_agree():
+    """The in-plane part of a planar grasp embedded in 3-D: G_O's in-plane singular values are
+    among the spatial ones, and mu* of an in-plane wrench is the same."""
+    kin2 = _contacts([[-0.03, 0, 0], [0.03, 0.01, 0]], [[1, 0, 0], [-1, 0, 0]], "planar")
+    kin3 = _contacts(kin2.points, kin2.normals, "spatial")
+    for kin, mode in ((kin2, "planar"), (kin3, "spatial")):
+        maps = contact_wrench_maps(kin, np.zeros(3), 1.0, mode)
+        d = 2 if mode == "planar" else 3
+        kin.G_O = np.concatenate([m[:, :d] for m in maps], axis=1)
+        kin.J = np.zeros((2 * d, 1))
+    s2 = np.linalg.svd(kin2.G_O, compute_uv=False)
+    s3 = np.linalg.svd(kin3.G_O, compute_uv=False)
+    for value in s2:
+        assert np.min(np.abs(s3 - value)) <= 1e-12
+    w2 = np.array([0.0, -1.0, 0.0])  # 1 N down in the plane, no torque
+    w3 = np.array([0.0, -1.0, 0.0, 0.0, 0.0, 0.0])
+    settings = QualitySettings()
+    assert mu_star(kin2, None, w2, settings) == pytest.approx(mu_star(kin3, None, w3, settings),
+                                                           rel=1e-5)
+
+
+def test_mu_star_of_the_papers_grasp():
+    """The paper's design (eq. (33), b = 1) needs mu* of about 0.39 at rest at q0 (0.34-0.39 along
+    the motion, docs: notes on the paper): the optimiser finds a design just above it and none just
+    below; Lambda_ext can command every internal force, so its mu* is the statics' one, below
+    0.8 x 0.3 (feasible at mu = 0.3 with the 0.8 safety)."""
+    scenario = load_scenario("paper-sec8")
+    grasp = scenario.grasp()
+    paper = grasp_quality(grasp, lambda_choice="paper")
+    ext = grasp_quality(grasp, lambda_choice="ext")
+    assert 0.34 <= paper.mu_star_commanded <= 0.40
+    assert ext.mu_star_commanded == pytest.approx(ext.mu_star_statics, rel=1e-5)
+    assert ext.mu_star_statics < 0.8 * 0.3
+    design = _design(grasp, grasp.q0, grasp.object_pose0, "paper", None)
+    kin = grasp.initial_state()
+    opt = InternalForceOptimizer(safety=1.0, min_normal_force=0.0)
+    opt.solve(kin, np.full(grasp.L, 1.0001 * paper.mu_star_commanded), design.force_map)
+    with pytest.raises(InfeasibleInternalForces):
+        opt.solve(kin, np.full(grasp.L, 0.9999 * paper.mu_star_commanded), design.force_map)
+    # the paper's design cannot even hold the object at rest at mu = 0.3: its active interval
+    # excludes 0; Lambda_ext's contains it
+    assert paper.active_margin[0, 1] < 0.0 or paper.active_margin[0, 0] > 0.0
+    assert ext.active_margin[0, 0] < 0.0 < ext.active_margin[0, 1]
+
+
+def test_passive_capacity_agrees_with_an_lp():
+    """The paper's grasp with Lambda_ext: the largest external wrench along +-xi_j that ker J^T
+    forces balance inside the (2-D: linear) cones, by scipy's HiGHS on the same LP."""
+    grasp = load_scenario("paper-sec8").grasp()
+    kin = grasp.initial_state()
+    dec = decompose(kin.J, kin.G_O, warn=False)
+    mu = np.array(grasp.mu, float)
+    f = _design(grasp, grasp.q0, grasp.object_pose0, "ext", None).f
+    table, worst = passive_capacity(kin, dec, mu, f, QualitySettings(directions=50))
+    N, G = dec.ker_J_T, kin.G_O
+    rows = []
+    for i in range(grasp.L):  # mu n.f -+ t.f >= 0, rows on f
+        n, t = kin.normals[i, :2], kin.tangents[i, 0, :2]
+        for sign in (-1.0, 1.0):
+            row = np.zeros(grasp.Ld)
+            row[2 * i: 2 * i + 2] = mu[i] * n + sign * t
+            rows.append(row)
+    C = np.array(rows)
+    for j in range(dec.Xi.shape[1]):
+        for k, sign in enumerate((-1.0, 1.0)):
+            xi = sign * dec.Xi[:, j]
+            # variables (s, y): max s, G N y + s xi = 0, C (f + N y) >= 0
+            res = linprog(np.concatenate([[-1.0], np.zeros(N.shape[1])]),
+                          A_eq=np.hstack([xi[:, None], G @ N]), b_eq=np.zeros(3),
+                          A_ub=-np.hstack([np.zeros((len(C), 1)), C @ N]), b_ub=C @ f,
+                          bounds=[(None, 1e6)] + [(None, None)] * N.shape[1], method="highs")
+            assert res.status == 0
+            assert table[j, k] == pytest.approx(res.x[0], rel=1e-6, abs=1e-8)
+    assert 0.0 <= worst <= table.min() + 1e-12
+
+
+def test_stiffness_limits_and_resolved_hyperstatic_forces():
+    """K_O is symmetric positive semi-definite; rigid joints give k_c G_O G_O^T, rigid contacts
+    G_O (J K_q^-1 J^T)^+-like limits; the resolved forces balance the wrench and the torques, equal
+    the least-norm solution with equal stiffnesses, and load a stiffer contact more."""
+    grasp = load_problem("allegro-8")
+    kin = grasp.initial_state()
+    K = object_stiffness(kin, 1e4, 10.0)
+    np.testing.assert_allclose(K, K.T, atol=1e-8 * np.abs(K).max())
+    assert np.linalg.eigvalsh(K).min() >= -1e-8 * np.abs(K).max()
+    rigid_joints = object_stiffness(kin, 1e4, 1e12)
+    np.testing.assert_allclose(rigid_joints, 1e4 * kin.G_O @ kin.G_O.T, rtol=0,
+                               atol=1e-8 * np.abs(rigid_joints).max())
+    dec = decompose(kin.J, kin.G_O, warn=False)
+    assert dec.hyperstatic_forces.shape[1] > 0
+    f_any = np.random.default_rng(5).normal(size=grasp.Ld)  # any forces: a consistent (w, tau)
+    w, tau = kin.G_O @ f_any, kin.J.T @ f_any
+    equal = resolved_forces(kin, w, tau, 1e4)
+    np.testing.assert_allclose(kin.G_O @ equal, w, atol=1e-9)
+    np.testing.assert_allclose(kin.J.T @ equal, tau, atol=1e-9)
+    np.testing.assert_allclose(equal, np.linalg.pinv(np.vstack([kin.G_O, kin.J.T])) @
+                               np.concatenate([w, tau]), atol=1e-9)
+    k = np.full(grasp.L, 1e4)
+    k[0] = 1e6
+    stiff = resolved_forces(kin, w, tau, k)
+    np.testing.assert_allclose(kin.G_O @ stiff, w, atol=1e-8)
+    np.testing.assert_allclose(kin.J.T @ stiff, tau, atol=1e-8)
+    # minimal energy: no hyperstatic force h (in ker G_O ∩ ker J^T) lowers sum |f|^2 / k
+    h = dec.hyperstatic_forces
+    weights = 1.0 / np.repeat(k, 3)
+    np.testing.assert_allclose(h.T @ (weights * stiff), 0.0, atol=1e-12)
+
+
+def test_settings_are_checked():
+    with pytest.raises(ConfigurationError, match="facets"):
+        QualitySettings(facets=2)
+    with pytest.raises(ConfigurationError, match="length"):
+        QualitySettings(length=-1.0)
