@@ -1,4 +1,5 @@
-"""The ``hybrid-grasp`` command line: ``analyze``, ``run``, ``close`` and ``scenarios``."""
+"""The ``hybrid-grasp`` command line: ``analyze``, ``quality``, ``run``, ``close`` and
+``scenarios``."""
 
 from __future__ import annotations
 
@@ -70,6 +71,52 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     print(_matrix_text("J", kin.J))
     print(_matrix_text("G_O", kin.G_O))
     print(decompose(kin.J, kin.G_O).summary())
+    return 0
+
+
+def quality_report(source: str | None, lambda_choice: str | None = None) -> dict:
+    """The ``quality --json`` object: every measure of :mod:`hybrid_grasp.quality` at the
+    scenario's initial state, with the scenario's controller design."""
+    from .internal_forces import InternalForceOptimizer
+    from .quality import grasp_quality
+
+    scenario = load_scenario(source)
+    choice = lambda_choice or scenario.controller.lambda_choice
+    quality = grasp_quality(scenario.grasp(), lambda_choice=choice,
+                            optimizer=InternalForceOptimizer(scenario.internal_forces,
+                                                             fallback=True))
+    return {"scenario": scenario.name, "lambda": choice, **quality.to_dict()}
+
+
+def cmd_quality(args: argparse.Namespace) -> int:
+    report = quality_report(args.scenario, args.lambda_choice)
+    if args.json:
+        print(json.dumps(report))
+        return 0
+
+    def shown(x) -> str:
+        return "inf" if x is None else f"{x:.4g}"
+
+    print(f"{report['scenario']} (Lambda = {report['lambda']}), torques over "
+          f"{report['length_m'] * 1e3:.1f} mm:")
+    print(f"  Ferrari-Canny epsilon: L1 {report['epsilon_l1']:.4g}, L-inf "
+          f"{report['epsilon_linf']:.4g}, exact cones {report['epsilon_exact']:.4g} [N]; "
+          f"L1 volume {report['volume_l1']:.4g}")
+    sigma = report["grasp_singular_values"]
+    print(f"  G_O: smallest singular value {shown(sigma[-1] if sigma else 0.0)}, isotropy "
+          f"{report['grasp_isotropy']:.4g}")
+    print("  SAFC velocities per unit joint speed: "
+          + (", ".join(shown(a) for a in report["velocity_ellipsoid_axes"]) or "none (a~ = 0)"))
+    print("  passive capacity along -/+ each SPFC direction: "
+          + ("; ".join(f"{shown(a)} / {shown(b)}" for a, b in report["passive_capacity"])
+             or "none (p = 0)") + f"; worst {shown(report['passive_capacity_worst'])}")
+    print("  active accelerations commandable along each SAFC direction: "
+          + ("; ".join(f"[{shown(a)}, {shown(b)}]" for a, b in report["active_margin"])
+             or "none (a~ = 0)"))
+    print(f"  mu*: statics {shown(report['mu_star_statics'])}, commanded forces "
+          f"{shown(report['mu_star_commanded'])}")
+    diagonal = [row[i] for i, row in enumerate(report["stiffness"])]
+    print("  stiffness (diagonal, N/m then N m/rad): " + ", ".join(f"{x:.4g}" for x in diagonal))
     return 0
 
 
@@ -249,6 +296,13 @@ def build_parser() -> argparse.ArgumentParser:
                          help=f"built-in name or TOML path (default {DEFAULT_SCENARIO})")
     analyze.add_argument("--json", action="store_true", help="print one JSON object")
     analyze.set_defaults(func=cmd_analyze)
+    quality = sub.add_parser("quality", help="quality measures of a scenario's grasp")
+    quality.add_argument("scenario", nargs="?", default=None,
+                         help=f"built-in name or TOML path (default {DEFAULT_SCENARIO})")
+    quality.add_argument("--lambda", dest="lambda_choice", choices=("ext", "paper"),
+                         default=None, help="override controller.lambda for the design")
+    quality.add_argument("--json", action="store_true", help="print one JSON object")
+    quality.set_defaults(func=cmd_quality)
     run = sub.add_parser("run", help="simulate a scenario under the hybrid closure controller")
     run.add_argument("scenario", nargs="?", default=None,
                      help=f"built-in name or TOML path (default {DEFAULT_SCENARIO})")

@@ -16,7 +16,10 @@ component is in newtons.
   scipy; 0 when the hull does not surround the origin (no force closure);
 * ``volume_l1``: the hull's volume [N^D];
 * ``epsilon_linf``: the same for the Minkowski sum of the contacts' hulls conv({0} and its edges)
-  (each normal force at most 1 N);
+  (each normal force at most 1 N): in the plane from qhull's hull of the sum; in space (where
+  that hull has hundreds of thousands of facets) as the minimum over unit u of its support
+  function sum_i max(0, max_j u . w_ij), by a local search from the L1 hull's facet normals (an
+  upper bound that equals qhull's value on the tested grasps);
 * ``epsilon_exact``: ``epsilon_l1`` with the exact circular cones: the minimum over unit
   directions u of the support function h(u) = max_i (u . G_i n_i + mu_i ||(u . G_i t_1,
   u . G_i t_2)||), found from the facet normals of a fine pyramid's hull (the pyramid is
@@ -80,6 +83,9 @@ from .spatial import skew
 
 #: Relative tolerance of the bisections on mu.
 MU_RTOL = 1e-6
+#: Random unit directions added to the L1 hull's facet normals as starts of the spatial
+#: epsilon_linf search, and how many of the best starts are refined.
+LINF_STARTS, LINF_REFINED = 4000, 20
 
 
 @dataclass(frozen=True)
@@ -160,13 +166,26 @@ def edge_forces(state: GraspState, mu: np.ndarray, facets: int, mode: str) -> np
     return n[:, None, :] + mu[:, None, None] * directions
 
 
+def _hull(points: np.ndarray) -> ConvexHull | None:
+    """qhull's convex hull of points (N, D), or ``None`` when they are flat (no interior). A
+    precision failure of the exact algorithm (sums of many nearly coplanar points) is retried
+    with joggled input ("QJ": the points moved by about 1e-11 of their extent)."""
+    if len(points) <= points.shape[1] or np.linalg.matrix_rank(
+            points - points.mean(axis=0), tol=1e-12 * max(np.abs(points).max(), 1e-300)) \
+            < points.shape[1]:
+        return None
+    try:
+        return ConvexHull(points)
+    except QhullError:
+        return ConvexHull(points, qhull_options="QJ")
+
+
 def hull_epsilon(points: np.ndarray) -> tuple[float, float, np.ndarray | None]:
     """(epsilon, volume, the facet planes (F, D + 1)) of the convex hull of points (N, D):
     epsilon the distance from the origin to the nearest facet, 0 when the hull is flat or does not
     surround the origin (volume 0 when flat)."""
-    try:
-        hull = ConvexHull(points)
-    except (QhullError, ValueError):  # flat (no interior) or too few points
+    hull = _hull(points)
+    if hull is None:
         return 0.0, 0.0, None
     distances = -hull.equations[:, -1]  # outward unit normals: n . x + c <= 0 inside
     return max(0.0, float(distances.min())), float(hull.volume), hull.equations
@@ -178,11 +197,37 @@ def minkowski_hull(sets: list[np.ndarray]) -> np.ndarray:
     total = sets[0]
     for points in sets[1:]:
         total = (total[:, None, :] + points[None, :, :]).reshape(-1, total.shape[1])
-        try:
-            total = total[ConvexHull(total).vertices]
-        except (QhullError, ValueError):
-            total = np.unique(np.round(total, 12), axis=0)
+        hull = _hull(total)
+        total = (np.unique(np.round(total, 12), axis=0) if hull is None
+                 else total[np.unique(hull.vertices)])
     return total
+
+
+def epsilon_linf(wrenches: np.ndarray, l1_planes: np.ndarray | None) -> float:
+    """epsilon of the L-inf wrench space of edge wrenches (L, m, D) (see the module docstring;
+    ``l1_planes``: the facet planes of the L1 hull, the search's starting directions)."""
+    L, _, D = wrenches.shape
+    if D <= 3 or l1_planes is None:
+        return hull_epsilon(minkowski_hull([np.vstack([np.zeros((1, D)), w])
+                                            for w in wrenches]))[0]
+    rng = np.random.default_rng(0)  # (deterministic)
+    random = rng.normal(size=(LINF_STARTS, D))
+    starts = np.vstack([l1_planes[:, :-1], random / np.linalg.norm(random, axis=1)[:, None]])
+    values = np.maximum(np.einsum("lmd,fd->flm", wrenches, starts).max(axis=2), 0.0).sum(axis=1)
+    W = wrenches.reshape(-1, D)
+    owner = np.repeat(np.arange(L), wrenches.shape[1])
+    constraints = [  # x = (u, t): t_i >= w_ij . u, t_i >= 0, |u| = 1
+        {"type": "ineq", "fun": lambda x: x[D:][owner] - W @ x[:D]},
+        {"type": "ineq", "fun": lambda x: x[D:]},
+        {"type": "eq", "fun": lambda x: x[:D] @ x[:D] - 1.0}]
+    best = float(values.min())
+    for start in starts[np.argsort(values)[:LINF_REFINED]]:
+        t0 = np.maximum((wrenches @ start).max(axis=1), 0.0)
+        result = minimize(lambda x: x[D:].sum(), np.concatenate([start, t0]), method="SLSQP",
+                          constraints=constraints, options={"ftol": 1e-13, "maxiter": 300})
+        u = result.x[:D] / np.linalg.norm(result.x[:D])
+        best = min(best, float(np.maximum((wrenches @ u).max(axis=1), 0.0).sum()))
+    return max(0.0, best)
 
 
 def support_exact(u: np.ndarray, maps: np.ndarray, state: GraspState, mu: np.ndarray) -> float:
@@ -305,9 +350,8 @@ def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str 
     edges = edge_forces(kin, mu, s.facets, mode)
     wrenches = np.einsum("ldk,lmk->lmd", maps, edges)  # (L, m, D)
     D = maps.shape[1]
-    epsilon_l1, volume, _ = hull_epsilon(wrenches.reshape(-1, D))
-    with_zero = [np.vstack([np.zeros((1, D)), w]) for w in wrenches]
-    epsilon_linf = hull_epsilon(minkowski_hull(with_zero))[0]
+    epsilon_l1, volume, l1_planes = hull_epsilon(wrenches.reshape(-1, D))
+    epsilon_inf = epsilon_linf(wrenches, l1_planes) if epsilon_l1 > 0.0 else 0.0
     G_scaled = np.concatenate([maps[i][:, : grasp.d] if mode == "spatial" else maps[i][:, :2]
                                for i in range(grasp.L)], axis=1)
     sigma = np.linalg.svd(G_scaled, compute_uv=False)
@@ -315,7 +359,7 @@ def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str 
     design = _design(grasp, q, pose, lambda_choice, optimizer)
     capacity, worst = passive_capacity(kin, dec, mu, design.f, s)
     return GraspQuality(
-        length=length, epsilon_l1=epsilon_l1, epsilon_linf=epsilon_linf,
+        length=length, epsilon_l1=epsilon_l1, epsilon_linf=epsilon_inf,
         epsilon_exact=epsilon_exact_cones(kin, mu, maps, mode, s.exact_facets),
         volume_l1=volume, grasp_singular_values=_readonly(sigma),
         grasp_isotropy=float(sigma[-1] / sigma[0]) if sigma.size else 0.0,

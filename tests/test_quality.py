@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from types import SimpleNamespace
 
@@ -23,6 +24,7 @@ from hybrid_grasp.quality import (
     contact_wrench_maps,
     edge_forces,
     epsilon_exact_cones,
+    epsilon_linf,
     grasp_quality,
     hull_epsilon,
     minkowski_hull,
@@ -139,6 +141,17 @@ def test_the_linf_space_contains_the_l1_space():
     square = minkowski_hull([np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[0.0, 0.0],
                                                                           [0.0, 1.0]])])
     assert sorted(map(tuple, square.tolist())) == [(0, 0), (0, 1), (1, 0), (1, 1)]
+    # in space: the support-function search equals qhull's hull of the Minkowski sum (a turned
+    # tetrahedron of contacts, 4-edge pyramids: 5^4 points)
+    corners = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / math.sqrt(3)
+    normals = -corners @ pin.exp3(np.array([0.3, -0.2, 0.5])).T
+    spatial = _contacts(-0.05 * normals, normals, "spatial")
+    wrenches, _ = _wrenches(spatial, np.full(4, 0.5), 4, "spatial", length=0.05)
+    l1, _, planes = hull_epsilon(wrenches.reshape(-1, 6))
+    by_hull = hull_epsilon(minkowski_hull([np.vstack([np.zeros((1, 6)), w])
+                                           for w in wrenches]))[0]
+    assert 0.0 < l1 <= by_hull
+    assert epsilon_linf(wrenches, planes) == pytest.approx(by_hull, rel=1e-7)
 
 
 def test_measures_do_not_depend_on_contact_order_or_the_world_frame():
@@ -281,3 +294,18 @@ def test_settings_are_checked():
         QualitySettings(facets=2)
     with pytest.raises(ConfigurationError, match="length"):
         QualitySettings(length=-1.0)
+
+
+def test_hybrid_grasp_quality_prints_and_writes_json(capsys):
+    """`hybrid-grasp quality` on the Allegro grasp: every measure, JSON without NaN (infinite
+    values are null), epsilon_linf >= epsilon_l1 (the Minkowski sum of 4 contacts in 6-D)."""
+    from hybrid_grasp.cli import main
+
+    assert main(["quality", "allegro-envelope", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["scenario"] == "allegro-envelope" and report["lambda"] == "ext"
+    assert 0.0 < report["epsilon_l1"] <= report["epsilon_exact"] <= report["epsilon_linf"]
+    assert len(report["passive_capacity"]) == 4 and len(report["active_margin"]) == 2
+    assert main(["quality"]) == 0
+    text = capsys.readouterr().out
+    assert "Ferrari-Canny epsilon: L1 0.09093" in text and "mu*: statics 0.1869" in text
