@@ -72,6 +72,7 @@ nav:
   - The controller and the internal forces: controller.md
   - The simulator: simulator.md
   - "Contact models: does the grasp really hold?": contact-models.md
+  - "Quality measures: how good is a grasp?": quality.md
   - "The main job: reproducing Sec. VIII": main-job.md
   - Scenario files: scenario-files.md
   - Spatial hands and pictures: spatial-hands.md
@@ -119,6 +120,7 @@ nav:
           - hybrid_grasp.simulation.results: api/simulation.results.md
           - hybrid_grasp.simulation.settings: api/simulation.settings.md
           - hybrid_grasp.holding: api/holding.md
+          - hybrid_grasp.quality: api/quality.md
       - The main job and pictures:
           - hybrid_grasp.experiment: api/experiment.md
           - hybrid_grasp.plots: api/plots.md
