@@ -1,5 +1,5 @@
-"""The ``hybrid-grasp`` command line: ``analyze``, ``quality``, ``run``, ``close`` and
-``scenarios``."""
+"""The ``hybrid-grasp`` command line: ``analyze``, ``quality``, ``run``, ``close``, ``sample``,
+``batch`` and ``scenarios``."""
 
 from __future__ import annotations
 
@@ -117,6 +117,42 @@ def cmd_quality(args: argparse.Namespace) -> int:
           f"{shown(report['mu_star_commanded'])}")
     diagonal = [row[i] for i, row in enumerate(report["stiffness"])]
     print("  stiffness (diagonal, N/m then N m/rad): " + ", ".join(f"{x:.4g}" for x in diagonal))
+    return 0
+
+
+def cmd_sample(args: argparse.Namespace) -> int:
+    from .batch import write_dataset
+    from .sampling import sample_grasps
+
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        raise ConfigurationError("--out", str(out), "a new file (give --force to replace it)")
+    if out.suffix != ".jsonl":
+        raise ConfigurationError("--out", str(out), "a .jsonl file")
+    started = time.perf_counter()
+    rows = sample_grasps(args.count, seed=args.seed, kinds=args.kinds.split(","),
+                         progress=False if args.no_progress else None)
+    write_dataset(out, rows, ids=range(len(rows)))
+    print(f"wrote {len(rows)} grasps to {out} in {time.perf_counter() - started:.1f} s; analyse "
+          f"them with: hybrid-grasp batch {out} --out RESULTS")
+    return 0
+
+
+def cmd_batch(args: argparse.Namespace) -> int:
+    from .batch import BatchSettings, run_batch
+
+    settings = BatchSettings(measures=args.measures, chunk_size=args.chunk_size,
+                             engine=args.engine, workers=args.workers, address=args.address,
+                             lambda_choice=args.lambda_choice)
+    report = run_batch(args.dataset, args.out, settings,
+                       progress=False if args.no_progress else None)
+    kept = report.chunks - report.computed
+    print(f"{report.rows} grasps: {report.ok} ok, {report.errors} with errors; "
+          f"{report.computed} chunks computed" + (f", {kept} kept from before" if kept else ""))
+    if report.rows_per_second is not None:
+        print(f"throughput {report.rows_per_second:.1f} grasps/s ({settings.engine} engine, "
+              f"{settings.measures} measures)")
+    print(f"results in {report.out_dir}/results.jsonl")
     return 0
 
 
@@ -322,6 +358,30 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--html", action="store_true", help="also write the meshcat scene.html")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
+    sample = sub.add_parser("sample", help="write a dataset of sampled grasps (JSON Lines)")
+    sample.add_argument("--out", required=True, help="the dataset file (.jsonl)")
+    sample.add_argument("--count", type=int, default=100, help="grasps (default 100)")
+    sample.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sample.add_argument("--kinds", default="box,cylinder,sphere,paper",
+                        help="comma-separated kinds, taken in turn (default all)")
+    sample.add_argument("--force", action="store_true", help="replace --out if it exists")
+    sample.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sample.set_defaults(func=cmd_sample)
+    batch = sub.add_parser("batch", help="analyse every grasp of a dataset (resumable)")
+    batch.add_argument("dataset", help="a .jsonl or .parquet file, one scenario per row")
+    batch.add_argument("--out", required=True, help="the results folder (an interrupted "
+                                                    "batch resumes there)")
+    batch.add_argument("--measures", choices=("fast", "full"), default="fast",
+                       help="fast: dims, conditioning, passive capacity, mu*; full: all")
+    batch.add_argument("--engine", choices=("local", "ray"), default="local",
+                       help="a process pool (default) or Ray")
+    batch.add_argument("--address", default=None, help="the Ray cluster to join")
+    batch.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    batch.add_argument("--chunk-size", type=int, default=200, help="rows per chunk file")
+    batch.add_argument("--lambda", dest="lambda_choice", choices=("ext", "paper"),
+                       default="ext", help="the internal-force basis of the designs")
+    batch.add_argument("--no-progress", action="store_true", help="no progress bar")
+    batch.set_defaults(func=cmd_batch)
     close = sub.add_parser("close", help="close the hand on the object; write the grasp as a "
                                          "scenario")
     close.add_argument("scenario", help="built-in name or TOML path: the hand open at hand.q0, "

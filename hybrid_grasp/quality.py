@@ -356,7 +356,7 @@ def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str 
                                for i in range(grasp.L)], axis=1)
     sigma = np.linalg.svd(G_scaled, compute_uv=False)
     sigma = sigma[sigma > dec.rtol * max(sigma[0], 1e-300)]
-    design = _design(grasp, q, pose, lambda_choice, optimizer)
+    design = rest_design(grasp, q, pose, lambda_choice, optimizer)
     capacity, worst = passive_capacity(kin, dec, mu, design.f, s)
     return GraspQuality(
         length=length, epsilon_l1=epsilon_l1, epsilon_linf=epsilon_inf,
@@ -397,8 +397,10 @@ class RestDesign:
     M_Or: np.ndarray
 
 
-def _design(grasp: Grasp, q, pose, lambda_choice: str,
-            optimizer: InternalForceOptimizer | None) -> RestDesign:
+def rest_design(grasp: Grasp, q, pose, lambda_choice: str,
+                optimizer: InternalForceOptimizer | None) -> RestDesign:
+    """The controller's design that holds the object at rest at (q, pose) (the optimiser: its
+    defaults with the fallback when ``None``)."""
     M, D = grasp.M, grasp.D
     state = evaluate_state(grasp, q, np.zeros(M), pose, np.zeros(D), lambda_choice=lambda_choice)
     w_O = state.required_wrench(np.zeros(state.E_P2.shape[0]))

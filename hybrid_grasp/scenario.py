@@ -233,12 +233,17 @@ def _string(table: _Table, name: str, default: Any = ...) -> str:
     return value
 
 
-def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
-    """Validate a scenario given as a dict (the parsed TOML) and build its models."""
+def parse_scenario(data: dict, source: str = "<dict>", *,
+                   hands: dict | None = None) -> Scenario:
+    """Validate a scenario given as a dict (the parsed TOML) and build its models.
+
+    ``hands``: a cache of the hand models already built, by (URDF path, mode, gravity), shared
+    by the scenarios of a dataset (a hand's URDF is read and checked once).
+    """
     top = _Table("", data, _TOP)
     name = _string(top, "name", Path(source).stem)
     description = _string(top, "description", "")
-    hand, q0 = _hand(top.table("hand", _HAND), source, required=top.has("hand"))
+    hand, q0 = _hand(top.table("hand", _HAND), source, required=top.has("hand"), hands=hands)
     obj = _object(top.table("object", _OBJECT), hand.mode, source, required=top.has("object"))
     contacts = _contacts(top.get("contacts"), _Geometry(top.table("geometry", _GEOMETRY), hand,
                                                         obj, q0))
@@ -299,7 +304,8 @@ def _check_typed_contacts(grasp: Grasp, typed: list[int]) -> None:
                           stacklevel=3)
 
 
-def _hand(t: _Table, source: str, required: bool) -> tuple[HandModel, np.ndarray]:
+def _hand(t: _Table, source: str, required: bool,
+          hands: dict | None = None) -> tuple[HandModel, np.ndarray]:
     if not required:
         raise ScenarioError("hand", "is required")
     urdf = _string(t, "urdf")
@@ -319,10 +325,15 @@ def _hand(t: _Table, source: str, required: bool) -> tuple[HandModel, np.ndarray
                                 f"plane, got {gravity.tolist()}")
     if urdf.endswith(".urdf") and not Path(urdf).is_absolute() and source not in ("<dict>", ""):
         urdf = _next_to(source, urdf)
-    try:
-        hand = HandModel.from_urdf(urdf, mode, gravity=gravity)
-    except HybridGraspError as exc:
-        raise ScenarioError(t.key("urdf"), str(exc)) from exc
+    key = (urdf, mode, None if gravity is None else tuple(gravity.tolist()))
+    hand = None if hands is None else hands.get(key)
+    if hand is None:
+        try:
+            hand = HandModel.from_urdf(urdf, mode, gravity=gravity)
+        except HybridGraspError as exc:
+            raise ScenarioError(t.key("urdf"), str(exc)) from exc
+        if hands is not None:
+            hands[key] = hand
     if t.has("q0") == t.has("q0_deg"):
         raise ScenarioError(t.key("q0"), "give exactly one of q0 and q0_deg")
     key = "q0_deg" if t.has("q0_deg") else "q0"
@@ -545,8 +556,16 @@ def load_closing_problem(source: str | Path | None = None) -> ClosingProblem:
     """Read a scenario file for :func:`hybrid_grasp.closing.close_hand` (its contacts, if any,
     are not used: closing finds them)."""
     data, path = read_scenario_file(source)
+    return parse_closing_problem(data, str(path))
+
+
+def parse_closing_problem(data: dict, source: str = "<dict>", *,
+                          hands: dict | None = None) -> ClosingProblem:
+    """A closing problem from a scenario's data (see :func:`load_closing_problem`; ``hands`` as
+    in :func:`parse_scenario`)."""
+    path = source
     top = _Table("", data, _TOP)
-    hand, q0 = _hand(top.table("hand", _HAND), str(path), required=top.has("hand"))
+    hand, q0 = _hand(top.table("hand", _HAND), str(path), required=top.has("hand"), hands=hands)
     obj = _object(top.table("object", _OBJECT), hand.mode, str(path), required=top.has("object"))
     closing = top.table("closing", _CLOSING)
     geometry = top.table("geometry", _GEOMETRY)

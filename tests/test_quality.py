@@ -20,7 +20,6 @@ from hybrid_grasp.internal_forces import InternalForceOptimizer
 from hybrid_grasp.problems import load_problem
 from hybrid_grasp.quality import (
     QualitySettings,
-    _design,
     contact_wrench_maps,
     edge_forces,
     epsilon_exact_cones,
@@ -32,6 +31,7 @@ from hybrid_grasp.quality import (
     object_stiffness,
     passive_capacity,
     resolved_forces,
+    rest_design,
     support_exact,
 )
 
@@ -214,7 +214,7 @@ def test_mu_star_of_the_papers_grasp():
     assert 0.34 <= paper.mu_star_commanded <= 0.40
     assert ext.mu_star_commanded == pytest.approx(ext.mu_star_statics, rel=1e-5)
     assert ext.mu_star_statics < 0.8 * 0.3
-    design = _design(grasp, grasp.q0, grasp.object_pose0, "paper", None)
+    design = rest_design(grasp, grasp.q0, grasp.object_pose0, "paper", None)
     kin = grasp.initial_state()
     opt = InternalForceOptimizer(safety=1.0, min_normal_force=0.0)
     opt.solve(kin, np.full(grasp.L, 1.0001 * paper.mu_star_commanded), design.force_map)
@@ -233,7 +233,7 @@ def test_passive_capacity_agrees_with_an_lp():
     kin = grasp.initial_state()
     dec = decompose(kin.J, kin.G_O, warn=False)
     mu = np.array(grasp.mu, float)
-    f = _design(grasp, grasp.q0, grasp.object_pose0, "ext", None).f
+    f = rest_design(grasp, grasp.q0, grasp.object_pose0, "ext", None).f
     table, worst = passive_capacity(kin, dec, mu, f, QualitySettings(directions=50))
     N, G = dec.ker_J_T, kin.G_O
     rows = []

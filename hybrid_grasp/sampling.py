@@ -1,0 +1,111 @@
+"""Datasets to try batch analysis on: grasps sampled by closing a hand on random objects, and
+perturbed variants of the paper's grasp.
+
+* ``"box"``, ``"cylinder"``, ``"sphere"``: the Allegro hand of
+  ``scenarios/closing/allegro-box.toml`` (open, thumb in opposition) closes on an object of that
+  shape, its sides drawn uniformly (boxes 40-70 x 70-100 x 50-80 mm, cylinders 28-36 mm in
+  radius and 70-100 mm long with the axis along the palm, spheres 30-40 mm in radius), placed
+  against the palm with a random offset (up to +-4 mm) and a random turn about the palm's normal
+  (up to +-10 deg), mass 0.1-0.4 kg, mu 0.3-0.8; the closed grasp
+  (:func:`hybrid_grasp.closing.close_hand`) is the row. A closing that touches nothing is drawn
+  again.
+* ``"paper"``: the paper's grasp with the object's mass drawn in 0.2-0.9 kg and every mu in
+  0.15-0.6.
+
+Every draw comes from one ``numpy.random.default_rng(seed)``: the same seed gives the same
+dataset.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from . import validation
+from .exceptions import ConfigurationError, HybridGraspError
+from .progress import Progress
+from .scenario import builtin_scenarios, closed_scenario, parse_closing_problem
+
+#: The kinds of sampled grasps.
+KINDS = ("box", "cylinder", "sphere", "paper")
+_CLOSING = Path(__file__).resolve().parents[1] / "scenarios" / "closing" / "allegro-box.toml"
+#: Draws of one row before giving up on it.
+MAX_TRIES = 20
+
+
+def sample_grasps(count: int, *, seed: int = 0, kinds: Sequence[str] = KINDS,
+                  progress: bool | None = None) -> list[dict]:
+    """``count`` scenario dicts, the kinds in turn (see the module docstring)."""
+    count = validation.integer(count, "count", minimum=1, maximum=10_000_000)
+    kinds = tuple(kinds)
+    for kind in kinds:
+        validation.choice(kind, "kinds", KINDS)
+    rng = np.random.default_rng(validation.integer(seed, "seed", minimum=0))
+    closing = tomllib.loads(_CLOSING.read_text())
+    paper = tomllib.loads(builtin_scenarios()["paper-sec8"].read_text())
+    hands: dict = {}
+    rows = []
+    with Progress(count, "sampling grasps", unit="grasp", show=progress) as bar:
+        for k in range(count):
+            kind = kinds[k % len(kinds)]
+            rows.append(_paper(paper, rng, k) if kind == "paper"
+                        else _closed(closing, kind, rng, k, hands))
+            bar.update(k + 1)
+    return rows
+
+
+def _paper(template: dict, rng: np.random.Generator, k: int) -> dict:
+    data = copy.deepcopy(template)
+    data["name"] = f"paper-{k}"
+    data["object"]["mass"] = float(rng.uniform(0.2, 0.9))
+    mu = float(rng.uniform(0.15, 0.6))
+    for contact in data["contacts"]:
+        contact["mu"] = mu
+    return data
+
+
+def _closed(template: dict, kind: str, rng: np.random.Generator, k: int, hands: dict) -> dict:
+    for _ in range(MAX_TRIES):
+        data = copy.deepcopy(template)
+        data["name"] = f"allegro-{kind}-{k}"
+        obj = data["object"]
+        for key in ("size", "radius", "length", "rotation_deg", "axis"):
+            obj.pop(key, None)
+        obj["shape"] = kind
+        obj["mass"] = float(rng.uniform(0.1, 0.4))
+        offset = rng.uniform(-0.004, 0.004, size=3)
+        if kind == "box":
+            size = [float(rng.uniform(0.04, 0.07)), float(rng.uniform(0.07, 0.1)),
+                    float(rng.uniform(0.05, 0.08))]
+            obj["size"] = size
+            centre = [0.023 + size[0] / 2, 0.0, -0.01]
+        elif kind == "cylinder":
+            radius = float(rng.uniform(0.028, 0.036))
+            obj["radius"], obj["length"] = radius, float(rng.uniform(0.07, 0.1))
+            obj["rotation_deg"] = [90.0, 0.0, 0.0]  # the axis along the palm (y)
+            centre = [0.0115 + radius, 0.0, -0.01]
+        else:
+            radius = float(rng.uniform(0.03, 0.04))
+            obj["radius"] = radius
+            centre = [0.0115 + radius, 0.0, -0.01]
+        obj["center_of_gravity"] = (np.array(centre) + offset).tolist()
+        turn = float(rng.uniform(-10.0, 10.0))
+        if kind != "sphere":
+            obj["rotation_deg"] = ([90.0, 0.0, turn] if kind == "cylinder" else [0.0, 0.0, turn])
+        data["geometry"]["mu"] = float(rng.uniform(0.3, 0.8))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                problem = parse_closing_problem(data, str(_CLOSING), hands=hands)
+                closed = problem.close()
+        except HybridGraspError:
+            continue
+        if closed.contacts:
+            return closed_scenario(problem, closed.q, closed.contacts)
+    raise ConfigurationError("kinds", kind, f"a shape the hand closes on (no contact in "
+                             f"{MAX_TRIES} draws)")

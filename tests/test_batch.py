@@ -1,0 +1,103 @@
+"""hybrid_grasp.batch and hybrid_grasp.sampling: datasets analysed row by row, the same bytes on
+every engine and number of workers, resumed after an interruption, bad rows reported."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+
+from hybrid_grasp.batch import BatchSettings, read_dataset, run_batch, write_dataset
+from hybrid_grasp.cli import main
+from hybrid_grasp.exceptions import ConfigurationError
+from hybrid_grasp.sampling import sample_grasps
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    """Six sampled grasps (the Allegro hand closed on boxes, perturbed paper grasps) and two bad
+    rows: a misspelt key and a line that is not JSON."""
+    rows = sample_grasps(6, seed=3, kinds=("box", "paper"), progress=False)
+    bad = dict(rows[1], objekt={"mass": 1.0})
+    path = write_dataset(tmp_path_factory.mktemp("data") / "grasps.jsonl", [*rows, bad],
+                         ids=[f"g{k}" for k in range(7)])
+    with path.open("a") as fh:
+        fh.write("{not json\n")
+    return path
+
+
+def _run(dataset, out, **options):
+    report = run_batch(dataset, out, BatchSettings(chunk_size=3, **options), progress=False)
+    return report, (out / "results.jsonl").read_bytes()
+
+
+def test_every_engine_gives_the_same_table(dataset, tmp_path):
+    """The local engine with 1 and 2 workers and Ray (a local instance) write byte-identical
+    results; bad rows are errors that name the culprit, and the others are analysed."""
+    report, one = _run(dataset, tmp_path / "one", workers=1)
+    _, two = _run(dataset, tmp_path / "two", workers=2)
+    _, ray = _run(dataset, tmp_path / "ray", engine="ray", workers=2)
+    assert one == two == ray
+    assert (report.rows, report.ok, report.errors, report.chunks) == (8, 6, 2, 3)
+    results = [json.loads(line) for line in one.decode().splitlines()]
+    assert [r["index"] for r in results] == list(range(8))
+    assert [r["id"] for r in results[:7]] == [f"g{k}" for k in range(7)]
+    assert results[6]["status"] == "error" and "objekt" in results[6]["message"]
+    assert results[7]["error"] == "DatasetError" and "line 8 is not JSON" in results[7]["message"]
+    for r in results[:6]:
+        assert r["status"] == "ok" and r["dims"]["D"] in (3, 6)
+        assert 0.0 < r["mu_star_statics"] <= r["mu_star_commanded"] + 1e-9
+    assert (tmp_path / "one" / "results.parquet").is_file()
+    assert json.loads((tmp_path / "one" / "batch.json").read_text())["ok"] == 6
+
+
+def test_an_interrupted_batch_resumes_without_recomputing(dataset, tmp_path):
+    """A chunk missing (a batch stopped before writing it) is the only one computed again, and
+    the table is the same."""
+    _, first = _run(dataset, tmp_path / "out")
+    (tmp_path / "out" / "chunk-00001.jsonl").unlink()
+    marker = (tmp_path / "out" / "chunk-00000.jsonl").stat().st_mtime_ns
+    report, again = _run(dataset, tmp_path / "out")
+    assert report.computed == 1 and again == first
+    assert (tmp_path / "out" / "chunk-00000.jsonl").stat().st_mtime_ns == marker
+
+
+def test_flattened_and_parquet_datasets_read_the_same(dataset, tmp_path):
+    """The flattened layout (one column per key path, lists as JSON) in a Parquet file gives the
+    rows of the nested JSON Lines layout (two rows of one schema: the perturbed paper grasps)."""
+    pa = pytest.importorskip("pyarrow")
+    import pyarrow.parquet as pq
+
+    rows = [read_dataset(dataset)[k] for k in (1, 3)]
+    flat = []
+    for row in rows:
+        record = {"id": row["id"]}
+        for table, values in row["scenario"].items():
+            if isinstance(values, dict):
+                for key, value in values.items():
+                    record[f"{table}.{key}"] = json.dumps(value) if isinstance(value, list) \
+                        else value
+            else:
+                record[table] = json.dumps(values) if isinstance(values, list) else values
+        flat.append(record)
+    columns = sorted({k for r in flat for k in r})
+    path = tmp_path / "flat.parquet"
+    pq.write_table(pa.table({c: [r.get(c) for r in flat] for c in columns}), path)
+    again = read_dataset(path)
+    assert [r["scenario"] for r in again] == [r["scenario"] for r in rows]
+
+
+def test_the_command_line_samples_and_analyses(tmp_path, capsys):
+    data = tmp_path / "sampled.jsonl"
+    assert main(["sample", "--out", str(data), "--count", "2", "--kinds", "paper",
+                 "--no-progress"]) == 0
+    assert f"wrote 2 grasps to {data}" in capsys.readouterr().out
+    assert main(["batch", str(data), "--out", str(tmp_path / "res"), "--measures", "full",
+                 "--no-progress"]) == 0
+    assert "2 grasps: 2 ok, 0 with errors" in capsys.readouterr().out
+    row = json.loads((tmp_path / "res" / "results.jsonl").read_text().splitlines()[0])
+    assert row["epsilon_l1"] > 0.0 and "active_margin" in row
+    with pytest.raises(ConfigurationError, match="measures"):
+        BatchSettings(measures="all")
+    shutil.rmtree(tmp_path / "res")
