@@ -73,6 +73,7 @@ nav:
   - The simulator: simulator.md
   - "Contact models: does the grasp really hold?": contact-models.md
   - "Quality measures: how good is a grasp?": quality.md
+  - "Many grasps: batch analysis": batch.md
   - "The main job: reproducing Sec. VIII": main-job.md
   - Scenario files: scenario-files.md
   - Spatial hands and pictures: spatial-hands.md
@@ -121,6 +122,8 @@ nav:
           - hybrid_grasp.simulation.settings: api/simulation.settings.md
           - hybrid_grasp.holding: api/holding.md
           - hybrid_grasp.quality: api/quality.md
+          - hybrid_grasp.batch: api/batch.md
+          - hybrid_grasp.sampling: api/sampling.md
       - The main job and pictures:
           - hybrid_grasp.experiment: api/experiment.md
           - hybrid_grasp.plots: api/plots.md
