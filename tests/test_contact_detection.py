@@ -22,6 +22,7 @@ from hybrid_grasp.experiment import run_scenario
 from hybrid_grasp.scenario import builtin_scenarios, parse_scenario
 from hybrid_grasp.shapes import Box, Capsule, ConvexMesh, Cylinder, Sphere
 from tests.meshes import write_stl
+from tests.urdfs import joint, link, robot
 
 PAPER = tomllib.loads(builtin_scenarios()["paper-sec8"].read_text())
 SOURCE = str(builtin_scenarios()["paper-sec8"])
@@ -99,18 +100,9 @@ def test_an_object_without_a_shape_or_a_hand_without_collisions_is_refused(tmp_p
 
 # ---------------------------------------------------------------------- random poses
 PROBE = 0.01
-PROBE_URDF = f"""<?xml version="1.0"?>
-<robot name="probe">
-  <link name="base"/>
-  <link name="probe">
-    <inertial><mass value="0.1"/>
-      <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
-    <collision><geometry><sphere radius="{PROBE}"/></geometry></collision>
-  </link>
-  <joint name="j" type="revolute"><parent link="base"/><child link="probe"/>
-    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-</robot>
-"""
+PROBE_URDF = robot("probe", link("base", inertial=False),
+                   link("probe", f'<sphere radius="{PROBE}"/>'),
+                   joint("j", "revolute", "base", "probe"))
 SHAPES = {"box": Box((0.06, 0.04, 0.08)), "cylinder": Cylinder(0.03, 0.08),
           "sphere": Sphere(0.035), "capsule": Capsule(0.02, 0.05)}
 #: The vertices of the mesh object: 30 points of an ellipsoid (semi-axes 30, 40, 25 mm).
@@ -245,19 +237,10 @@ def test_hand_typed_contacts_are_checked_against_the_links_surface():
     assert distances[1] is None  # the palm has no collision shape
 
 
-ROD_URDF = """<?xml version="1.0"?>
-<robot name="rod">
-  <link name="base"/>
-  <link name="rod">
-    <inertial><mass value="0.1"/>
-      <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
-    <collision><origin xyz="0 0 0" rpy="0 1.5707963267948966 0"/>
-      <geometry><cylinder radius="0.005" length="0.08"/></geometry></collision>
-  </link>
-  <joint name="j" type="revolute"><parent link="base"/><child link="rod"/>
-    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-</robot>
-"""
+ROD_URDF = robot("rod", link("base", inertial=False),
+                 link("rod", '<cylinder radius="0.005" length="0.08"/>',
+                      origin='<origin xyz="0 0 0" rpy="0 1.5707963267948966 0"/>'),
+                 joint("j", "revolute", "base", "rod"))
 
 
 def test_a_link_lying_along_a_face_touches_it_at_both_ends(tmp_path):

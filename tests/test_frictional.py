@@ -29,48 +29,26 @@ from hybrid_grasp.simulation.contact_states import (
     ContactStates,
     StateRules,
 )
+from tests.urdfs import joint, link, robot
 
 G = 9.81
 #: The floor: a 4 x 4 m slab on the hand's base link, its top face at z = 0; a dummy prismatic
 #: joint (the hand needs one) carries a link far above it.
-FLOOR_URDF = """<?xml version="1.0"?>
-<robot name="floor">
-  <link name="floor">
-    <collision><origin xyz="0 0 -0.05"/><geometry><box size="4 4 0.1"/></geometry></collision>
-  </link>
-  <link name="arm">
-    <inertial><mass value="0.1"/>
-      <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
-  </link>
-  <joint name="slide" type="prismatic"><parent link="floor"/><child link="arm"/>
-    <origin xyz="0 0 1"/><axis xyz="1 0 0"/>
-    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-</robot>
-"""
+FLOOR_URDF = robot("floor",
+                   link("floor", '<box size="4 4 0.1"/>', origin='<origin xyz="0 0 -0.05"/>',
+                        inertial=False),
+                   link("arm"), joint("slide", "prismatic", "floor", "arm", "1 0 0",
+                                      origin="0 0 1"))
 #: Two fingers with spherical tips (radius 10 mm) on prismatic joints along x, touching the faces
 #: of a 50 mm cube at the origin at x = -/+ 25 mm; gravity along -z. (Point contacts: a flat
 #: fingertip on a face is a hyperstatic patch, see docs/contact-models.md.)
-FINGERS_URDF = """<?xml version="1.0"?>
-<robot name="pinch">
-  <link name="base"/>
-  <link name="left">
-    <inertial><mass value="0.1"/>
-      <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
-    <collision><geometry><sphere radius="0.01"/></geometry></collision>
-  </link>
-  <link name="right">
-    <inertial><mass value="0.1"/>
-      <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
-    <collision><geometry><sphere radius="0.01"/></geometry></collision>
-  </link>
-  <joint name="left_slide" type="prismatic"><parent link="base"/><child link="left"/>
-    <origin xyz="-0.035 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="-0.1" upper="0.1" effort="100" velocity="1"/></joint>
-  <joint name="right_slide" type="prismatic"><parent link="base"/><child link="right"/>
-    <origin xyz="0.035 0 0"/><axis xyz="-1 0 0"/>
-    <limit lower="-0.1" upper="0.1" effort="100" velocity="1"/></joint>
-</robot>
-"""
+FINGERS_URDF = robot("pinch", link("base", inertial=False),
+                     link("left", '<sphere radius="0.01"/>'),
+                     link("right", '<sphere radius="0.01"/>'),
+                     joint("left_slide", "prismatic", "base", "left", "1 0 0",
+                           origin="-0.035 0 0", limit=0.1),
+                     joint("right_slide", "prismatic", "base", "right", "-1 0 0",
+                           origin="0.035 0 0", limit=0.1))
 BLOCK = 0.1  # [m] the sliding block's side
 MASS = 1.0  # [kg]
 
