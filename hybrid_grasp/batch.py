@@ -17,9 +17,12 @@ The **results** folder holds ``chunk-00000.jsonl``, ``chunk-00001.jsonl``, ... (
 rows each, written atomically: a chunk is there complete or not at all, so an interrupted batch
 resumes where it stopped and recomputes no finished chunk), then ``results.jsonl`` (and
 ``results.parquet`` with pyarrow), the chunks concatenated in the dataset's order, and
-``batch.json`` (the settings, the counts, the throughput). Each result row has ``index``, ``id``,
-``status`` (``"ok"`` or ``"error"``) and either the measures or ``error`` (the exception's class)
-and ``message``: a bad row never stops the batch. The measures of a row (``measures``):
+``batch.json`` (the settings, the counts, the throughput), ``distributions.png`` (histograms of
+the measures) and ``best.html``, ``worst.html`` (meshcat scenes of the grasps with the smallest
+and the largest ``mu_star_statics``: the friction each needs at rest). Each result row has
+``index``, ``id``, ``status`` (``"ok"`` or ``"error"``) and either the measures or ``error`` (the
+exception's class) and ``message``: a bad row never stops the batch. The measures of a row
+(``measures``):
 
 * ``"fast"``: the decomposition's dims and classes, its condition numbers, the passive capacity
   along the SPFC columns, mu* (statics and commanded);
@@ -241,10 +244,11 @@ class BatchReport:
 
 
 def run_batch(dataset: str | os.PathLike, out_dir: str | os.PathLike,
-              settings: BatchSettings | None = None, *, progress: bool | None = None
-              ) -> BatchReport:
+              settings: BatchSettings | None = None, *, progress: bool | None = None,
+              pictures: bool = True) -> BatchReport:
     """Analyse every row of a dataset into ``out_dir`` (created if missing; chunks already there
-    are kept and not recomputed). See the module docstring."""
+    are kept and not recomputed), then draw its pictures (``pictures``). See the module
+    docstring."""
     settings = settings or BatchSettings()
     dataset = Path(dataset)
     rows = read_dataset(dataset)
@@ -275,7 +279,28 @@ def run_batch(dataset: str | os.PathLike, out_dir: str | os.PathLike,
     write_json(out / "batch.json", {"dataset": str(dataset), "settings": asdict(settings),
                                     **{k: v for k, v in asdict(report).items()
                                        if k != "out_dir"}})
+    if pictures:
+        write_pictures(rows, results, out, source)
     return report
+
+
+def write_pictures(rows: list[dict], results: list[dict], out: Path, source: str) -> None:
+    """distributions.png, and the meshcat scenes best.html and worst.html of the grasps with the
+    smallest and the largest finite mu_star_statics (none without such rows)."""
+    from .plots import measure_distributions
+    from .visualization import export_scene_html
+
+    measure_distributions(results, out / "distributions.png", title=Path(source).name)
+    rated = [r for r in results if r["status"] == "ok" and r.get("mu_star_statics") is not None]
+    if not rated:
+        return
+    ranked = sorted(rated, key=lambda r: (r["mu_star_statics"], r["index"]))
+    for name, result in (("best", ranked[0]), ("worst", ranked[-1])):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            grasp = parse_scenario(rows[result["index"]]["scenario"],
+                                   source=f"{source} row {result['index']}").grasp()
+        export_scene_html(grasp, None, None, out / f"{name}.html")
 
 
 def _chunk_path(out: Path, c: int) -> Path:

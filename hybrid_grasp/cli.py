@@ -145,14 +145,16 @@ def cmd_batch(args: argparse.Namespace) -> int:
                              engine=args.engine, workers=args.workers, address=args.address,
                              lambda_choice=args.lambda_choice)
     report = run_batch(args.dataset, args.out, settings,
-                       progress=False if args.no_progress else None)
+                       progress=False if args.no_progress else None,
+                       pictures=not args.no_pictures)
     kept = report.chunks - report.computed
     print(f"{report.rows} grasps: {report.ok} ok, {report.errors} with errors; "
           f"{report.computed} chunks computed" + (f", {kept} kept from before" if kept else ""))
     if report.rows_per_second is not None:
         print(f"throughput {report.rows_per_second:.1f} grasps/s ({settings.engine} engine, "
               f"{settings.measures} measures)")
-    print(f"results in {report.out_dir}/results.jsonl")
+    print(f"results in {report.out_dir}/results.jsonl"
+          + ("" if args.no_pictures else "; distributions.png, best.html and worst.html there"))
     return 0
 
 
@@ -381,6 +383,8 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--lambda", dest="lambda_choice", choices=("ext", "paper"),
                        default="ext", help="the internal-force basis of the designs")
     batch.add_argument("--no-progress", action="store_true", help="no progress bar")
+    batch.add_argument("--no-pictures", action="store_true",
+                       help="no distributions.png, best.html, worst.html")
     batch.set_defaults(func=cmd_batch)
     close = sub.add_parser("close", help="close the hand on the object; write the grasp as a "
                                          "scenario")

@@ -256,3 +256,45 @@ def _contact_state_panels(result: SimulationResult, ax_slip, ax_state) -> None:
     ax_state.set_ylim(-0.5, len(result.contact_names) - 0.5)
     ax_state.legend(loc="upper right", fontsize="small", ncol=3)
     ax_state.set_title("contact states", fontsize="medium")
+
+
+#: The measures of a batch drawn by measure_distributions: (result key, label).
+BATCH_MEASURES = (
+    ("mu_star_statics", "mu* (statics)"),
+    ("mu_star_commanded", "mu* (commanded forces)"),
+    ("epsilon_l1", "Ferrari-Canny epsilon L1 [N]"),
+    ("epsilon_exact", "epsilon, exact cones [N]"),
+    ("grasp_isotropy", "isotropy of G_O"),
+    ("condition_G_O", "condition number of G_O"),
+)
+
+
+def measure_distributions(results: Sequence[dict], path: str | os.PathLike,
+                          title: str = "") -> Path:
+    """A PNG of histograms of a batch's measures (one panel per measure present in the ``ok``
+    rows: mu*, epsilons, isotropy, the condition number of G_O; infinite values left out and
+    counted in the panel's title)."""
+    ok = [r for r in results if r.get("status") == "ok"]
+
+    def values(key: str) -> list:
+        if key == "condition_G_O":
+            return [r["condition_numbers"].get("G_O") for r in ok]
+        return [r.get(key) for r in ok if key in r]
+
+    panels = [(key, label, values(key)) for key, label in BATCH_MEASURES if values(key)]
+    cols = 3 if len(panels) > 4 else 2
+    rows = max(1, int(np.ceil(len(panels) / cols)))
+    fig = new_figure(4.0 * cols, 3.0 * rows)
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
+    for ax, (_, label, data) in zip(axes, panels, strict=False):
+        finite = np.array([x for x in data if x is not None], float)
+        ax.hist(finite, bins=30, color="C0", alpha=0.8)
+        missing = len(data) - finite.size
+        ax.set_title(label + (f" ({missing} infinite)" if missing else ""), fontsize="medium")
+        ax.set_ylabel("grasps")
+        ax.grid(alpha=0.3)
+    for ax in axes[len(panels):]:
+        ax.axis("off")
+    fig.suptitle((f"{title}: " if title else "") + f"{len(ok)} grasps analysed, "
+                 f"{len(results) - len(ok)} with errors")
+    return save_png(fig, path)

@@ -76,7 +76,7 @@ from . import validation
 from .closure import ClosureDecomposition, decompose
 from .conic import Cone, solve_conic
 from .controller import evaluate_state
-from .exceptions import ShapeError
+from .exceptions import InfeasibleInternalForces, ShapeError, SolverError
 from .grasp import Grasp, GraspState
 from .internal_forces import InternalForceMap, InternalForceOptimizer, internal_force_map
 from .spatial import skew
@@ -400,7 +400,8 @@ class RestDesign:
 def rest_design(grasp: Grasp, q, pose, lambda_choice: str,
                 optimizer: InternalForceOptimizer | None) -> RestDesign:
     """The controller's design that holds the object at rest at (q, pose) (the optimiser: its
-    defaults with the fallback when ``None``)."""
+    defaults with the fallback when ``None``; the particular solution f0 when it finds no
+    design at all, as when even the maximum-margin problem fails)."""
     M, D = grasp.M, grasp.D
     state = evaluate_state(grasp, q, np.zeros(M), pose, np.zeros(D), lambda_choice=lambda_choice)
     w_O = state.required_wrench(np.zeros(state.E_P2.shape[0]))
@@ -410,7 +411,10 @@ def rest_design(grasp: Grasp, q, pose, lambda_choice: str,
         optimizer = optimizer or InternalForceOptimizer(fallback=True)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # (an infeasible design is what mu* is about)
-            f = optimizer.solve(state.grasp_state, grasp.mu, force_map).f
+            try:
+                f = optimizer.solve(state.grasp_state, grasp.mu, force_map).f
+            except (InfeasibleInternalForces, SolverError):
+                pass  # no design, not even the maximum-margin one: the particular solution
     return RestDesign(w_O, force_map, f, state.dec, state.E_P2, state.grasp_state.M_Or)
 
 

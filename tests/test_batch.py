@@ -27,15 +27,16 @@ def dataset(tmp_path_factory):
     return path
 
 
-def _run(dataset, out, **options):
-    report = run_batch(dataset, out, BatchSettings(chunk_size=3, **options), progress=False)
+def _run(dataset, out, pictures: bool = False, **options):
+    report = run_batch(dataset, out, BatchSettings(chunk_size=3, **options), progress=False,
+                       pictures=pictures)
     return report, (out / "results.jsonl").read_bytes()
 
 
 def test_every_engine_gives_the_same_table(dataset, tmp_path):
     """The local engine with 1 and 2 workers and Ray (a local instance) write byte-identical
     results; bad rows are errors that name the culprit, and the others are analysed."""
-    report, one = _run(dataset, tmp_path / "one", workers=1)
+    report, one = _run(dataset, tmp_path / "one", pictures=True, workers=1)
     _, two = _run(dataset, tmp_path / "two", workers=2)
     _, ray = _run(dataset, tmp_path / "ray", engine="ray", workers=2)
     assert one == two == ray
@@ -50,6 +51,12 @@ def test_every_engine_gives_the_same_table(dataset, tmp_path):
         assert 0.0 < r["mu_star_statics"] <= r["mu_star_commanded"] + 1e-9
     assert (tmp_path / "one" / "results.parquet").is_file()
     assert json.loads((tmp_path / "one" / "batch.json").read_text())["ok"] == 6
+    # the pictures: histograms, and the scenes of the least and most demanding grasps
+    assert (tmp_path / "one" / "distributions.png").stat().st_size > 10_000
+    ranked = sorted((r["mu_star_statics"], r["index"]) for r in results[:6])
+    for name in ("best", "worst"):
+        assert (tmp_path / "one" / f"{name}.html").stat().st_size > 100_000
+    assert ranked[0][0] < ranked[-1][0]
 
 
 def test_an_interrupted_batch_resumes_without_recomputing(dataset, tmp_path):
@@ -94,7 +101,7 @@ def test_the_command_line_samples_and_analyses(tmp_path, capsys):
                  "--no-progress"]) == 0
     assert f"wrote 2 grasps to {data}" in capsys.readouterr().out
     assert main(["batch", str(data), "--out", str(tmp_path / "res"), "--measures", "full",
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-pictures"]) == 0
     assert "2 grasps: 2 ok, 0 with errors" in capsys.readouterr().out
     row = json.loads((tmp_path / "res" / "results.jsonl").read_text().splitlines()[0])
     assert row["epsilon_l1"] > 0.0 and "active_margin" in row
