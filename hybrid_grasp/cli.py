@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 import warnings
@@ -131,6 +132,7 @@ def cmd_sample(args: argparse.Namespace) -> int:
         raise ConfigurationError("--out", str(out), "a .jsonl file")
     started = time.perf_counter()
     rows = sample_grasps(args.count, seed=args.seed, kinds=args.kinds.split(","),
+                         workers=args.workers or os.cpu_count() or 1,
                          progress=False if args.no_progress else None)
     write_dataset(out, rows, ids=range(len(rows)))
     print(f"wrote {len(rows)} grasps to {out} in {time.perf_counter() - started:.1f} s; analyse "
@@ -366,6 +368,7 @@ def build_parser() -> argparse.ArgumentParser:
     sample.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sample.add_argument("--kinds", default="box,cylinder,sphere,paper",
                         help="comma-separated kinds, taken in turn (default all)")
+    sample.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
     sample.add_argument("--force", action="store_true", help="replace --out if it exists")
     sample.add_argument("--no-progress", action="store_true", help="no progress bar")
     sample.set_defaults(func=cmd_sample)

@@ -12,8 +12,8 @@ perturbed variants of the paper's grasp.
 * ``"paper"``: the paper's grasp with the object's mass drawn in 0.2-0.9 kg and every mu in
   0.15-0.6.
 
-Every draw comes from one ``numpy.random.default_rng(seed)``: the same seed gives the same
-dataset.
+Row k draws from ``numpy.random.default_rng((seed, k))``: the same seed gives the same dataset,
+whatever the number of ``workers`` (processes) that sample it.
 """
 
 from __future__ import annotations
@@ -39,23 +39,47 @@ MAX_TRIES = 20
 
 
 def sample_grasps(count: int, *, seed: int = 0, kinds: Sequence[str] = KINDS,
-                  progress: bool | None = None) -> list[dict]:
-    """``count`` scenario dicts, the kinds in turn (see the module docstring)."""
+                  workers: int = 1, progress: bool | None = None) -> list[dict]:
+    """``count`` scenario dicts, the kinds in turn (see the module docstring), sampled on
+    ``workers`` processes."""
     count = validation.integer(count, "count", minimum=1, maximum=10_000_000)
+    workers = validation.integer(workers, "workers", minimum=1, maximum=4096)
+    seed = validation.integer(seed, "seed", minimum=0)
     kinds = tuple(kinds)
     for kind in kinds:
         validation.choice(kind, "kinds", KINDS)
-    rng = np.random.default_rng(validation.integer(seed, "seed", minimum=0))
+    blocks = [range(k, min(k + BLOCK, count)) for k in range(0, count, BLOCK)]
+    rows: list[dict] = []
+    with Progress(count, "sampling grasps", unit="grasp", show=progress) as bar:
+        if workers == 1:
+            done = (_sample_block(block, seed, kinds) for block in blocks)
+        else:
+            from concurrent.futures import ProcessPoolExecutor
+
+            pool = ProcessPoolExecutor(workers)
+            done = pool.map(_sample_block, blocks, [seed] * len(blocks), [kinds] * len(blocks))
+        for block in done:
+            rows += block
+            bar.update(len(rows))
+        if workers > 1:
+            pool.shutdown()
+    return rows
+
+
+#: Rows per task of the sampling pool.
+BLOCK = 25
+
+
+def _sample_block(block: range, seed: int, kinds: tuple[str, ...]) -> list[dict]:
     closing = tomllib.loads(_CLOSING.read_text())
     paper = tomllib.loads(builtin_scenarios()["paper-sec8"].read_text())
     hands: dict = {}
     rows = []
-    with Progress(count, "sampling grasps", unit="grasp", show=progress) as bar:
-        for k in range(count):
-            kind = kinds[k % len(kinds)]
-            rows.append(_paper(paper, rng, k) if kind == "paper"
-                        else _closed(closing, kind, rng, k, hands))
-            bar.update(k + 1)
+    for k in block:
+        rng = np.random.default_rng((seed, k))
+        kind = kinds[k % len(kinds)]
+        rows.append(_paper(paper, rng, k) if kind == "paper"
+                    else _closed(closing, kind, rng, k, hands))
     return rows
 
 

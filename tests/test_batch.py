@@ -95,6 +95,14 @@ def test_flattened_and_parquet_datasets_read_the_same(dataset, tmp_path):
     assert [r["scenario"] for r in again] == [r["scenario"] for r in rows]
 
 
+def test_sampling_is_reproducible_on_any_number_of_workers():
+    one = sample_grasps(4, seed=9, kinds=("box", "paper"), progress=False)
+    two = sample_grasps(4, seed=9, kinds=("box", "paper"), workers=2, progress=False)
+    assert json.dumps(one, sort_keys=True) == json.dumps(two, sort_keys=True)
+    assert one[0]["object"]["shape"] == "box" and one[0]["contacts"]
+    assert one[1]["object"]["mass"] != one[3]["object"]["mass"]
+
+
 def test_the_command_line_samples_and_analyses(tmp_path, capsys):
     data = tmp_path / "sampled.jsonl"
     assert main(["sample", "--out", str(data), "--count", "2", "--kinds", "paper",
