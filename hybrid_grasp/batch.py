@@ -197,9 +197,10 @@ def _measures(data: dict, source: str, settings: BatchSettings, hands: dict) -> 
     quality_settings = QualitySettings(directions=0)
     capacity, _ = passive_capacity(kin, dec, mu, design.f, quality_settings)
     out["passive_capacity"] = _plain(capacity)
-    out["mu_star_statics"] = _plain(mu_star(kin, None, design.w_O, quality_settings))
+    statics = mu_star(kin, None, design.w_O, quality_settings)
+    out["mu_star_statics"] = _plain(statics)
     out["mu_star_commanded"] = _plain(mu_star(kin, design.force_map, design.w_O,
-                                              quality_settings))
+                                              quality_settings, lower=statics))
     return out
 
 

@@ -114,8 +114,8 @@ def solve_conic(q: np.ndarray, A: np.ndarray, b: np.ndarray, cones: Sequence[Con
     settings.max_iter = int(max_iter)
     for name in ("tol_feas", "tol_gap_abs", "tol_gap_rel"):
         setattr(settings, name, float(tolerance))
-    P_upper = sparse.triu(sparse.csc_matrix((n, n) if P is None else np.asarray(P, float)),
-                          format="csc")
+    P_upper = (sparse.csc_matrix((n, n)) if P is None  # (a linear cost: no triu to build)
+               else sparse.triu(sparse.csc_matrix(np.asarray(P, float)), format="csc"))
     start = time.perf_counter()
     try:
         solver = clarabel.DefaultSolver(P_upper, q, sparse.csc_matrix(A), b,

@@ -358,6 +358,7 @@ def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str 
     sigma = sigma[sigma > dec.rtol * max(sigma[0], 1e-300)]
     design = rest_design(grasp, q, pose, lambda_choice, optimizer)
     capacity, worst = passive_capacity(kin, dec, mu, design.f, s)
+    statics = mu_star(kin, None, design.w_O, s)
     return GraspQuality(
         length=length, epsilon_l1=epsilon_l1, epsilon_linf=epsilon_inf,
         epsilon_exact=epsilon_exact_cones(kin, mu, maps, mode, s.exact_facets),
@@ -366,8 +367,8 @@ def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str 
         velocity_ellipsoid=velocity_ellipsoid(kin, dec),
         passive_capacity=_readonly(capacity), passive_capacity_worst=worst,
         active_margin=_readonly(active_margin(kin, design, mu, s)),
-        mu_star_statics=mu_star(kin, None, design.w_O, s),
-        mu_star_commanded=mu_star(kin, design.force_map, design.w_O, s),
+        mu_star_statics=statics,
+        mu_star_commanded=mu_star(kin, design.force_map, design.w_O, s, lower=statics),
         stiffness=_readonly(object_stiffness(kin, s.contact_stiffness, s.joint_stiffness)),
     )
 
@@ -529,10 +530,11 @@ def active_margin(kin: GraspState, design: RestDesign, mu: np.ndarray,
 
 
 def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray,
-            settings: QualitySettings) -> float:
+            settings: QualitySettings, lower: float = 0.0) -> float:
     """The smallest mu, the same at every contact, for which forces inside the cones balance w_O
     (D,): any contact forces (``force_map`` None: G_O f = w_O) or the commandable ones
-    (f = f0 + F f~); bisection to MU_RTOL, inf above ``mu_max``."""
+    (f = f0 + F f~); bisection to MU_RTOL, inf above ``mu_max``. ``lower``: a known lower bound
+    (the statics' mu* for the commandable one), tried first."""
     L, Ld = kin.normals.shape[0], kin.J.shape[0]
     d = Ld // L
 
@@ -551,7 +553,11 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
             blocks = cones
         return solve_conic(np.zeros(n), A, b, blocks).found
 
-    low, high = 0.0, settings.mu_max
+    if not math.isfinite(lower):
+        return math.inf
+    if lower > 0.0 and feasible(lower * (1.0 + MU_RTOL)):
+        return lower * (1.0 + MU_RTOL)
+    low, high = lower, settings.mu_max
     if not feasible(high):
         return math.inf
     while high - low > MU_RTOL * high:
