@@ -18,7 +18,13 @@ each equation lives):
   :mod:`~hybrid_grasp.qp` (ProxQP) and :mod:`~hybrid_grasp.conic` (Clarabel).
 * :mod:`~hybrid_grasp.trajectory` - desired motions of Sigma_O.
 * :mod:`~hybrid_grasp.controller` - the law (36) with the servos (45)-(46).
-* :mod:`~hybrid_grasp.simulation` - closed-chain simulation, records.
+* :mod:`~hybrid_grasp.shapes`, :mod:`~hybrid_grasp.contact_detection`,
+  :mod:`~hybrid_grasp.closing` - object shapes, contacts found from geometry, closing a hand.
+* :mod:`~hybrid_grasp.simulation` - simulation with the paper's bilateral contacts or unilateral
+  Coulomb contacts (and the MuJoCo peer), records; :mod:`~hybrid_grasp.holding` - does the grasp
+  hold under friction?
+* :mod:`~hybrid_grasp.quality` - quality measures, classical and hybrid;
+  :mod:`~hybrid_grasp.batch`, :mod:`~hybrid_grasp.sampling` - datasets analysed in bulk.
 * :mod:`~hybrid_grasp.experiment`, :mod:`~hybrid_grasp.plots` - the main job (``hybrid-grasp run``).
 * :mod:`~hybrid_grasp.visualization` - meshcat scenes.
 * :mod:`~hybrid_grasp.scenario`, :mod:`~hybrid_grasp.cli` - scenario files, the command line.
@@ -40,6 +46,7 @@ _EXPORTS = {
     "Scenario": "scenario", "load_scenario": "scenario", "SimulationResult": "simulation",
     "SimulationSettings": "simulation", "Simulator": "simulation",
     "DesiredMotion": "trajectory", "MotionSettings": "trajectory", "experiment": None,
+    "grasp_quality": "quality", "run_batch": "batch",
 }
 
 
@@ -83,6 +90,8 @@ __all__ = [
     "Simulator",
     "decompose",
     "experiment",
+    "grasp_quality",
     "load_scenario",
+    "run_batch",
 ]
 __version__ = "0.2.0"
