@@ -67,25 +67,29 @@ def _block_on_floor(tmp_path, mu: float, gravity=(0.0, 0.0, -G)) -> Grasp:
                              for i, c in enumerate(corners)], np.zeros(1))
 
 
-def _run(grasp: Grasp, v0: np.ndarray, duration: float, dt: float, controller=None):
+def _run(grasp: Grasp, v0: np.ndarray, duration: float, dt: float, controller=None,
+         solver: str = "admm"):
     """A run from (q0, v0) under zero torque (or ``controller``); sliding and falling are what
     is tested here, not a lost grasp (limits of 1 m and 1 s)."""
     sim = Simulator(grasp, dt=dt, contacts="frictional",
-                    frictional=FrictionalSettings(lost_slip=1.0, lost_separation=1.0))
+                    frictional=FrictionalSettings(lost_slip=1.0, lost_separation=1.0,
+                                                  solver=solver))
     state = sim.state(0.0, grasp.initial_configuration(), v0)
     controller = controller or ZeroTorque(period=dt)
     return sim.run(controller, duration, state0=state, progress=False)
 
 
-def test_a_sliding_block_decelerates_at_mu_g_and_stops_where_it_should(tmp_path):
+@pytest.mark.parametrize("solver", ["admm", "pgs"])
+def test_a_sliding_block_decelerates_at_mu_g_and_stops_where_it_should(tmp_path, solver):
     """v0 = 1 m/s, mu = 0.3: the speed drops by mu g dt per step (to 1e-9) while it slides and the
     block stops after v0^2 / (2 mu g) = 0.1699 m (semi-implicit stepping: less v0 dt / 2; within
-    1 % either way), staying on the floor (no sinking, no hop: |z - z0| <= 1e-9 m)."""
+    1 % either way), staying on the floor (no sinking, no hop: |z - z0| <= 1e-9 m); with
+    Pinocchio's ADMM and PGS solvers alike."""
     mu, v0, dt = 0.3, 1.0, 5e-4
     grasp = _block_on_floor(tmp_path, mu)
     v = np.zeros(grasp.nv)
     v[1] = v0  # the object's body-frame x velocity (the hand has one joint)
-    result = _run(grasp, v, 0.5, dt)
+    result = _run(grasp, v, 0.5, dt, solver=solver)
     x = result.object_pose[:, 0]
     speed = result.object_twist[:, 0]
     stop = v0**2 / (2 * mu * G)
