@@ -19,6 +19,7 @@ whatever the number of ``workers`` (processes) that sample it.
 from __future__ import annotations
 
 import copy
+import importlib.resources
 import tomllib
 import warnings
 from collections.abc import Sequence
@@ -33,7 +34,8 @@ from .scenario import builtin_scenarios, closed_scenario, parse_closing_problem
 
 #: The kinds of sampled grasps.
 KINDS = ("box", "cylinder", "sphere", "paper")
-_CLOSING = Path(__file__).resolve().parents[1] / "scenarios" / "closing" / "allegro-box.toml"
+_CLOSING = Path(str(importlib.resources.files("hybrid_grasp.scenarios") / "closing"
+                    / "allegro-box.toml"))
 #: Draws of one row before giving up on it.
 MAX_TRIES = 20
 
