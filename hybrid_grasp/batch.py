@@ -15,7 +15,9 @@ to the dataset file.
 
 The **results** folder holds ``chunk-00000.jsonl``, ``chunk-00001.jsonl``, ... (``chunk_size``
 rows each, written atomically: a chunk is there complete or not at all, so an interrupted batch
-resumes where it stopped and recomputes no finished chunk), then ``results.jsonl`` (and
+resumes where it stopped and recomputes no finished chunk; ``manifest.json`` records the
+dataset's SHA-256 and the settings, and a folder of another batch is refused), then
+``results.jsonl`` (and
 ``results.parquet`` with pyarrow), the chunks concatenated in the dataset's order, and
 ``batch.json`` (the settings, the counts, the throughput), ``distributions.png`` (histograms of
 the measures) and ``best.html``, ``worst.html`` (meshcat scenes of the grasps with the smallest
@@ -36,8 +38,8 @@ engine (``"local"``: a process pool; ``"ray"``: Ray tasks on a local instance or
 
 from __future__ import annotations
 
+import hashlib
 import json
-import math
 import os
 import time
 import warnings
@@ -49,8 +51,8 @@ import numpy as np
 
 from . import validation
 from .closure import decompose
-from .exceptions import ConfigurationError, HybridGraspError
-from .files import atomic_write, write_json
+from .exceptions import ConfigurationError
+from .files import atomic_write, json_ready, write_json
 from .progress import Progress
 from .quality import QualitySettings, grasp_quality, mu_star, passive_capacity, rest_design
 from .scenario import parse_scenario
@@ -112,12 +114,17 @@ def read_dataset(path: str | os.PathLike) -> list[dict]:
             if not line.strip():
                 continue
             try:
-                records.append(json.loads(line))
-            except json.JSONDecodeError as exc:
-                records.append({"_error": f"line {number} is not JSON: {exc.msg}"})
+                records.append(json.loads(line, parse_constant=_refuse_constant))
+            except (json.JSONDecodeError, ValueError) as exc:
+                message = exc.msg if isinstance(exc, json.JSONDecodeError) else str(exc)
+                records.append({"_error": f"line {number} is not strict JSON: {message}"})
     else:
         raise ConfigurationError("dataset", str(path), "a .jsonl or .parquet file")
     return [_row(record) for record in records]
+
+
+def _refuse_constant(name: str):
+    raise ValueError(f"{name} is not a JSON number")
 
 
 def _row(record: dict) -> dict:
@@ -147,6 +154,9 @@ def _row(record: dict) -> dict:
         table = nested
         for part in parents:
             table = table.setdefault(part, {})
+            if not isinstance(table, dict):
+                return {"id": ident, "error": f"column {key!r} is inside {part!r}, which is "
+                        "not a table"}
         table[leaf] = value
     return {"id": ident, "scenario": nested}
 
@@ -172,9 +182,10 @@ def analyse_row(index: int, row: dict, source: str, settings: BatchSettings,
             warnings.simplefilter("ignore")  # (each row's warnings would drown the batch)
             out.update(_measures(row["scenario"], f"{source} row {index}", settings, hands))
         return {**out, "status": "ok"}
-    except (HybridGraspError, ValueError, TypeError, KeyError) as exc:
+    except Exception as exc:  # a bad row never stops the batch; its error is named
+        lines = str(exc).splitlines()
         return {**out, "status": "error", "error": type(exc).__name__,
-                "message": str(exc).splitlines()[0][:500]}
+                "message": (lines[0] if lines else repr(exc))[:500]}
 
 
 def _measures(data: dict, source: str, settings: BatchSettings, hands: dict) -> dict:
@@ -191,34 +202,24 @@ def _measures(data: dict, source: str, settings: BatchSettings, hands: dict) -> 
             "epsilon_l1", "epsilon_linf", "epsilon_exact", "volume_l1", "grasp_singular_values",
             "grasp_isotropy", "passive_capacity", "active_margin", "mu_star_statics",
             "mu_star_commanded", "stiffness")})
-        return out
+        return json_ready(out)
     design = rest_design(grasp, grasp.q0, grasp.object_pose0, settings.lambda_choice, None)
     mu = np.array(grasp.mu, float)
     quality_settings = QualitySettings(directions=0)
     capacity, _ = passive_capacity(kin, dec, mu, design.f, quality_settings)
-    out["passive_capacity"] = _plain(capacity)
+    out["passive_capacity"] = capacity
     statics = mu_star(kin, None, design.w_O, quality_settings)
-    out["mu_star_statics"] = _plain(statics)
-    out["mu_star_commanded"] = _plain(mu_star(kin, design.force_map, design.w_O,
-                                              quality_settings, lower=statics))
-    return out
-
-
-def _plain(x):
-    """JSON-ready numbers (inf as None)."""
-    if isinstance(x, np.ndarray):
-        return [_plain(v) for v in x.tolist()]
-    if isinstance(x, list):
-        return [_plain(v) for v in x]
-    x = float(x)
-    return x if math.isfinite(x) else None
+    out["mu_star_statics"] = statics
+    out["mu_star_commanded"] = mu_star(kin, design.force_map, design.w_O, quality_settings,
+                                       lower=statics)
+    return json_ready(out)
 
 
 def analyse_chunk(rows: list[tuple[int, dict]], source: str, settings: BatchSettings) -> str:
     """The JSON Lines text of a chunk's results (sorted keys: the same bytes on any engine)."""
     hands: dict = {}
-    return "".join(json.dumps(analyse_row(i, row, source, settings, hands), sort_keys=True)
-                   + "\n" for i, row in rows)
+    return "".join(json.dumps(json_ready(analyse_row(i, row, source, settings, hands)),
+                              sort_keys=True, allow_nan=False) + "\n" for i, row in rows)
 
 
 # ---------------------------------------------------------------------- the batch
@@ -251,10 +252,11 @@ def run_batch(dataset: str | os.PathLike, out_dir: str | os.PathLike,
     are kept and not recomputed), then draw its pictures (``pictures``). See the module
     docstring."""
     settings = settings or BatchSettings()
-    dataset = Path(dataset)
+    dataset = Path(dataset).resolve()  # (Ray workers elsewhere read paths next to it)
     rows = read_dataset(dataset)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    _check_manifest(out, dataset, settings)
     size = settings.chunk_size
     chunks = [list(enumerate(rows))[k: k + size] for k in range(0, len(rows), size)]
     todo = [c for c in range(len(chunks)) if not _chunk_path(out, c).is_file()]
@@ -304,6 +306,26 @@ def write_pictures(rows: list[dict], results: list[dict], out: Path, source: str
         export_scene_html(grasp, None, None, out / f"{name}.html")
 
 
+def _check_manifest(out: Path, dataset: Path, settings: BatchSettings) -> None:
+    """Write the folder's manifest (the dataset's SHA-256, the settings that shape the rows), or
+    check that a folder being resumed holds the same batch."""
+    manifest = {"dataset_sha256": hashlib.sha256(dataset.read_bytes()).hexdigest(),
+                "measures": settings.measures, "chunk_size": settings.chunk_size,
+                "lambda_choice": settings.lambda_choice}
+    path = out / "manifest.json"
+    if path.is_file():
+        before = json.loads(path.read_text())
+        changed = sorted(k for k in manifest if before.get(k) != manifest[k])
+        if changed:
+            raise ConfigurationError("out_dir", str(out), f"a new folder, or the batch it holds: "
+                                     f"its {', '.join(changed)} differ from this one's")
+    elif any(out.glob("chunk-*.jsonl")):
+        raise ConfigurationError("out_dir", str(out), "a folder without another batch's chunks "
+                                 "(no manifest.json)")
+    else:
+        write_json(path, manifest)
+
+
 def _chunk_path(out: Path, c: int) -> Path:
     return out / f"chunk-{c:05d}.jsonl"
 
@@ -332,8 +354,8 @@ def _engine(settings: BatchSettings):
 
 
 def _local(work: list[tuple[int, list]], source: str, settings: BatchSettings):
-    """(chunk, text) as each chunk finishes, on a process pool (in order)."""
-    from concurrent.futures import ProcessPoolExecutor
+    """(chunk, text) as each chunk finishes, on a process pool."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     workers = settings.workers or os.cpu_count() or 1
     if workers == 1 or len(work) <= 1:
@@ -341,13 +363,13 @@ def _local(work: list[tuple[int, list]], source: str, settings: BatchSettings):
             yield c, analyse_chunk(rows, source, settings)
         return
     with ProcessPoolExecutor(workers) as pool:
-        futures = [(c, pool.submit(analyse_chunk, rows, source, settings)) for c, rows in work]
-        for c, future in futures:
-            yield c, future.result()
+        futures = {pool.submit(analyse_chunk, rows, source, settings): c for c, rows in work}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
 
 
 def _ray(work: list[tuple[int, list]], source: str, settings: BatchSettings):
-    """(chunk, text) as each chunk finishes, as Ray tasks (in order)."""
+    """(chunk, text) as each chunk finishes, as Ray tasks."""
     try:
         import ray
     except ImportError as exc:
@@ -359,9 +381,11 @@ def _ray(work: list[tuple[int, list]], source: str, settings: BatchSettings):
                  else None, include_dashboard=False, log_to_driver=False)
     try:
         task = ray.remote(analyse_chunk)
-        refs = [(c, task.remote(rows, source, settings)) for c, rows in work]
-        for c, ref in refs:
-            yield c, ray.get(ref)
+        chunk_of = {task.remote(rows, source, settings): c for c, rows in work}
+        pending = list(chunk_of)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            yield chunk_of[done[0]], ray.get(done[0])
     finally:
         if started_here:
             ray.shutdown()

@@ -92,11 +92,11 @@ def quality_report(source: str | None, lambda_choice: str | None = None) -> dict
 def cmd_quality(args: argparse.Namespace) -> int:
     report = quality_report(args.scenario, args.lambda_choice)
     if args.json:
-        print(json.dumps(report))
+        print(json.dumps(report, allow_nan=False))
         return 0
 
-    def shown(x) -> str:
-        return "inf" if x is None else f"{x:.4g}"
+    def shown(x) -> str:  # (infinities arrive as "inf" / "-inf", quality.GraspQuality.to_dict)
+        return x if isinstance(x, str) else "-" if x is None else f"{x:.4g}"
 
     print(f"{report['scenario']} (Lambda = {report['lambda']}), torques over "
           f"{report['length_m'] * 1e3:.1f} mm:")
@@ -274,6 +274,10 @@ def _holding_report(verdict: dict, slip_events: list) -> list[str]:
     lines = [f"frictional contacts: slip [mm] {slips}; separated [ms] {separated}; max "
              f"penetration {verdict['max_penetration_m']:.2e} m; "
              f"{_plural(len(slip_events), 'slip event')}"]
+    if verdict["solver_unconverged_steps"]:
+        lines.append(f"the contact solver stopped above its tolerance at "
+                     f"{_plural(verdict['solver_unconverged_steps'], 'step')} "
+                     "(simulation.frictional.max_iterations)")
     if verdict["max_position_deviation_vs_bilateral_m"] is not None:
         lines.append(f"object vs the bilateral run: up to "
                      f"{verdict['max_position_deviation_vs_bilateral_m'] * 1e3:.3g} mm and "

@@ -14,8 +14,9 @@ from the feature of the object's shape at its nearest point: a face of a box or 
 or a capsule gives ``"object"`` (a fingertip on a face keeps the face's normal as the grasp moves);
 an edge or a vertex of the object (a box corner, a hull's edge, a cylinder's rim) gives ``"link"``
 (the corner rests on the link's surface, whose normal it keeps). Contacts of links that move
-together (joined by fixed joints, as a fingertip link and its phalanx) closer than ``tolerance``
-to each other are one contact, kept on the most distal link.
+together (joined by fixed joints, as a fingertip link and its phalanx) at one place (within
+:data:`MERGE_RADIUS` or the tolerance, normals within :data:`MERGE_ANGLE`) are one contact: the
+deepest, or of equal gaps the most distal link's.
 
 Planar objects are thin plates (no thickness): for the distance queries they are given
 :data:`PLANAR_THICKNESS` along z, which changes no distance in the x-y plane.
@@ -55,6 +56,10 @@ FEATURE_TOL = 1e-6
 #: A link touching a face at points farther apart than this [m] lies along it (a line or patch
 #: contact, reported by its end points).
 LINE_MIN_LENGTH = 1e-3
+#: Contacts of one rigid body closer than this [m] (or the tolerance, if smaller) ...
+MERGE_RADIUS = 1e-4
+#: ... and with normals within this angle [rad] are one contact.
+MERGE_ANGLE = math.radians(10.0)
 #: The displacement [m] of a degenerate query's repetition (see ContactDetector._distance).
 NUDGE = 1e-12
 #: The z extent given to a planar object's plate for distance queries [m].
@@ -274,16 +279,25 @@ class ContactDetector:
                          f"configuration (gap {gap:.3g} m)")
 
     def _merged(self, found: list[GeometricContact]) -> list[GeometricContact]:
-        """One contact per place on bodies that move together (the most distal link's)."""
+        """One contact per place on bodies that move together: contacts of one rigid body within
+        MERGE_RADIUS of each other and with normals within MERGE_ANGLE are one, the deepest (of
+        equal gaps, the most distal link's); two shapes of one body touching the object at one
+        place from different sides stay two contacts."""
         joint = self._parent_joint
+        radius = min(self.tolerance, MERGE_RADIUS)
         kept: list[GeometricContact] = []
         for contact in found:
             twin = next((k for k, other in enumerate(kept) if joint[other.link] ==
                          joint[contact.link] and np.linalg.norm(other.point - contact.point)
-                         <= self.tolerance), None)
+                         <= radius and float(other.normal @ contact.normal)
+                         >= math.cos(MERGE_ANGLE)), None)
             if twin is None:
                 kept.append(contact)
-            elif self._depth[contact.link] > self._depth[kept[twin].link]:
+                continue
+            other = kept[twin]
+            deeper = contact.gap < other.gap - FEATURE_TOL
+            level = abs(contact.gap - other.gap) <= FEATURE_TOL
+            if deeper or (level and self._depth[contact.link] > self._depth[other.link]):
                 kept[twin] = contact
         return kept
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -91,6 +92,26 @@ def write_csv(path: str | os.PathLike, columns: Sequence[tuple[str, np.ndarray]]
             writer.writerow([repr(float(x)) for x in row])
 
     return atomic_write(path, write)
+
+
+def json_ready(value):
+    """Plain data for strict JSON: numpy arrays and numbers as lists and floats, mappings and
+    sequences converted throughout, infinities as the strings ``"inf"`` and ``"-inf"``, NaN as
+    ``None`` (not computed)."""
+    if isinstance(value, dict):
+        return {str(k): json_ready(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return json_ready(value.tolist())
+    if isinstance(value, list | tuple):
+        return [json_ready(v) for v in value]
+    if isinstance(value, bool | str) or value is None:
+        return value
+    if isinstance(value, int | np.integer):
+        return int(value)
+    x = float(value)
+    if math.isnan(x):
+        return None
+    return x if math.isfinite(x) else ("inf" if x > 0 else "-inf")
 
 
 def write_json(path: str | os.PathLike, document, *, strict: bool = True) -> Path:

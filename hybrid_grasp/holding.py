@@ -52,10 +52,11 @@ def holding_verdict(result: SimulationResult, reference: SimulationResult | None
                     desired: Sequence[pin.SE3] | None = None) -> dict:
     """The held verdict of a frictional run (see the module docstring) and its figures,
     JSON-ready: per designed contact its accumulated slip [m] and separation [s]; the largest
-    penetration [m]; the pose deviation from the bilateral reference run (``None`` without
-    one) and, for information, from the ``desired`` poses of Sigma_O at the records (both runs
-    share the controller's transient, so the verdict compares the runs); ``held``, and
-    ``why_not`` (the criteria that failed)."""
+    penetration [m]; the steps whose frictional problem the solver left unconverged; the pose
+    deviation from the bilateral reference run (``None`` without one) and, for information,
+    from the ``desired`` poses of Sigma_O at the records (both runs share the controller's
+    transient, so the verdict compares the runs); ``held``, and ``why_not`` (the criteria that
+    failed)."""
     records = result.contact_records
     slip = records["slip_m"][-1] if result.n_records else np.zeros(len(result.contact_names))
     separated = (records["separated_s"][-1] if result.n_records
@@ -67,7 +68,10 @@ def holding_verdict(result: SimulationResult, reference: SimulationResult | None
                 f"(> {MAX_SEPARATION * 1e3:g} ms)"
                 for i in np.flatnonzero(separated > MAX_SEPARATION)]
     why_not += [e.message for e in result.events if e.kind == GRASP_LOST]
+    unconverged = records.get("solver_unconverged")
     verdict = {
+        "solver_unconverged_steps": (int(np.nanmax(unconverged)) if unconverged is not None
+                                     and unconverged.size else 0),
         "slip_m": {name: float(x) for name, x in zip(names, slip, strict=True)},
         "separated_s": {name: float(x) for name, x in zip(names, separated, strict=True)},
         "max_penetration_m": float(np.nanmax(records["penetration_m"], initial=0.0)),

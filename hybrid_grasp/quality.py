@@ -42,13 +42,15 @@ wrench plus the chosen Lambda's internal force of the internal-force optimiser):
 
 * ``passive_capacity``: along each SPFC direction xi (each column of Xi, both signs) the largest
   external wrench s xi [N, N m] the structure holds with the joint torques unchanged (extra forces
-  in ker J^T, every contact inside its cone), and the worst over a set of unit directions of the
-  SPFC (an upper bound of the true worst to within that sampling);
+  in ker J^T, every contact inside its cone): +inf when any such wrench is held, negative when
+  the design is already outside a cone and only a wrench against xi brings it back, -inf when
+  none does; and the worst over a set of unit directions of the SPFC (an upper bound of the true
+  worst to within that sampling);
 * ``active_margin``: along each SAFC direction e_j the interval [lowest, highest] of accelerations
   zeta~'' = s e_j of the active coordinates the torques can command while some internal force
   keeps every contact inside its cone with normal forces up to ``max_normal_force`` (without
-  such a bound a squeeze would make any acceleration feasible) [m/s^2 or rad/s^2]; the margin is
-  min(-lowest, highest), negative when the grasp cannot even hold the object at rest;
+  such a bound a squeeze would make any acceleration feasible) [m/s^2 or rad/s^2]; an interval
+  that excludes 0 means the design cannot even hold the object at rest;
 * ``mu_star``: the smallest friction coefficient, the same at every contact, for which contact
   forces inside the cones balance the wrench that holds the object at rest: ``statics`` over
   every contact force (G_O f = w_O), ``commanded`` over the forces the controller can command
@@ -77,12 +79,15 @@ from .closure import ClosureDecomposition, decompose
 from .conic import Cone, solve_conic
 from .controller import evaluate_state
 from .exceptions import InfeasibleInternalForces, ShapeError, SolverError
+from .files import json_ready
 from .grasp import Grasp, GraspState
 from .internal_forces import InternalForceMap, InternalForceOptimizer, internal_force_map
 from .spatial import skew
 
-#: Relative tolerance of the bisections on mu.
-MU_RTOL = 1e-6
+#: Relative and absolute tolerances of the bisections on mu.
+MU_RTOL, MU_ATOL = 1e-6, 1e-9
+#: Largest constraint violation of a usable conic solution.
+FEASIBILITY_TOL = 1e-7
 #: Random unit directions added to the L1 hull's facet normals as starts of the spatial
 #: epsilon_linf search, and how many of the best starts are refined.
 LINF_STARTS, LINF_REFINED = 4000, 20
@@ -277,8 +282,9 @@ class GraspQuality:
         length: the characteristic length dividing torques [m].
         epsilon_l1, epsilon_linf, epsilon_exact: Ferrari-Canny epsilons [N].
         volume_l1: the L1 grasp wrench space's volume [N^D].
-        grasp_singular_values: (rank,) of G_O about G (torque rows / length).
-        grasp_isotropy: sigma_min / sigma_max of those.
+        grasp_singular_values: (D,) of G_O about G (torque rows / length), 0 below the rank
+            tolerance.
+        grasp_isotropy: sigma_min / sigma_max of those (0 when G_O is rank-deficient).
         velocity_ellipsoid: (axes (k,), directions (D, k)) of the SAFC twists per unit joint
             speed; the force ellipsoid has axes 1 / axes.
         passive_capacity: (p, 2) the largest external wrench along -xi_j and +xi_j [N, N m].
@@ -305,29 +311,19 @@ class GraspQuality:
     stiffness: np.ndarray
 
     def to_dict(self) -> dict:
-        """JSON-ready (infinite values as None)."""
-        def plain(x):
-            if isinstance(x, np.ndarray):
-                return [plain(v) for v in x.tolist()] if x.ndim else plain(float(x))
-            if isinstance(x, list):
-                return [plain(v) for v in x]
-            return None if isinstance(x, float) and not math.isfinite(x) else x
-
+        """JSON-ready (:func:`~hybrid_grasp.files.json_ready`: infinities as "inf" / "-inf")."""
         axes, directions = self.velocity_ellipsoid
-        return {
+        return json_ready({
             "length_m": self.length, "epsilon_l1": self.epsilon_l1,
             "epsilon_linf": self.epsilon_linf, "epsilon_exact": self.epsilon_exact,
-            "volume_l1": self.volume_l1,
-            "grasp_singular_values": plain(self.grasp_singular_values),
-            "grasp_isotropy": self.grasp_isotropy,
-            "velocity_ellipsoid_axes": plain(axes), "velocity_ellipsoid_directions":
-            plain(directions), "passive_capacity": plain(self.passive_capacity),
-            "passive_capacity_worst": plain(self.passive_capacity_worst),
-            "active_margin": plain(self.active_margin),
-            "mu_star_statics": plain(self.mu_star_statics),
-            "mu_star_commanded": plain(self.mu_star_commanded),
-            "stiffness": plain(self.stiffness),
-        }
+            "volume_l1": self.volume_l1, "grasp_singular_values": self.grasp_singular_values,
+            "grasp_isotropy": self.grasp_isotropy, "velocity_ellipsoid_axes": axes,
+            "velocity_ellipsoid_directions": directions,
+            "passive_capacity": self.passive_capacity,
+            "passive_capacity_worst": self.passive_capacity_worst,
+            "active_margin": self.active_margin, "mu_star_statics": self.mu_star_statics,
+            "mu_star_commanded": self.mu_star_commanded, "stiffness": self.stiffness,
+        })
 
 
 def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str = "ext",
@@ -354,8 +350,8 @@ def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str 
     epsilon_inf = epsilon_linf(wrenches, l1_planes) if epsilon_l1 > 0.0 else 0.0
     G_scaled = np.concatenate([maps[i][:, : grasp.d] if mode == "spatial" else maps[i][:, :2]
                                for i in range(grasp.L)], axis=1)
-    sigma = np.linalg.svd(G_scaled, compute_uv=False)
-    sigma = sigma[sigma > dec.rtol * max(sigma[0], 1e-300)]
+    sigma = np.linalg.svd(G_scaled, compute_uv=False)  # (D,): a rank-deficient G_O has zeros
+    sigma[sigma <= dec.rtol * max(sigma[0], 1e-300)] = 0.0
     design = rest_design(grasp, q, pose, lambda_choice, optimizer)
     capacity, worst = passive_capacity(kin, dec, mu, design.f, s)
     statics = mu_star(kin, None, design.w_O, s)
@@ -453,6 +449,14 @@ def _cone_rows(kin: GraspState, mu: np.ndarray, d: int) -> tuple[np.ndarray, lis
     return R, [Cone("second_order", d)] * L
 
 
+def _acceptable(sol) -> bool:
+    """Whether a conic solution is usable: its point meets the constraints (to FEASIBILITY_TOL),
+    whatever Clarabel's status short of infeasibility (it reports AlmostSolved or NumericalError
+    on well-posed problems whose point is right)."""
+    return ("Infeasible" not in sol.status and bool(np.all(np.isfinite(sol.x)))
+            and sol.constraint_violation <= FEASIBILITY_TOL)
+
+
 def _largest_along(A_eq: np.ndarray, direction_cols: np.ndarray, f0: np.ndarray, F: np.ndarray,
                    R: np.ndarray, cones: list[Cone], cap: float,
                    bound: tuple[np.ndarray, float] | None = None) -> float:
@@ -471,7 +475,7 @@ def _largest_along(A_eq: np.ndarray, direction_cols: np.ndarray, f0: np.ndarray,
     q = np.zeros(n)
     q[0] = -1.0
     sol = solve_conic(q, A, b, blocks)
-    if not sol.found:
+    if not _acceptable(sol):
         return -math.inf
     return math.inf if sol.x[0] >= cap * (1 - 1e-6) else float(sol.x[0])
 
@@ -497,8 +501,7 @@ def passive_capacity(kin: GraspState, dec: ClosureDecomposition, mu: np.ndarray,
     rng = np.random.default_rng(0)
     samples = rng.normal(size=(settings.directions, p))
     samples /= np.linalg.norm(samples, axis=1)[:, None]
-    worst = min([float(table.min())] + [capacity(Xi @ c) for c in samples])
-    return table, max(worst, 0.0)
+    return table, min([float(table.min())] + [capacity(Xi @ c) for c in samples])
 
 
 def active_margin(kin: GraspState, design: RestDesign, mu: np.ndarray,
@@ -533,8 +536,8 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
             settings: QualitySettings, lower: float = 0.0) -> float:
     """The smallest mu, the same at every contact, for which forces inside the cones balance w_O
     (D,): any contact forces (``force_map`` None: G_O f = w_O) or the commandable ones
-    (f = f0 + F f~); bisection to MU_RTOL, inf above ``mu_max``. ``lower``: a known lower bound
-    (the statics' mu* for the commandable one), tried first."""
+    (f = f0 + F f~); bisection to MU_RTOL relative or MU_ATOL absolute, inf above ``mu_max``.
+    ``lower``: a known lower bound (the statics' mu* for the commandable one), tried first."""
     L, Ld = kin.normals.shape[0], kin.J.shape[0]
     d = Ld // L
 
@@ -551,7 +554,7 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
             A = -R @ (F if F.shape[1] else np.zeros((Ld, 1)))
             b = R @ f0
             blocks = cones
-        return solve_conic(np.zeros(n), A, b, blocks).found
+        return _acceptable(solve_conic(np.zeros(n), A, b, blocks))
 
     if not math.isfinite(lower):
         return math.inf
@@ -560,7 +563,7 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     low, high = lower, settings.mu_max
     if not feasible(high):
         return math.inf
-    while high - low > MU_RTOL * high:
+    while high - low > max(MU_RTOL * high, MU_ATOL):
         middle = 0.5 * (low + high)
         low, high = (low, middle) if feasible(middle) else (middle, high)
     return high

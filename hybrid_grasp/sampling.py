@@ -48,6 +48,8 @@ def sample_grasps(count: int, *, seed: int = 0, kinds: Sequence[str] = KINDS,
     workers = validation.integer(workers, "workers", minimum=1, maximum=4096)
     seed = validation.integer(seed, "seed", minimum=0)
     kinds = tuple(kinds)
+    if not kinds:
+        raise ConfigurationError("kinds", kinds, f"one or more of {', '.join(KINDS)}")
     for kind in kinds:
         validation.choice(kind, "kinds", KINDS)
     blocks = [range(k, min(k + BLOCK, count)) for k in range(0, count, BLOCK)]

@@ -16,14 +16,15 @@ from hybrid_grasp.sampling import sample_grasps
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
-    """Six sampled grasps (the Allegro hand closed on boxes, perturbed paper grasps) and two bad
-    rows: a misspelt key and a line that is not JSON."""
+    """Six sampled grasps (the Allegro hand closed on boxes, perturbed paper grasps) and three
+    bad rows: a misspelt key, a line that is not JSON and one with a NaN (not strict JSON)."""
     rows = sample_grasps(6, seed=3, kinds=("box", "paper"), progress=False)
     bad = dict(rows[1], objekt={"mass": 1.0})
     path = write_dataset(tmp_path_factory.mktemp("data") / "grasps.jsonl", [*rows, bad],
                          ids=[f"g{k}" for k in range(7)])
     with path.open("a") as fh:
         fh.write("{not json\n")
+        fh.write('{"id": NaN, "scenario": {}}\n')
     return path
 
 
@@ -40,12 +41,15 @@ def test_every_engine_gives_the_same_table(dataset, tmp_path):
     _, two = _run(dataset, tmp_path / "two", workers=2)
     _, ray = _run(dataset, tmp_path / "ray", engine="ray", workers=2)
     assert one == two == ray
-    assert (report.rows, report.ok, report.errors, report.chunks) == (8, 6, 2, 3)
-    results = [json.loads(line) for line in one.decode().splitlines()]
-    assert [r["index"] for r in results] == list(range(8))
+    assert (report.rows, report.ok, report.errors, report.chunks) == (9, 6, 3, 3)
+    results = [json.loads(line, parse_constant=lambda c: pytest.fail(f"{c} in the results"))
+               for line in one.decode().splitlines()]
+    assert [r["index"] for r in results] == list(range(9))
     assert [r["id"] for r in results[:7]] == [f"g{k}" for k in range(7)]
     assert results[6]["status"] == "error" and "objekt" in results[6]["message"]
-    assert results[7]["error"] == "DatasetError" and "line 8 is not JSON" in results[7]["message"]
+    assert results[7]["error"] == "DatasetError"
+    assert "line 8 is not strict JSON" in results[7]["message"]
+    assert "line 9 is not strict JSON: NaN is not a JSON number" in results[8]["message"]
     for r in results[:6]:
         assert r["status"] == "ok" and r["dims"]["D"] in (3, 6)
         assert 0.0 < r["mu_star_statics"] <= r["mu_star_commanded"] + 1e-9
@@ -68,6 +72,18 @@ def test_an_interrupted_batch_resumes_without_recomputing(dataset, tmp_path):
     report, again = _run(dataset, tmp_path / "out")
     assert report.computed == 1 and again == first
     assert (tmp_path / "out" / "chunk-00000.jsonl").stat().st_mtime_ns == marker
+
+
+def test_a_folder_of_another_batch_is_refused(dataset, tmp_path):
+    """Resuming checks the manifest: other settings (or another dataset) in the same folder are
+    refused, naming what differs; a folder with chunks but no manifest too."""
+    _run(dataset, tmp_path / "out")
+    with pytest.raises(ConfigurationError, match="its chunk_size, measures differ"):
+        run_batch(dataset, tmp_path / "out", BatchSettings(chunk_size=4, measures="full"),
+                  progress=False, pictures=False)
+    (tmp_path / "out" / "manifest.json").unlink()
+    with pytest.raises(ConfigurationError, match="no manifest.json"):
+        _run(dataset, tmp_path / "out")
 
 
 def test_flattened_and_parquet_datasets_read_the_same(dataset, tmp_path):

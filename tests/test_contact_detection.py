@@ -16,7 +16,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hybrid_grasp import HandModel, RigidObject, decompose, load_scenario
-from hybrid_grasp.contact_detection import ContactDetector, link_surface_distances, point_gaps
+from hybrid_grasp.contact_detection import (
+    ContactDetector,
+    GeometricContact,
+    link_surface_distances,
+    point_gaps,
+)
 from hybrid_grasp.exceptions import ContactGeometryWarning, ModelError, ScenarioError
 from hybrid_grasp.experiment import run_scenario
 from hybrid_grasp.scenario import builtin_scenarios, parse_scenario
@@ -286,3 +291,17 @@ def test_a_link_lying_along_a_mesh_face_touches_it_at_both_ends(tmp_path):
         np.testing.assert_allclose(c.normal, -n, atol=1e-7)  # (the STL's float precision)
         assert c.normal_on == "object" and abs(c.gap) <= 1e-6
         np.testing.assert_allclose(c.point, [c.point[0], 0.0, 0.0] - 0.005 * n, atol=1e-9)
+
+
+def test_contacts_of_one_body_merge_only_at_one_place_with_one_normal(probe_hand):
+    """Two contacts of one rigid body 50 um apart are one when their normals agree (the deeper
+    kept) and two when the normals differ by 35 deg (two sides of the object)."""
+    box = RigidObject.create(0.2, center_of_gravity=[0, 0, 0], shape=Box((0.06, 0.04, 0.08)))
+    detector = ContactDetector(probe_hand, box, tolerance=1e-3)
+    n = np.array([1.0, 0.0, 0.0])
+    turned = pin.utils.rotate("z", math.radians(35.0)) @ n
+    a = GeometricContact("probe", np.zeros(3), np.zeros(3), n, "object", 1e-5)
+    b = GeometricContact("probe", np.array([5e-5, 0, 0]), np.zeros(3), n, "object", -2e-4)
+    c = GeometricContact("probe", np.array([5e-5, 0, 0]), np.zeros(3), turned, "link", -5e-4)
+    assert detector._merged([a, b]) == [b]
+    assert detector._merged([a, c]) == [a, c]

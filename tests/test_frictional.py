@@ -209,3 +209,21 @@ def test_contact_states_count_episodes_and_declare_a_lost_grasp():
     fast.update(np.array([True]), np.array([2.0]), np.array([True]), dt, 0.0, 1)
     events, moving = fast.events(0.0, 0)
     assert moving and events[-1].kind == GRASP_LOST and "slid 2 mm" in events[-1].message
+
+
+def test_a_second_run_starts_from_clean_records(tmp_path):
+    """Records and measured forces belong to one run: running the same simulator twice gives the
+    same result, slip from zero and no force before the first step."""
+    grasp = _block_on_floor(tmp_path, 0.3)
+    sim = Simulator(grasp, dt=5e-4, contacts="frictional",
+                    frictional=FrictionalSettings(lost_slip=1.0, lost_separation=1.0))
+    v = np.zeros(grasp.nv)
+    v[1] = 1.0
+    state = sim.state(0.0, grasp.initial_configuration(), v)
+    first, second = (sim.run(ZeroTorque(period=5e-4), 0.05, state0=state, progress=False)
+                     for _ in range(2))
+    np.testing.assert_array_equal(second.contact_records["slip_m"],
+                                  first.contact_records["slip_m"])
+    np.testing.assert_array_equal(second.forces[0], 0.0)
+    assert [e.kind for e in second.events] == [e.kind for e in first.events] == [SLIP] * 4
+    assert second.contact_records["solver_unconverged"][-1, 0] == 0.0

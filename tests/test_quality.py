@@ -309,3 +309,22 @@ def test_hybrid_grasp_quality_prints_and_writes_json(capsys):
     assert main(["quality"]) == 0
     text = capsys.readouterr().out
     assert "Ferrari-Canny epsilon: L1 0.09093" in text and "mu*: statics 0.1869" in text
+
+
+def test_infeasible_and_unbounded_capacities_are_told_apart(capsys):
+    """The paper's design (eq. (33)) is already outside a cone: along +-xi_1 no wrench restores
+    it ("-inf" in JSON), while Lambda_ext's capacities are finite; on the Allegro grasp with 12
+    contacts, whose design lies inside every cone, every capacity is a positive number (Clarabel's
+    near-solutions are kept when their point meets the constraints)."""
+    from hybrid_grasp.cli import main
+
+    assert main(["quality", "--lambda", "paper", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["passive_capacity"][0] == ["-inf", "-inf"]
+    assert report["passive_capacity_worst"] == "-inf"
+    grasp = load_problem("allegro-12")
+    kin = grasp.initial_state()
+    dec = decompose(kin.J, kin.G_O, warn=False)
+    f = rest_design(grasp, grasp.q0, grasp.object_pose0, "ext", None).f
+    table, _ = passive_capacity(kin, dec, np.array(grasp.mu), f, QualitySettings(directions=0))
+    assert np.all(np.isfinite(table)) and np.all(table > 0.0)

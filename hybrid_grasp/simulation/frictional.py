@@ -33,10 +33,14 @@ drift, and a resting contact does not chatter between touching and apart (which 
 creep).
 
 The force by the finger on the object at contact k, world axes, is f_k = -R_k lambda_k / dt (the
-impulse on the link is R_k lambda_k). Contacts found are matched to the grasp's designed contacts
-(same moving body, nearest design point on it, within ``match_radius``): the matched forces are
-the measurement a force sensor at the design contact would give (:meth:`FrictionalContacts.forces`),
-contacts elsewhere (a new link touching) act but are not measured.
+impulse on the link is R_k lambda_k). Each contact found is credited to the designed contact on
+the same moving body whose point on the link or on the object is nearest (each point of a patch
+on its own): the credited forces are what a force sensor at the designed contact would read
+(:meth:`FrictionalContacts.measure`); contacts on bodies without designed contacts act but are not
+measured, with the smallest mu of the grasp. The velocity-product (Coriolis, gyroscopic) term of
+the free velocity is taken at the step's start (explicit): a body spinning freely about an unstable
+axis gains a little energy (1.4 % over 3 s at dt = 1e-3 for a box tumbling near its intermediate
+axis); with contacts, each step's gain is only the penetration correction's.
 """
 
 from __future__ import annotations
@@ -179,6 +183,7 @@ class FrictionalContacts:
         self.last: StepContacts | None = None
         self.states = ContactStates(grasp.names, grasp.mu, self.settings.rules)
         self._measured = np.zeros((grasp.L, grasp.d))
+        self.unconverged = 0  # steps whose solve ended above the tolerance
         self._frames = np.zeros((0, 3, 3))
         s = self.settings
         if s.solver == "admm":
@@ -198,7 +203,12 @@ class FrictionalContacts:
 
     # ------------------------------------------------------------------ the simulator's plant
     def start(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The run's initial state (as given: unilateral contacts need no projection)."""
+        """The run's initial state (as given: unilateral contacts need no projection); the
+        records of any earlier run are cleared."""
+        self.states = ContactStates(self.grasp.names, self.grasp.mu, self.settings.rules)
+        self._measured = np.zeros((self.grasp.L, self.grasp.d))
+        self.last = None
+        self.unconverged = 0
         return q, v
 
     def measure(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray) -> np.ndarray:
@@ -244,8 +254,10 @@ class FrictionalContacts:
 
     def report(self) -> dict[str, np.ndarray]:
         """The designed contacts' records at a control instant
-        (:meth:`~hybrid_grasp.simulation.contact_states.ContactStates.report`)."""
-        return self.states.report()
+        (:meth:`~hybrid_grasp.simulation.contact_states.ContactStates.report`), and
+        ``solver_unconverged``: the steps since the run's start whose frictional problem the
+        solver left above its tolerance (within ``max_iterations``)."""
+        return {**self.states.report(), "solver_unconverged": np.array([float(self.unconverged)])}
 
     # ------------------------------------------------------------------ one step
     def step(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray, dt: float
@@ -286,10 +298,12 @@ class FrictionalContacts:
 
     def _contact_frames(self, normals: np.ndarray) -> np.ndarray:
         """R (K, 3, 3) = [t1, t2, -n] for inward normals (K, 3): tangents, then the axis from the
-        object toward the link (planar grasps: t2 = z, the direction no planar velocity has;
-        spatial: t2 normal to n and a fixed helper axis, so that nearby normals get nearby
-        frames)."""
+        object toward the link (planar grasps: the normals' in-plane part, t2 = z, the direction
+        no planar velocity has; spatial: t2 normal to n and a fixed helper axis, so that nearby
+        normals get nearby frames)."""
         if self.planar:
+            normals = normals * [1.0, 1.0, 0.0]
+            normals = normals / np.linalg.norm(normals, axis=1)[:, None]
             t2 = np.tile([0.0, 0.0, 1.0], (len(normals), 1))
         else:
             helper = np.where(np.abs(normals[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
@@ -354,6 +368,7 @@ class FrictionalContacts:
         self._solver.solve(delassus, g, models, datas, self._solver_settings, self._result)
         impulses = np.array(self._result.retrieveConstraintImpulses())
         self.iterations, self.converged = self._result.iterations, self._result.converged
+        self.unconverged += not self.converged
         if not np.all(np.isfinite(impulses)):
             raise SimulationError(f"the frictional contact solver returned non-finite impulses "
                                   f"for {len(mus)} contacts")

@@ -448,7 +448,10 @@ class MujocoContacts:
         self._synced: tuple[np.ndarray, np.ndarray] | None = None
 
     def start(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The run's initial state, copied to the peer."""
+        """The run's initial state, copied to the peer; the records of any earlier run are
+        cleared."""
+        self.states = ContactStates(self.grasp.names, self.grasp.mu, self.states.rules)
+        self._measured = np.zeros((self.grasp.L, self.grasp.d))
         self.peer.set_qv(q, v)
         self._synced = (q, v)
         return q, v

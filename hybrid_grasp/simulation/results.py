@@ -151,7 +151,8 @@ class SimulationResult:
         object_height: planar runs: the constant z of Sigma_O [m] (0 for spatial runs).
         dt: simulation time step [s].
         period: control period [s].
-        integrator: ``"rk4"`` or ``"euler"``.
+        integrator: ``"rk4"`` or ``"euler"`` (bilateral contacts), ``"velocity-level"`` (the
+            unilateral ones).
         contact_names: labels of the L contacts.
         joint_names: labels of the M hand joints.
         mu: (L,) friction coefficients.

@@ -66,8 +66,9 @@ class Simulator:
     Attributes:
         model: the grasp's Pinocchio model (nq, nv); do not modify.
         contacts: the plant's contact model
-            (:class:`~hybrid_grasp.simulation.bilateral.BilateralContacts` or
-            :class:`~hybrid_grasp.simulation.frictional.FrictionalContacts`).
+            (:class:`~hybrid_grasp.simulation.bilateral.BilateralContacts`,
+            :class:`~hybrid_grasp.simulation.frictional.FrictionalContacts` or
+            :class:`~hybrid_grasp.simulation.mujoco_peer.MujocoContacts`).
         bilateral: the paper's model of the grasp (the plant's own with bilateral contacts): the
             constrained dynamics of :meth:`accelerations_and_forces` and the projection of
             :meth:`initial_state`.
@@ -223,7 +224,8 @@ class Simulator:
             controller: a :class:`~hybrid_grasp.simulation.controllers.Controller`; its period
                 must be a multiple of dt.
             duration: [s], rounded up to a whole number of control periods (1e-9 relative slack).
-            state0: the initial state (default :meth:`initial_state`); it is projected once.
+            state0: the initial state (default :meth:`initial_state`); bilateral contacts
+                project it onto the constraint once.
             stop_on_slip: stop at the first step where a contact force leaves its friction cone.
             progress: ``None``: a progress bar on stderr if it is a terminal and the run looks
                 longer than a few seconds; ``True``: whenever stderr is a terminal; ``False``:
@@ -311,8 +313,9 @@ class Simulator:
             # sampled there, so its columns are NaN in this row.
             recorder.record(t, k, q, v, tau_held[: self.M], contacts.measure(q, v, tau_held), {},
                             contacts.report())
-        return recorder.result(events=events, dt=dt, period=period, integrator=self.integrator,
-                               contact_model=self.contact_model,
+        return recorder.result(events=events, dt=dt, period=period,
+                               integrator=self.integrator if self.contact_model == "bilateral"
+                               else "velocity-level", contact_model=self.contact_model,
                                steps=k, wall_time=time.perf_counter() - started,
                                stopped_early=stopped_early)
 
