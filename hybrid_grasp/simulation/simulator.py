@@ -26,7 +26,13 @@ import numpy as np
 import pinocchio as pin
 
 from .. import validation
-from ..exceptions import GraspDimensionChange, RunInterrupted, ShapeError, SimulationError
+from ..exceptions import (
+    GraspDimensionChange,
+    InfeasibleInternalForces,
+    RunInterrupted,
+    ShapeError,
+    SimulationError,
+)
 from ..grasp import Grasp
 from ..progress import Progress
 from ..spatial import body_velocity, world_acceleration
@@ -233,8 +239,9 @@ class Simulator:
 
         A controller that raises :class:`~hybrid_grasp.exceptions.GraspDimensionChange` (a
         singular configuration) ends the run there with a ``"dimension_change"`` event
-        (``stopped_early``), like a slip with ``stop_on_slip`` and, with frictional contacts,
-        a lost grasp (a ``"grasp_lost"`` event).
+        (``stopped_early``), like a slip with ``stop_on_slip`` and, with unilateral contacts,
+        a lost grasp (a ``"grasp_lost"`` event: a contact slid too far, no contact presses, or
+        the controller found no internal force for its model of the grasp).
 
         Raises:
             SimulationError: non-finite torque, non-finite or runaway state (naming step and time),
@@ -286,6 +293,17 @@ class Simulator:
                         except GraspDimensionChange as exc:
                             events.append(Event(DIMENSION_CHANGE, t, k, None, None,
                                                 float(exc.after[0]), f"at t = {t:.4f} s: {exc}"))
+                            stopped_early, sampled = True, False
+                            break
+                        except InfeasibleInternalForces as exc:
+                            if self.contact_model == "bilateral":
+                                raise
+                            # the real contacts left the controller's model of its grasp
+                            slid = float(np.max(contacts.states.slip, initial=0.0))
+                            events.append(Event(GRASP_LOST, t, k, None, None, slid,
+                                                f"the grasp is lost: the controller, whose "
+                                                f"model of the grasp the contacts have left, "
+                                                f"found no internal force ({exc})"))
                             stopped_early, sampled = True, False
                             break
                         tau_full = self._torque(tau, step=k, t=t)
