@@ -32,6 +32,7 @@ shapes against a box, ``pytest benchmarks --benchmark-only -k "geometry or unit"
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -120,9 +121,15 @@ class ContactDetector:
         self._shape = _query_shape(obj.shape, hand.mode)
         self._links = [hand.model.frames[g.parentFrame].name
                        for g in self.geometry_model.geometryObjects]
-        # the face planes of the polyhedral link shapes (see _patch)
+        # the face planes of the polyhedral link shapes, and the corners of those whose extreme
+        # points do not depend on the direction (boxes, convex meshes; see _patch)
         self._link_planes = [_geometry_planes(g.geometry)
                              for g in self.geometry_model.geometryObjects]
+        self._link_ends = [_corners(g.geometry) for g in self.geometry_model.geometryObjects]
+        self._link_extended = [not isinstance(g.geometry, coal.Sphere)
+                               for g in self.geometry_model.geometryObjects]
+        self._link_reach = [_reach(g.geometry) + self.tolerance
+                            for g in self.geometry_model.geometryObjects]
         # the object as one more geometry, placed on the world before each query, paired with
         # every link shape: one computeDistances call measures every pair in C++
         self._object_index = self.geometry_model.addGeometryObject(
@@ -135,6 +142,7 @@ class ContactDetector:
         self.data = hand.model.createData()
         self._shape_frame = obj.shape_frame
         self._planes = obj.shape.face_planes()
+        self._object_ends = _corners(self._shape)
         self._depth = {f.name: _frame_depth(hand.model, i) for i, f in
                        enumerate(hand.model.frames)}
         self._parent_joint = {f.name: f.parentJoint for f in hand.model.frames}
@@ -161,11 +169,29 @@ class ContactDetector:
         on_face = faces >= 0  # a face's normal exactly (coal's direction is as exact as GJK)
         if on_face.any():
             normals[on_face] = -(self._planes[0][faces[on_face]] @ shape_pose.rotation.T)
+        ends, end_gaps = self._object_ends_toward(normals, on_link, shape_pose)
+        # how many of the object's candidate points touch each contact's plane: the one that
+        # touches is always among them, a patch on the link's face needs another
+        if end_gaps is None:
+            near_ends = np.zeros(len(near), dtype=int)
+        else:  # (and within reach of the link's shape: its bounding sphere about its origin)
+            centres = np.array([self.geometry_data.oMg[i].translation for i, _, _ in near])
+            reach = np.array([self._link_reach[i] for i, _, _ in near])
+            within = np.linalg.norm(ends - centres[:, None, :], axis=2) <= reach[:, None]
+            near_ends = np.count_nonzero((end_gaps <= self.tolerance) & within, axis=1)
         found: list[GeometricContact] = []
         for k, (index, gap, _) in enumerate(near):
             contact = GeometricContact(self._links[index], on_link[k], on_object[k], normals[k],
                                        "object" if smooth[k] else "link", gap)
-            found += self._patch(contact, index, int(faces[k]), shape_pose) or [contact]
+            link_side = faces[k] >= 0 and self._link_extended[index]
+            object_side = self._link_planes[index] is not None and (
+                near_ends[k] >= 2 or (link_side and near_ends[k] >= 1))
+            if link_side or object_side:
+                found += self._patch(contact, index, int(faces[k]), shape_pose,
+                                     ends[k] if object_side else None,
+                                     end_gaps[k] if object_side else None) or [contact]
+            else:
+                found.append(contact)
         return self._merged(found)
 
     def _features(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -188,46 +214,90 @@ class ContactDetector:
             return none, on_side != on_cap
         raise ModelError(f"no contact features for a {type(shape).__name__}")
 
-    def _patch(self, contact: GeometricContact, index: int, face: int,
-               shape_pose: pin.SE3) -> list[GeometricContact]:
+    def _object_ends_toward(self, normals: np.ndarray, points: np.ndarray, shape_pose: pin.SE3
+                            ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """For K contacts (inward normals (K, 3), points on the links (K, 3)): the object's
+        points that can lie on a flat link face there, world axes (K, m, 3) (its vertices, or a
+        cylinder's or a capsule's two end points toward the face), and their gaps to each
+        contact's plane (K, m); ``(None, None)`` for a sphere."""
+        R, t = shape_pose.rotation, shape_pose.translation
+        if self._object_ends is not None:
+            world = self._object_ends @ R.T + t
+            ends = np.broadcast_to(world, (len(normals), *world.shape))
+        elif isinstance(self._shape, coal.Cylinder | coal.Capsule):
+            away = -normals @ R  # (K, 3): toward the link, in the shape's frame
+            radial = away if isinstance(self._shape, coal.Capsule) else away * [1.0, 1.0, 0.0]
+            size = np.linalg.norm(radial, axis=1)
+            radial = radial / np.where(size > 1e-9, size, 1.0)[:, None]
+            half = np.array([0.0, 0.0, self._shape.halfLength])
+            local = np.stack([half + self._shape.radius * radial,
+                              -half + self._shape.radius * radial], axis=1)  # (K, 2, 3)
+            ends = local @ R.T + t
+            if not isinstance(self._shape, coal.Capsule):  # an end face toward the link: no line
+                ends = np.where((size > 1e-9)[:, None, None], ends, np.nan)
+        else:
+            return None, None
+        gaps = np.einsum("kmd,kd->km", ends - points[:, None, :], normals)
+        return ends, np.where(np.isnan(gaps), np.inf, gaps)
+
+    def _patch(self, contact: GeometricContact, index: int, face: int, shape_pose: pin.SE3,
+               object_ends: np.ndarray | None, object_gaps: np.ndarray | None
+               ) -> list[GeometricContact]:
         """A line or patch contact: where the pair touches inside a flat face (of a polyhedral
         object, or of a box or convex link shape), the extreme points of the other shape that
         lie on that face (a rod's two ends, a box's corners on a face, a box object's corners on
-        a link's face), each with the pair's normal; empty when the contact is a single point."""
-        placement = self.geometry_data.oMg[index]
+        a link's face), each with the pair's normal; empty when the contact is a single point.
+        ``object_ends``, ``object_gaps``: the object's candidate points (m, 3) and their gaps to
+        the contact's plane (m,) (:meth:`_object_ends_toward`), or ``None``."""
         link_planes = self._link_planes[index]
-        link_face = link_planes is not None and _on_one_face(placement.actInv(contact.point),
-                                                             link_planes)
-        if face < 0 and not link_face:
+        if face < 0 and link_planes is None:
             return []
         n, tol = contact.normal, self.tolerance
-        pairs = []  # (point on the link, point on the object, gap)
-        if face >= 0:  # the link's extreme points on the object's face
-            geometry = self.geometry_model.geometryObjects[index].geometry
-            ends = _support_points(geometry, placement.rotation.T @ n)
-            for point in ([] if ends is None else
-                          ends @ placement.rotation.T + placement.translation):
-                gap = float((contact.object_point - point) @ n)
-                foot = point + gap * n
-                if gap <= tol and _inside(shape_pose.actInv(foot), self._planes, tol):
-                    pairs.append((point, foot, gap))
-        if link_face:  # the object's extreme points on the link's face
-            ends = _support_points(self._shape, shape_pose.rotation.T @ -n)
-            for point in ([] if ends is None else
-                          ends @ shape_pose.rotation.T + shape_pose.translation):
-                gap = float((point - contact.point) @ n)
-                foot = point - gap * n
-                if gap <= tol and _inside(placement.actInv(foot), link_planes, tol):
-                    pairs.append((foot, point, gap))
-        kept = []
-        for pair in pairs:  # coinciding corners of the two shapes are one point
-            if all(np.linalg.norm(pair[0] - other[0]) > tol for other in kept):
-                kept.append(pair)
-        if len(kept) < 2 or max(float(np.linalg.norm(a[0] - b[0])) for a in kept
+        link_ends = None
+        if face >= 0:
+            link_ends = self._link_ends[index]
+            placement = self.geometry_data.oMg[index]
+            if link_ends is None:
+                link_ends = _support_points(self.geometry_model.geometryObjects[index].geometry,
+                                            placement.rotation.T @ n)
+            link_ends = _world(link_ends, placement)
+        link_gaps = None if link_ends is None else (contact.object_point - link_ends) @ n
+        close = (0 if link_gaps is None else int(np.count_nonzero(link_gaps <= tol))) + (
+            0 if object_gaps is None else int(np.count_nonzero(object_gaps <= tol)))
+        if close < 2:
+            return []
+        on_link, on_object, gaps = [], [], []
+        if link_gaps is not None:  # the link's extreme points on the object's face
+            feet = link_ends + link_gaps[:, None] * n
+            keep = (link_gaps <= tol) & _inside(  # (sideways: on the face, to FEATURE_TOL)
+                (feet - shape_pose.translation) @ shape_pose.rotation, self._planes, FEATURE_TOL)
+            on_link.append(link_ends[keep])
+            on_object.append(feet[keep])
+            gaps.append(link_gaps[keep])
+        if object_gaps is not None and link_planes is not None:
+            placement = self.geometry_data.oMg[index]
+            if _on_one_face(placement.actInv(contact.point), link_planes):
+                feet = object_ends - object_gaps[:, None] * n  # the object's points on the face
+                keep = (object_gaps <= tol) & _inside(
+                    (feet - placement.translation) @ placement.rotation, link_planes,
+                    FEATURE_TOL)
+                on_link.append(feet[keep])
+                on_object.append(object_ends[keep])
+                gaps.append(object_gaps[keep])
+        if not gaps:
+            return []
+        on_link, on_object = np.vstack(on_link), np.vstack(on_object)
+        gaps = np.concatenate(gaps)
+        kept: list[int] = []
+        axes = 2 if self.hand.mode == "planar" else 3  # (a plate's slab: z is not a direction)
+        for k in range(len(gaps)):  # coinciding corners of the two shapes are one point
+            if all(np.linalg.norm(on_link[k, :axes] - on_link[j, :axes]) > tol for j in kept):
+                kept.append(k)
+        if len(kept) < 2 or max(float(np.linalg.norm(on_link[a] - on_link[b])) for a in kept
                                 for b in kept) <= LINE_MIN_LENGTH:
             return []
-        return [GeometricContact(contact.link, point, on_object, n, contact.normal_on, gap)
-                for point, on_object, gap in kept]
+        return [GeometricContact(contact.link, on_link[k], on_object[k], n, contact.normal_on,
+                                 float(gaps[k])) for k in kept]
 
     def link_gaps(self, q, object_pose: pin.SE3) -> dict[str, float]:
         """The signed distance [m] of each link with a collision shape to the object (its
@@ -302,16 +372,36 @@ class ContactDetector:
         return kept
 
 
-def _support_points(geometry, direction: np.ndarray) -> np.ndarray | None:
-    """The points of an extended shape that can lie on a plane facing ``direction`` (unit, the
-    shape's frame): a box's corners, a convex hull's vertices, the two end points of a cylinder's
-    or a capsule's surface toward the plane; ``None`` for a sphere and for a cylinder whose end
-    face faces the plane."""
+def _reach(geometry) -> float:
+    """The radius [m] of a sphere about a shape's origin that contains it."""
+    geometry.computeLocalAABB()
+    return float(geometry.aabb_radius + np.linalg.norm(np.array(geometry.aabb_center)))
+
+
+def _world(points: np.ndarray | None, placement: pin.SE3) -> np.ndarray | None:
+    """Points (k, 3) of a placed shape's frame in world axes (``None`` stays ``None``)."""
+    return None if points is None else points @ placement.rotation.T + placement.translation
+
+
+def _corners(geometry) -> np.ndarray | None:
+    """The vertices (k, 3) of a box or a convex hull in its frame (the points of it that can lie
+    on a plane, whatever the plane); ``None`` for curved shapes."""
     if isinstance(geometry, coal.Box):
-        h = np.array(geometry.halfSide)
-        return np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T * h
+        return np.array(list(itertools.product([-1.0, 1.0], repeat=3))) * np.array(
+            geometry.halfSide)
     if isinstance(geometry, coal.ConvexBase):
         return np.array(geometry.points())
+    return None
+
+
+def _support_points(geometry, direction: np.ndarray) -> np.ndarray | None:
+    """The points of an extended shape that can lie on a plane facing ``direction`` (unit, the
+    shape's frame): a box's corners, a convex hull's vertices (:func:`_corners`), the two end
+    points of a cylinder's or a capsule's surface toward the plane; ``None`` for a sphere and for
+    a cylinder whose end face faces the plane."""
+    corners = _corners(geometry)
+    if corners is not None:
+        return corners
     if isinstance(geometry, coal.Cylinder | coal.Capsule):
         radial = np.array([direction[0], direction[1], 0.0])
         if isinstance(geometry, coal.Capsule):
@@ -340,9 +430,11 @@ def _on_one_face(point: np.ndarray, planes: tuple[np.ndarray, np.ndarray]) -> bo
     return int(np.sum(np.abs(normals @ point - offsets) <= FEATURE_TOL)) == 1
 
 
-def _inside(point: np.ndarray, planes: tuple[np.ndarray, np.ndarray], tolerance: float) -> bool:
-    """Whether a point (3,), in a polyhedron's frame, lies within ``tolerance`` of its solid."""
-    return bool(np.all(planes[0] @ point - planes[1] <= tolerance))
+def _inside(points: np.ndarray, planes: tuple[np.ndarray, np.ndarray],
+            tolerance: float) -> np.ndarray:
+    """Whether each point (k, 3), in a polyhedron's frame, lies within ``tolerance`` of its solid
+    (k,)."""
+    return np.all(points @ planes[0].T - planes[1] <= tolerance, axis=1)
 
 
 def _frame_depth(model: pin.Model, frame_id: int) -> int:
@@ -400,7 +492,15 @@ def link_surface_distances(hand: HandModel, q, links: Sequence[str],
 
 
 def _point_distance(point: np.ndarray, geometry, placement: pin.SE3) -> float:
-    """Signed distance [m] of a point (3,) to a placed coal geometry."""
+    """Signed distance [m] of a point (3,) to a placed coal geometry (a cylinder in closed form:
+    coal's sphere-cylinder distance measures a point on a cap to the side wall)."""
+    if isinstance(geometry, coal.Cylinder):
+        local = placement.actInv(np.asarray(point, float))
+        radial = math.hypot(local[0], local[1]) - geometry.radius
+        axial = abs(local[2]) - geometry.halfLength
+        if radial <= 0.0 and axial <= 0.0:
+            return max(radial, axial)
+        return math.hypot(max(radial, 0.0), max(axial, 0.0))
     gap = coal.distance(coal.Sphere(_PROBE_RADIUS), pin.SE3(np.eye(3), point), geometry,
                         placement, _make_signed(coal.DistanceRequest()), coal.DistanceResult())
     return float(gap) + _PROBE_RADIUS

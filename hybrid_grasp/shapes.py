@@ -207,14 +207,16 @@ class ConvexMesh(Shape):
         return self._hull
 
     def face_planes(self) -> tuple[np.ndarray, np.ndarray]:
-        """The hull's faces (coplanar triangles, whose planes agree to 1e-9, make one face)."""
+        """The hull's faces (coplanar triangles, whose planes agree to 1e-6, make one face)."""
         return self._planes
 
 
-def distinct_planes(normals: np.ndarray, offsets: np.ndarray, tol: float = 1e-9
+def distinct_planes(normals: np.ndarray, offsets: np.ndarray, tol: float = 1e-6
                      ) -> tuple[np.ndarray, np.ndarray]:
     """The distinct planes among (F, 3) unit normals and (F,) offsets (coal's hull has one plane
-    per triangle, ``normal @ x + offset = 0``; the offsets given here are already negated)."""
+    per triangle, ``normal @ x + offset = 0``; the offsets given here are already negated). Two
+    triangles of one face differ by the mesh file's single precision (up to about 4e-7 in their
+    normals once the face is turned in the file), hence the default ``tol``."""
     kept: list[int] = []
     for k in range(len(offsets)):
         if not any(np.abs(normals[k] - normals[j]).max() <= tol and abs(offsets[k] - offsets[j])

@@ -577,11 +577,10 @@ class GraspScene:
         """Bounding spheres (centres (K, 3), radii (K,)) [m] of the shown hand, object, contacts."""
         centres, radii = [], []
         for _, geom, placement in self._placed_geometries(self._shown_q):
-            shape = geom.geometry
+            shape = geom.geometry  # (a mesh's vertices are already scaled by meshScale)
             shape.computeLocalAABB()
-            scale = np.asarray(geom.meshScale, float)
-            centres.append(placement.act(scale * np.asarray(shape.aabb_center)))
-            radii.append(float(shape.aabb_radius) * float(np.max(np.abs(scale))))
+            centres.append(placement.act(np.asarray(shape.aabb_center)))
+            radii.append(float(shape.aabb_radius))
         centres.append((self._shown_pose * self._object_local).translation)
         radii.append(self._object_extent)
         kin = self.grasp.state(self._shown_q, self._shown_pose)

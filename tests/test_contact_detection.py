@@ -4,6 +4,7 @@ the object's shape, and scenario files whose contacts name only their links."""
 from __future__ import annotations
 
 import copy
+import itertools
 import math
 import tomllib
 import warnings
@@ -305,3 +306,30 @@ def test_contacts_of_one_body_merge_only_at_one_place_with_one_normal(probe_hand
     c = GeometricContact("probe", np.array([5e-5, 0, 0]), np.zeros(3), turned, "link", -5e-4)
     assert detector._merged([a, b]) == [b]
     assert detector._merged([a, c]) == [a, c]
+
+
+def test_a_turned_mesh_cube_has_six_faces_and_face_normals(tmp_path, probe_hand):
+    """A cube written turned in its STL file (single-precision vertices): its hull has 6 faces,
+    not 12 triangles' planes, and a probe at a face centre gets that face's normal, fixed to the
+    object."""
+    corners = np.array(list(itertools.product([-0.02, 0.02], repeat=3)))
+    turned = corners @ pin.exp3(np.array([0.4, -0.3, 0.7])).T
+    cube = ConvexMesh(write_stl(tmp_path / "cube.stl", turned))
+    normals, _ = cube.face_planes()
+    assert normals.shape == (6, 3)
+    obj = RigidObject.create(0.1, center_of_gravity=[0, 0, 0], shape=cube)
+    n = normals[0]  # outward; put the probe's surface on that face's centre, outside
+    pose = pin.SE3(np.eye(3), -(0.02 + PROBE) * n)
+    (contact,) = ContactDetector(probe_hand, obj, tolerance=1e-4).find(np.zeros(1), pose)
+    assert contact.normal_on == "object"
+    np.testing.assert_allclose(contact.normal, -n, atol=1e-6)
+
+
+def test_points_on_a_cylinders_caps_are_on_its_surface():
+    """point_gaps of a cylinder (closed form: coal's sphere-cylinder distance measures a cap's
+    point to the side wall): 0 at the centre of a cap, -r inside on the axis' middle, 1 mm above a
+    cap."""
+    obj = RigidObject.create(0.2, center_of_gravity=[0, 0, 0], shape=Cylinder(0.03, 0.08))
+    points = np.array([[0, 0, 0.04], [0, 0, 0.0], [0, 0, 0.041], [0.031, 0, 0.0]])
+    np.testing.assert_allclose(point_gaps(obj, obj.pose, points), [0.0, -0.03, 0.001, 0.001],
+                               atol=1e-12)
