@@ -23,7 +23,10 @@ Planar objects are thin plates (no thickness): for the distance queries they are
 
 A link lying along a face of a box or of a mesh's hull (a line or patch contact) gives its extreme
 points on the face instead of one nearest point: the two end points of a cylinder or capsule lying
-on it, the corners of a box lying flat on it, each with the face's normal.
+on it, the corners of a box lying flat on it, each with the face's normal; so does an object lying
+on a flat face of a box or convex link (a box's corners on a palm). The points are the corners or
+ends of one shape that lie inside the other's face, not the clipped polygon: a rod lying across a
+face narrower than itself gives one point.
 
 Cost: one ``computeDistances`` call over every link-object pair, then numpy over the touching
 pairs only (about 30 ``constraintDynamics`` calls' worth of time for the Allegro hand's 21 link

@@ -11,7 +11,7 @@ import pytest
 
 from hybrid_grasp import Grasp, HandModel, RigidObject
 from hybrid_grasp.contacts import Contact
-from hybrid_grasp.exceptions import ConfigurationError
+from hybrid_grasp.exceptions import ConfigurationError, InfeasibleInternalForces
 from hybrid_grasp.shapes import Box
 from hybrid_grasp.simulation import (
     GRASP_LOST,
@@ -227,3 +227,35 @@ def test_a_second_run_starts_from_clean_records(tmp_path):
     np.testing.assert_array_equal(second.forces[0], 0.0)
     assert [e.kind for e in second.events] == [e.kind for e in first.events] == [SLIP] * 4
     assert second.contact_records["solver_unconverged"][-1, 0] == 0.0
+
+
+class _DesignFails:
+    """A controller whose internal-force design fails from 5 ms on (zero torque before)."""
+
+    period = 1e-3
+
+    def reset(self, state):
+        self.M = state.grasp.M
+
+    def __call__(self, t, state, f_measured):
+        if t >= 0.005:
+            raise InfeasibleInternalForces([0], t, [-0.1, 0.2, 0.3, 0.4])
+        return np.zeros(self.M)
+
+    def report(self):
+        return {}
+
+
+def test_a_controller_without_a_design_ends_a_frictional_run_cleanly(tmp_path):
+    """With unilateral contacts, a controller that finds no internal force for its model of the
+    grasp ends the run with a grasp_lost event that says so; with the paper's bilateral contacts
+    (its model is the plant) the error is raised."""
+    grasp = _block_on_floor(tmp_path, 0.3)
+    sim = Simulator(grasp, dt=1e-3, contacts="frictional")
+    result = sim.run(_DesignFails(), 0.02, state0=sim.state(0.0, grasp.initial_configuration(),
+                                                            np.zeros(grasp.nv)), progress=False)
+    assert result.stopped_early and result.t[-1] == pytest.approx(0.005)
+    assert result.events[-1].kind == GRASP_LOST
+    assert "found no internal force" in result.events[-1].message
+    with pytest.raises(InfeasibleInternalForces):
+        Simulator(grasp, dt=1e-3).run(_DesignFails(), 0.02, progress=False)

@@ -10,7 +10,6 @@ import warnings
 import numpy as np
 import pytest
 
-from hybrid_grasp import load_scenario
 from hybrid_grasp.experiment import run_scenario
 from hybrid_grasp.holding import holding_verdict, pose_deviation
 from hybrid_grasp.scenario import builtin_scenarios, parse_scenario
@@ -99,18 +98,3 @@ def test_the_verdict_compares_poses_record_by_record(held):
     verdict = holding_verdict(held.result, None)
     assert verdict["held"] and verdict["max_position_deviation_vs_bilateral_m"] is None
     assert np.isfinite(verdict["max_penetration_m"])
-
-
-def test_a_controller_without_a_design_ends_a_frictional_run_cleanly():
-    """The Allegro grasp of allegro-envelope slides under friction until the controller, still
-    designing for its model of the grasp, finds no internal force: the run ends there with a
-    grasp_lost event that says so, and the verdict is not held (the bilateral run of the same
-    scenario raises nothing: its contacts are the model)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        out = run_scenario(load_scenario("allegro-envelope"), duration=0.1,
-                           contacts="frictional", progress=False, write=False)
-    assert out.result.stopped_early
-    last = out.result.events[-1]
-    assert last.kind == GRASP_LOST and "found no internal force" in last.message
-    assert not out.summary["friction"]["held"]
