@@ -80,6 +80,7 @@ from .conic import Cone, solve_conic
 from .controller import evaluate_state
 from .exceptions import InfeasibleInternalForces, ShapeError, SolverError
 from .files import json_ready
+from .friction import second_order_cones
 from .grasp import Grasp, GraspState
 from .internal_forces import InternalForceMap, InternalForceOptimizer, internal_force_map
 from .spatial import skew
@@ -437,16 +438,15 @@ def velocity_ellipsoid(kin: GraspState, dec: ClosureDecomposition
     return _readonly(sa[keep]), _readonly(Ua[:, keep])
 
 
-def _cone_rows(kin: GraspState, mu: np.ndarray, d: int) -> tuple[np.ndarray, list[Cone]]:
-    """R (L d, L d) and the cones: R f lies in the cones iff each contact's force is inside its
-    Coulomb cone (rows (mu f . n, f . t_1, ...) per contact)."""
-    L = kin.normals.shape[0]
-    R = np.zeros((L * d, L * d))
-    for i in range(L):
-        R[i * d, i * d: i * d + d] = mu[i] * kin.normals[i, :d]
-        for k in range(d - 1):
-            R[i * d + 1 + k, i * d: i * d + d] = kin.tangents[i, k, :d]
-    return R, [Cone("second_order", d)] * L
+def _cone_rows(kin: GraspState, mu: np.ndarray) -> tuple[np.ndarray, list[Cone], np.ndarray]:
+    """R (L d, L d), the cones, and the normal rows (L, L d) of the exact cones
+    (:func:`~hybrid_grasp.friction.second_order_cones`): R f lies in the cones iff each contact's
+    force is inside its Coulomb cone (rows (mu f . n, f . t_1, ...) per contact)."""
+    cones = second_order_cones(kin.normals, kin.tangents, mu)
+    L, d = cones.normal_rows.shape[0], cones.tangent_rows.shape[1] + 1
+    R = np.concatenate([cones.mu[:, None, None] * cones.normal_rows[:, None, :],
+                        cones.tangent_rows], axis=1).reshape(L * d, L * d)
+    return R, [Cone("second_order", d)] * L, cones.normal_rows
 
 
 def _acceptable(sol) -> bool:
@@ -484,8 +484,8 @@ def passive_capacity(kin: GraspState, dec: ClosureDecomposition, mu: np.ndarray,
                      settings: QualitySettings) -> tuple[np.ndarray, float]:
     """((p, 2) capacities along -xi_j, +xi_j; the worst over sampled unit SPFC directions) with
     the designed forces f (Ld,) and the torques unchanged (see the module docstring)."""
-    d, Xi = kin.J.shape[0] // kin.normals.shape[0], dec.Xi
-    R, cones = _cone_rows(kin, mu, d)
+    Xi = dec.Xi
+    R, cones, _ = _cone_rows(kin, mu)
     N = dec.ker_J_T  # extra forces that change no torque: delta f = N y
     G = kin.G_O
 
@@ -512,15 +512,10 @@ def active_margin(kin: GraspState, design: RestDesign, mu: np.ndarray,
     E_P2, fm = design.E_P2, design.force_map
     if E_P2.shape[0] == 0:
         return np.zeros((0, 2))
-    d = kin.J.shape[0] // kin.normals.shape[0]
-    R, cones = _cone_rows(kin, mu, d)
+    R, cones, normal_rows = _cone_rows(kin, mu)
     dec = design.dec
     # f0 is linear in w_O: its change per unit zeta~'' along e_j through M_Or E~_P2^T
     base = fm.f0
-    L = kin.normals.shape[0]
-    normal_rows = np.zeros((L, base.size))
-    for i in range(L):
-        normal_rows[i, i * d: i * d + d] = kin.normals[i, :d]
     table = np.empty((E_P2.shape[0], 2))
     for j in range(E_P2.shape[0]):
         dw = design.M_Or @ E_P2[j]
@@ -539,10 +534,9 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     (f = f0 + F f~); bisection to MU_RTOL relative or MU_ATOL absolute, inf above ``mu_max``.
     ``lower``: a known lower bound (the statics' mu* for the commandable one), tried first."""
     L, Ld = kin.normals.shape[0], kin.J.shape[0]
-    d = Ld // L
 
     def feasible(mu: float) -> bool:
-        R, cones = _cone_rows(kin, np.full(L, mu), d)
+        R, cones, _ = _cone_rows(kin, np.full(L, mu))
         if force_map is None:
             A = np.vstack([kin.G_O, -R])
             b = np.concatenate([w_O, np.zeros(Ld)])
