@@ -121,7 +121,7 @@ class ContactDetector:
         if self.geometry_model.ngeoms == 0:
             raise ModelError(f"{hand.urdf_path}: no <collision> geometry: contacts from geometry "
                              "need the links' collision shapes")
-        self._shape = _query_shape(obj.shape, hand.mode)
+        self._shape = query_geometry(obj.shape, hand.mode)
         self._links = [hand.model.frames[g.parentFrame].name
                        for g in self.geometry_model.geometryObjects]
         # the face planes of the polyhedral link shapes, and the corners of those whose extreme
@@ -462,8 +462,9 @@ def _make_signed(request: coal.DistanceRequest) -> coal.DistanceRequest:
     return request
 
 
-def _query_shape(shape: Shape, mode: str) -> coal.CollisionGeometry:
-    """The object's coal geometry for distance queries (a planar plate gets a thickness)."""
+def query_geometry(shape: Shape, mode: str) -> coal.CollisionGeometry:
+    """The object's coal geometry for contact queries, in the shape's frame (a planar plate gets
+    :data:`PLANAR_THICKNESS` along z; a thin plate in spatial mode is a ModelError)."""
     if isinstance(shape, Box) and shape.size[2] == 0.0:
         if mode != "planar":
             raise ModelError("a thin plate (a box with a zero side) has no surface to touch in "
@@ -517,7 +518,7 @@ def point_gaps(obj: RigidObject, object_pose: pin.SE3, points: np.ndarray,
     points = validation.array(points, "points", shape=(None, 3))
     if obj.shape is None:
         return None
-    shape = _query_shape(obj.shape, mode)
+    shape = query_geometry(obj.shape, mode)
     placement = object_pose * obj.shape_frame
     return np.array([_point_distance(p, shape, placement) for p in points])
 

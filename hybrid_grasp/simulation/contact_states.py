@@ -25,6 +25,28 @@ MIN_NORMAL_FORCE = 1e-9
 EPISODE_GAP = 0.01
 
 
+def designed_contact(joint: int, point: np.ndarray, object_point: np.ndarray,
+                     design_joints: np.ndarray, design_points: np.ndarray,
+                     design_object_points: np.ndarray) -> int:
+    """The designed contact (index, or -1) a contact found belongs to: of the designed contacts
+    on the same moving body (joint index ``joint``; ``design_joints`` (L,)), the nearest by its
+    point on the link or its material point on the object (whichever is nearer: a contact sliding
+    on the object keeps its link point, one sliding on the link its object point), as a force
+    sensor on that body would measure it; -1 on a body without designed contacts.
+
+    Args:
+        point, object_point: (3,) the contact's points on the link and on the object [m].
+        design_points, design_object_points: (L, 3) the designed contacts' points on their links
+            and their material points on the object, at the same state, world axes [m].
+    """
+    same_body = np.flatnonzero(design_joints == joint)
+    if not same_body.size:
+        return -1
+    distance = np.minimum(np.linalg.norm(design_points[same_body] - point, axis=1),
+                          np.linalg.norm(design_object_points[same_body] - object_point, axis=1))
+    return int(same_body[int(np.argmin(distance))])
+
+
 @dataclass(frozen=True)
 class StateRules:
     """When a designed contact slides, and when the grasp is lost (validated on construction).

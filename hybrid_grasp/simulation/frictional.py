@@ -56,7 +56,7 @@ from ..contact_detection import ContactDetector, GeometricContact
 from ..exceptions import SimulationError
 from ..grasp import Grasp
 from ..spatial import skew
-from .contact_states import MIN_NORMAL_FORCE, ContactStates, StateRules
+from .contact_states import MIN_NORMAL_FORCE, ContactStates, StateRules, designed_contact
 from .results import Event
 from .state import check_state
 
@@ -176,7 +176,6 @@ class FrictionalContacts:
         model = self.model
         self._link_joint = {f.name: f.parentJoint for f in model.frames}
         self._design_joint = np.array([model.frames[i].parentJoint for i in grasp.frame_ids])
-        self._design_points = np.array(grasp.points_in_link)  # in the link frames
         self._design_placements = [model.frames[i].placement for i in grasp.frame_ids]
         # the solver's cones (point contacts carrying a Coulomb cone), per tuple of mus
         self._cone_sets: dict[tuple, tuple] = {}
@@ -333,24 +332,16 @@ class FrictionalContacts:
         return J[:3] - skew(point - self.data.oMi[joint].translation) @ J[3:]
 
     def _match(self, found, data) -> np.ndarray:
-        """The designed contact (index, or -1) each contact found belongs to: the nearest one on
-        the same moving body, by its point on the link or its material point on the object
-        (whichever is nearer: a contact sliding on the object keeps its link point, one sliding
-        on the link its object point), as a force sensor on that body would measure it; -1 on a
-        body without designed contacts. The points of a patch contact all belong to one."""
-        design = np.full(len(found), -1)
+        """The designed contact (index, or -1) each contact found belongs to
+        (:func:`~hybrid_grasp.simulation.contact_states.designed_contact`; each point of a patch
+        on its own)."""
         on_links = np.array([data.oMi[j].act(self._design_placements[i].translation)
                              for i, j in enumerate(self._design_joint.tolist())])
         on_object = np.array([data.oMi[self.grasp.object_joint].act(p)
                               for p in self.grasp.points_in_object])
-        for k, contact in enumerate(found):
-            same_body = np.flatnonzero(self._design_joint == self._link_joint[contact.link])
-            if same_body.size:
-                distance = np.minimum(
-                    np.linalg.norm(on_links[same_body] - contact.point, axis=1),
-                    np.linalg.norm(on_object[same_body] - contact.object_point, axis=1))
-                design[k] = same_body[int(np.argmin(distance))]
-        return design
+        return np.array([designed_contact(self._link_joint[c.link], c.point, c.object_point,
+                                          self._design_joint, on_links, on_object)
+                         for c in found], dtype=int)
 
     def _solve(self, G: np.ndarray, g: np.ndarray, mus: np.ndarray) -> np.ndarray:
         """Impulses lambda (3K,) of the frictional contact problem (G, g) with friction mus (K,)."""

@@ -44,11 +44,10 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from ..contact_detection import PLANAR_THICKNESS, collision_model
+from ..contact_detection import collision_model, query_geometry
 from ..exceptions import ModelError, SimulationError
 from ..grasp import Grasp
-from ..shapes import Box, Capsule, ConvexMesh, Cylinder, Shape, Sphere
-from .contact_states import MIN_NORMAL_FORCE, ContactStates, StateRules
+from .contact_states import MIN_NORMAL_FORCE, ContactStates, StateRules, designed_contact
 from .results import Event
 from .state import SimState, check_state
 
@@ -150,15 +149,6 @@ def _coal_geom(geometry, placement: pin.SE3, name: str, extra: str,
                      "counterpart here")
 
 
-def _object_geometry(shape: Shape, mode: str):
-    """The object's shape as a coal geometry for the peer (a planar plate gets a thickness)."""
-    if isinstance(shape, Box) and shape.size[2] == 0.0 and mode == "planar":
-        return coal.Box(shape.size[0], shape.size[1], PLANAR_THICKNESS)
-    if isinstance(shape, Box | Cylinder | Capsule | Sphere | ConvexMesh):
-        return shape.geometry()
-    raise ModelError(f"no MuJoCo geom for a {type(shape).__name__}")
-
-
 def grasp_mjcf(grasp: Grasp, settings: PeerSettings = PeerSettings()) -> str:
     """MJCF text of the grasp (see the module docstring)."""
     if settings.contacts not in PEER_CONTACTS:
@@ -218,7 +208,7 @@ def grasp_mjcf(grasp: Grasp, settings: PeerSettings = PeerSettings()) -> str:
                     for i, p in enumerate(grasp.points_in_object)]
     if frictional:
         object_items.append(_coal_geom(
-            _object_geometry(obj.shape, grasp.mode), obj.shape_frame, "object_shape",
+            query_geometry(obj.shape, grasp.mode), obj.shape_frame, "object_shape",
             f'contype="2" conaffinity="1" condim="3" friction="0 0 0" solref="{solref}" '
             f'solimp="{solimp}"', meshes))
     cone = ' cone="elliptic"' if frictional else ""
@@ -488,12 +478,10 @@ class MujocoContacts:
         for joint, point, f, distance in self.peer.contacts():
             found += 1
             penetration = max(penetration, -distance)
-            same_body = np.flatnonzero(self._design_joint == joint)
-            if same_body.size:  # (nearest by the link's or the object's design point)
-                distance = np.minimum(
-                    np.linalg.norm(s.points[same_body] - point, axis=1),
-                    np.linalg.norm(s.object_points[same_body] - point, axis=1))
-                force[same_body[int(np.argmin(distance))]] += f
+            i = designed_contact(joint, point, point, self._design_joint, s.points,
+                                 s.object_points)
+            if i >= 0:
+                force[i] += f
         normal = np.einsum("ij,ij->i", force, s.normals)
         tangential = np.linalg.norm(force - normal[:, None] * s.normals, axis=1)
         relative = (s.A_O @ np.concatenate([hand_v, twist])).reshape(L, grasp.d)
