@@ -50,11 +50,10 @@ from pathlib import Path
 import numpy as np
 
 from . import validation
-from .closure import decompose
 from .exceptions import ConfigurationError
 from .files import atomic_write, json_ready, write_json
 from .progress import Progress
-from .quality import QualitySettings, grasp_quality, mu_star, passive_capacity, rest_design
+from .quality import QualitySettings, grasp_quality, rest_design, rest_measures
 from .scenario import parse_scenario
 
 #: The measure sets of a batch.
@@ -191,27 +190,21 @@ def analyse_row(index: int, row: dict, source: str, settings: BatchSettings,
 def _measures(data: dict, source: str, settings: BatchSettings, hands: dict) -> dict:
     scenario = parse_scenario(data, source=source, hands=hands)
     grasp = scenario.grasp()
-    kin = grasp.initial_state()
-    dec = decompose(kin.J, kin.G_O, warn=False)
+    quality_settings = QualitySettings(directions=0)
+    design = rest_design(grasp, grasp.q0, grasp.object_pose0, settings.lambda_choice, None)
+    dec = design.dec
     out = {"dims": dec.dims, "classes": dec.classes.to_dict(),
            "condition_numbers": dec.condition_numbers}
     if settings.measures == "full":
-        quality = grasp_quality(grasp, lambda_choice=settings.lambda_choice,
-                                settings=QualitySettings(directions=0)).to_dict()
+        quality = grasp_quality(grasp, design=design, settings=quality_settings).to_dict()
         out.update({k: quality[k] for k in (
             "epsilon_l1", "epsilon_linf", "epsilon_exact", "volume_l1", "grasp_singular_values",
             "grasp_isotropy", "passive_capacity", "active_margin", "mu_star_statics",
             "mu_star_commanded", "stiffness")})
-        return json_ready(out)
-    design = rest_design(grasp, grasp.q0, grasp.object_pose0, settings.lambda_choice, None)
-    mu = np.array(grasp.mu, float)
-    quality_settings = QualitySettings(directions=0)
-    capacity, _ = passive_capacity(kin, dec, mu, design.f, quality_settings)
-    out["passive_capacity"] = capacity
-    statics = mu_star(kin, None, design.w_O, quality_settings)
-    out["mu_star_statics"] = statics
-    out["mu_star_commanded"] = mu_star(kin, design.force_map, design.w_O, quality_settings,
-                                       lower=statics)
+    else:
+        rest = rest_measures(design, np.array(grasp.mu, float), quality_settings)
+        out.update({k: rest[k] for k in ("passive_capacity", "mu_star_statics",
+                                         "mu_star_commanded")})
     return json_ready(out)
 
 

@@ -75,7 +75,7 @@ from scipy.optimize import minimize
 from scipy.spatial import ConvexHull, QhullError
 
 from . import validation
-from .closure import ClosureDecomposition, decompose
+from .closure import ClosureDecomposition
 from .conic import Cone, solve_conic
 from .controller import evaluate_state
 from .exceptions import InfeasibleInternalForces, ShapeError, SolverError
@@ -329,16 +329,18 @@ class GraspQuality:
 
 def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str = "ext",
                   optimizer: InternalForceOptimizer | None = None,
-                  settings: QualitySettings | None = None) -> GraspQuality:
+                  settings: QualitySettings | None = None,
+                  design: RestDesign | None = None) -> GraspQuality:
     """Every measure of a grasp at a state (default its initial one), held at rest with the
-    controller's design (``lambda_choice``, the internal-force ``optimizer``: default settings).
+    controller's design (``lambda_choice``, the internal-force ``optimizer``: default settings;
+    or a ``design`` of :func:`rest_design` already made at that state).
     """
     s = settings or QualitySettings()
     q = grasp.q0 if q is None else q
     pose = grasp.object_pose0 if object_pose is None else object_pose
     mode, mu = grasp.mode, np.array(grasp.mu, float)
-    kin = grasp.state(q, pose)
-    dec = decompose(kin.J, kin.G_O, warn=False)
+    design = design or rest_design(grasp, q, pose, lambda_choice, optimizer)
+    kin, dec = design.grasp_state, design.dec
     centre = pose.act(np.array(grasp.object.com))
     length = s.length or float(np.max(np.linalg.norm(kin.points - centre, axis=1)))
     if not length > 0.0:
@@ -349,23 +351,20 @@ def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str 
     D = maps.shape[1]
     epsilon_l1, volume, l1_planes = hull_epsilon(wrenches.reshape(-1, D))
     epsilon_inf = epsilon_linf(wrenches, l1_planes) if epsilon_l1 > 0.0 else 0.0
-    G_scaled = np.concatenate([maps[i][:, : grasp.d] if mode == "spatial" else maps[i][:, :2]
-                               for i in range(grasp.L)], axis=1)
+    G_scaled = np.concatenate([m[:, : grasp.d] for m in maps], axis=1)
     sigma = np.linalg.svd(G_scaled, compute_uv=False)  # (D,): a rank-deficient G_O has zeros
     sigma[sigma <= dec.rtol * max(sigma[0], 1e-300)] = 0.0
-    design = rest_design(grasp, q, pose, lambda_choice, optimizer)
-    capacity, worst = passive_capacity(kin, dec, mu, design.f, s)
-    statics = mu_star(kin, None, design.w_O, s)
+    rest = rest_measures(design, mu, s)
     return GraspQuality(
         length=length, epsilon_l1=epsilon_l1, epsilon_linf=epsilon_inf,
         epsilon_exact=epsilon_exact_cones(kin, mu, maps, mode, s.exact_facets),
         volume_l1=volume, grasp_singular_values=_readonly(sigma),
         grasp_isotropy=float(sigma[-1] / sigma[0]) if sigma.size else 0.0,
         velocity_ellipsoid=velocity_ellipsoid(kin, dec),
-        passive_capacity=_readonly(capacity), passive_capacity_worst=worst,
+        passive_capacity=_readonly(rest["passive_capacity"]),
+        passive_capacity_worst=rest["passive_capacity_worst"],
         active_margin=_readonly(active_margin(kin, design, mu, s)),
-        mu_star_statics=statics,
-        mu_star_commanded=mu_star(kin, design.force_map, design.w_O, s, lower=statics),
+        mu_star_statics=rest["mu_star_statics"], mu_star_commanded=rest["mu_star_commanded"],
         stiffness=_readonly(object_stiffness(kin, s.contact_stiffness, s.joint_stiffness)),
     )
 
@@ -384,7 +383,8 @@ class RestDesign:
         w_O: (D,) the wrench the contacts provide [N, N m].
         force_map: f = f0 + F f~ for that wrench (particular solution + Lambda's forces).
         f: (Ld,) the designed contact forces [N] (the optimiser's f~; f0 if it finds none).
-        dec: the decomposition; E_P2 (a~, D) its SAFC rows; M_Or (D, D).
+        dec: the decomposition; E_P2 (a~, D) its SAFC rows.
+        grasp_state: the grasp's state (J, G_O, contact frames, M_Or, ...).
     """
 
     w_O: np.ndarray
@@ -392,7 +392,7 @@ class RestDesign:
     f: np.ndarray
     dec: ClosureDecomposition
     E_P2: np.ndarray
-    M_Or: np.ndarray
+    grasp_state: GraspState
 
 
 def rest_design(grasp: Grasp, q, pose, lambda_choice: str,
@@ -413,7 +413,20 @@ def rest_design(grasp: Grasp, q, pose, lambda_choice: str,
                 f = optimizer.solve(state.grasp_state, grasp.mu, force_map).f
             except (InfeasibleInternalForces, SolverError):
                 pass  # no design, not even the maximum-margin one: the particular solution
-    return RestDesign(w_O, force_map, f, state.dec, state.E_P2, state.grasp_state.M_Or)
+    return RestDesign(w_O, force_map, f, state.dec, state.E_P2, state.grasp_state)
+
+
+def rest_measures(design: RestDesign, mu: np.ndarray, settings: QualitySettings) -> dict:
+    """The measures of a rest design that need its forces: ``passive_capacity`` (p, 2),
+    ``passive_capacity_worst``, ``mu_star_statics`` and ``mu_star_commanded`` (see the module
+    docstring)."""
+    kin = design.grasp_state
+    capacity, worst = passive_capacity(kin, design.dec, mu, design.f, settings)
+    statics = mu_star(kin, None, design.w_O, settings)
+    return {"passive_capacity": capacity, "passive_capacity_worst": worst,
+            "mu_star_statics": statics,
+            "mu_star_commanded": mu_star(kin, design.force_map, design.w_O, settings,
+                                         lower=statics)}
 
 
 def velocity_ellipsoid(kin: GraspState, dec: ClosureDecomposition
@@ -518,7 +531,7 @@ def active_margin(kin: GraspState, design: RestDesign, mu: np.ndarray,
     base = fm.f0
     table = np.empty((E_P2.shape[0], 2))
     for j in range(E_P2.shape[0]):
-        dw = design.M_Or @ E_P2[j]
+        dw = design.grasp_state.M_Or @ E_P2[j]
         df = internal_force_map(dec, fm.Lambda, design.w_O + dw, least_norm=True).f0 - base
         for k, sign in enumerate((-1.0, 1.0)):
             table[j, k] = sign * _largest_along(
