@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import validation
 from .closure import ClosureDecomposition, decompose
 from .controller import HybridClosureController
 from .files import staged_folder, write_csv, write_json
@@ -322,10 +323,13 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
     overrides = {name: value for name, value in (("duration", duration), ("contacts", contacts))
                  if value is not None}
     sim_settings = dataclasses.replace(sim_settings, **overrides)
-    grasp = scenario.grasp()
-    check_timing(build_controller(scenario, grasp, lambda_choice=lambda_choice,
-                                  period=control_period).settings, sim_settings)
-    initial = grasp.initial_state()
+    # the overrides checked before anything long (without building a controller: an offline
+    # design would be made for nothing)
+    check_timing(validation.replace_fields(scenario.controller, {
+        name: value for name, value in (("lambda_choice", lambda_choice),
+                                        ("period", control_period)) if value is not None}),
+        sim_settings)
+    initial = scenario.grasp().initial_state()
     decomposition = decompose(initial.J, initial.G_O)
     files: dict[str, Path] = {}
     # the folder is checked and staged before the simulation, and appears only when complete
