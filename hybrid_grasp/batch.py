@@ -172,7 +172,8 @@ def write_dataset(path: str | os.PathLike, scenarios: Iterable[dict],
 # ---------------------------------------------------------------------- one row
 def analyse_row(index: int, row: dict, source: str, settings: BatchSettings,
                 hands: dict) -> dict:
-    """The result of one dataset row (see the module docstring): never raises for a bad row."""
+    """The result of one dataset row (see the module docstring), JSON-ready
+    (:func:`~hybrid_grasp.files.json_ready`): never raises for a bad row."""
     out = {"index": index, "id": row.get("id")}
     if "error" in row:
         return {**out, "status": "error", "error": "DatasetError", "message": row["error"]}
@@ -180,7 +181,7 @@ def analyse_row(index: int, row: dict, source: str, settings: BatchSettings,
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # (each row's warnings would drown the batch)
             out.update(_measures(row["scenario"], f"{source} row {index}", settings, hands))
-        return {**out, "status": "ok"}
+        return json_ready({**out, "status": "ok"})
     except Exception as exc:  # a bad row never stops the batch; its error is named
         lines = str(exc).splitlines()
         return {**out, "status": "error", "error": type(exc).__name__,
@@ -205,14 +206,14 @@ def _measures(data: dict, source: str, settings: BatchSettings, hands: dict) -> 
         rest = rest_measures(design, np.array(grasp.mu, float), quality_settings)
         out.update({k: rest[k] for k in ("passive_capacity", "mu_star_statics",
                                          "mu_star_commanded")})
-    return json_ready(out)
+    return out
 
 
 def analyse_chunk(rows: list[tuple[int, dict]], source: str, settings: BatchSettings) -> str:
     """The JSON Lines text of a chunk's results (sorted keys: the same bytes on any engine)."""
     hands: dict = {}
-    return "".join(json.dumps(json_ready(analyse_row(i, row, source, settings, hands)),
-                              sort_keys=True, allow_nan=False) + "\n" for i, row in rows)
+    return "".join(json.dumps(analyse_row(i, row, source, settings, hands), sort_keys=True,
+                              allow_nan=False) + "\n" for i, row in rows)
 
 
 # ---------------------------------------------------------------------- the batch
