@@ -29,7 +29,7 @@ ends of one shape that lie inside the other's face, not the clipped polygon: a r
 face narrower than itself gives one point.
 
 Cost: one ``computeDistances`` call over every link-object pair, then numpy over the touching
-pairs only (about 30 ``constraintDynamics`` calls' worth of time for the Allegro hand's 21 link
+pairs only (about 50 ``constraintDynamics`` calls' worth of time for the Allegro hand's 21 link
 shapes against a box, ``pytest benchmarks --benchmark-only -k "geometry or unit"``).
 """
 
