@@ -142,6 +142,10 @@ class ContactDetector:
         self.geometry_data = self.geometry_model.createData()
         for request in self.geometry_data.distanceRequests:
             _make_signed(request)
+        # live views of the per-shape results and placements (updated in place by each
+        # computeDistances; indexing the containers anew costs a binding call each time)
+        self._results = list(self.geometry_data.distanceResults)
+        self._placements = list(self.geometry_data.oMg)
         self.data = hand.model.createData()
         self._shape_frame = obj.shape_frame
         self._planes = obj.shape.face_planes()
@@ -178,7 +182,7 @@ class ContactDetector:
         if end_gaps is None:
             near_ends = np.zeros(len(near), dtype=int)
         else:  # (and within reach of the link's shape: its bounding sphere about its origin)
-            centres = np.array([self.geometry_data.oMg[i].translation for i, _, _ in near])
+            centres = np.array([self._placements[i].translation for i, _, _ in near])
             reach = np.array([self._link_reach[i] for i, _, _ in near])
             within = np.linalg.norm(ends - centres[:, None, :], axis=2) <= reach[:, None]
             near_ends = np.count_nonzero((end_gaps <= self.tolerance) & within, axis=1)
@@ -259,7 +263,7 @@ class ContactDetector:
         link_ends = None
         if face >= 0:
             link_ends = self._link_ends[index]
-            placement = self.geometry_data.oMg[index]
+            placement = self._placements[index]
             if link_ends is None:
                 link_ends = _support_points(self.geometry_model.geometryObjects[index].geometry,
                                             placement.rotation.T @ n)
@@ -278,7 +282,7 @@ class ContactDetector:
             on_object.append(feet[keep])
             gaps.append(link_gaps[keep])
         if object_gaps is not None and link_planes is not None:
-            placement = self.geometry_data.oMg[index]
+            placement = self._placements[index]
             if _on_one_face(placement.actInv(contact.point), link_planes):
                 feet = object_ends - object_gaps[:, None] * n  # the object's points on the face
                 keep = (object_gaps <= tol) & _inside(
@@ -326,13 +330,13 @@ class ContactDetector:
     def _pairs(self, shape_pose: pin.SE3):
         """(collision shape index, signed distance, coal result) for every collision shape of the
         hand, as last measured."""
-        for index, result in enumerate(self.geometry_data.distanceResults):
+        for index, result in enumerate(self._results):
             gap = result.min_distance
             # (the direction matters, and is checked, only where the link may touch)
             if not gap > self.tolerance and not (math.isfinite(gap) and all(
                     map(math.isfinite, result.normal))):
                 gap, result = self._distance(self.geometry_model.geometryObjects[index].geometry,
-                                             self.geometry_data.oMg[index], shape_pose)
+                                             self._placements[index], shape_pose)
             yield index, float(gap), result
 
     def _distance(self, geometry, placement: pin.SE3, target: pin.SE3):
@@ -358,6 +362,8 @@ class ContactDetector:
         place from different sides stay two contacts."""
         joint = self._parent_joint
         radius = min(self.tolerance, MERGE_RADIUS)
+        if len(found) < 2 or not _any_twins(found, [joint[c.link] for c in found], radius):
+            return found
         kept: list[GeometricContact] = []
         for contact in found:
             twin = next((k for k, other in enumerate(kept) if joint[other.link] ==
@@ -373,6 +379,19 @@ class ContactDetector:
             if deeper or (level and self._depth[contact.link] > self._depth[other.link]):
                 kept[twin] = contact
         return kept
+
+
+def _any_twins(found: list[GeometricContact], bodies: list[int], radius: float) -> bool:
+    """Whether two of the contacts lie on one body (``bodies``: their parent joints) within
+    ``radius`` [m] of each other with normals within MERGE_ANGLE (the test of
+    :meth:`ContactDetector._merged`, for all pairs at once)."""
+    points = np.array([c.point for c in found])
+    normals = np.array([c.normal for c in found])
+    body = np.array(bodies)
+    twins = ((body[:, None] == body[None, :])
+             & (np.linalg.norm(points[:, None] - points[None], axis=2) <= radius)
+             & (normals @ normals.T >= math.cos(MERGE_ANGLE)))
+    return bool(np.count_nonzero(twins) > len(found))  # (beyond each contact with itself)
 
 
 def _reach(geometry) -> float:
