@@ -14,6 +14,7 @@ is below ``feasibility_tol``; otherwise ``found`` is False and ``status`` says w
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -68,16 +69,36 @@ class ConicSolution:
 def cone_violation(s: np.ndarray, cones: Sequence[Cone]) -> float:
     """Largest violation of s in K (0 when s lies in every cone)."""
     worst, start = 0.0, 0
-    for cone in cones:
-        block = s[start:start + cone.dim]
-        start += cone.dim
-        if cone.kind == "zero":
+    for kind, dim, count in _runs(cones):
+        block = s[start:start + dim * count]
+        start += dim * count
+        if kind == "zero":
             worst = max(worst, float(np.max(np.abs(block), initial=0.0)))
-        elif cone.kind == "nonnegative":
+        elif kind == "nonnegative":
             worst = max(worst, float(np.max(-block, initial=0.0)))
-        else:
-            worst = max(worst, float(np.linalg.norm(block[1:]) - block[0]))
+        else:  # count cones of one dimension at once
+            block = block.reshape(count, dim)
+            worst = max(worst, float(np.max(np.linalg.norm(block[:, 1:], axis=1) - block[:, 0])))
     return worst
+
+
+def _runs(cones: Sequence[Cone]) -> list[tuple[str, int, int]]:
+    """The cones as runs (kind, dim, count): consecutive second-order cones of one dimension
+    together, any other cone alone."""
+    runs: list[tuple[str, int, int]] = []
+    for cone in cones:
+        if runs and cone.kind == "second_order" and runs[-1][:2] == ("second_order", cone.dim):
+            runs[-1] = ("second_order", cone.dim, runs[-1][2] + 1)
+        else:
+            runs.append((cone.kind, cone.dim, 1))
+    return runs
+
+
+@functools.lru_cache(maxsize=64)
+def _no_quadratic_cost(n: int) -> sparse.csc_matrix:
+    """The (n, n) zero P of a linear cost (Clarabel only reads it, and building one costs about
+    as much as solving a small problem)."""
+    return sparse.csc_matrix((n, n))
 
 
 def solve_conic(q: np.ndarray, A: np.ndarray, b: np.ndarray, cones: Sequence[Cone], *,
@@ -114,7 +135,7 @@ def solve_conic(q: np.ndarray, A: np.ndarray, b: np.ndarray, cones: Sequence[Con
     settings.max_iter = int(max_iter)
     for name in ("tol_feas", "tol_gap_abs", "tol_gap_rel"):
         setattr(settings, name, float(tolerance))
-    P_upper = (sparse.csc_matrix((n, n)) if P is None  # (a linear cost: no triu to build)
+    P_upper = (_no_quadratic_cost(n) if P is None
                else sparse.triu(sparse.csc_matrix(np.asarray(P, float)), format="csc"))
     start = time.perf_counter()
     try:

@@ -545,10 +545,16 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     """The smallest mu, the same at every contact, for which forces inside the cones balance w_O
     (D,): any contact forces (``force_map`` None: G_O f = w_O) or the commandable ones
     (f = f0 + F f~); bisection to MU_RTOL relative or MU_ATOL absolute, inf above ``mu_max``.
-    ``lower``: a known lower bound (the statics' mu* for the commandable one), tried first."""
+    ``lower``: a known lower bound (the statics' mu* for the commandable one), tried first.
+
+    Each feasible trial lowers the upper end to the friction the force it found needs
+    (:func:`friction_ratio`), so the result is always attained by some force: exact where the
+    first force found is optimal (a determinate grasp), 0 to round-off where none is needed.
+    """
     L, Ld = kin.normals.shape[0], kin.J.shape[0]
 
-    def feasible(mu: float) -> bool:
+    def attained(mu: float) -> float | None:
+        """The friction (<= mu) needed by a force found inside the cones of mu, or None."""
         R, cones, _ = _cone_rows(kin, np.full(L, mu))
         if force_map is None:
             A = np.vstack([kin.G_O, -R])
@@ -561,19 +567,38 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
             A = -R @ (F if F.shape[1] else np.zeros((Ld, 1)))
             b = R @ f0
             blocks = cones
-        return _acceptable(solve_conic(np.zeros(n), A, b, blocks))
+        sol = solve_conic(np.zeros(n), A, b, blocks)
+        if not _acceptable(sol):
+            return None
+        f = sol.x if force_map is None else force_map.f0 + (
+            force_map.F @ sol.x if force_map.F.shape[1] else 0.0)
+        return min(mu, friction_ratio(kin, f, mu))
 
     if not math.isfinite(lower):
         return math.inf
-    if lower > 0.0 and feasible(lower * (1.0 + MU_RTOL)):
+    if lower > 0.0 and attained(lower * (1.0 + MU_RTOL)) is not None:
         return lower * (1.0 + MU_RTOL)
-    low, high = lower, settings.mu_max
-    if not feasible(high):
+    low, high = lower, attained(settings.mu_max)
+    if high is None:
         return math.inf
     while high - low > max(MU_RTOL * high, MU_ATOL):
         middle = 0.5 * (low + high)
-        low, high = (low, middle) if feasible(middle) else (middle, high)
+        found = attained(middle)
+        low, high = (low, found) if found is not None else (middle, high)
     return high
+
+
+def friction_ratio(kin: GraspState, f: np.ndarray, mu: float) -> float:
+    """max_i ||T_i f|| / (n_i . f): the friction coefficient the contact forces f (Ld,) need, for
+    forces found inside the cones of friction mu to FEASIBILITY_TOL (a contact without normal
+    force counts as 0 when its tangential force is within that tolerance, as mu otherwise)."""
+    L = kin.normals.shape[0]
+    rows = (_cone_rows(kin, np.ones(L))[0] @ f).reshape(L, -1)
+    normal, tangential = rows[:, 0], np.linalg.norm(rows[:, 1:], axis=1)
+    loaded = normal > FEASIBILITY_TOL
+    ratios = np.where(loaded, tangential / np.where(loaded, normal, 1.0),
+                      np.where(tangential <= FEASIBILITY_TOL, 0.0, mu))
+    return float(ratios.max(initial=0.0))
 
 
 def object_stiffness(kin: GraspState, k_contact: float, k_joint: float) -> np.ndarray:

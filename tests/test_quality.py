@@ -202,6 +202,46 @@ def test_a_planar_grasp_and_its_spatial_embedding_agree():
                                                            rel=1e-5)
 
 
+def _statics(points, normals, mode: str):
+    """A grasp state of contacts alone (G_O about the origin, no joints) for mu*."""
+    kin = _contacts(points, normals, mode)
+    d = 2 if mode == "planar" else 3
+    kin.G_O = np.concatenate([m[:, :d] for m in contact_wrench_maps(kin, np.zeros(3), 1.0, mode)],
+                             axis=1)
+    kin.J = np.zeros((len(kin.points) * d, 1))
+    return kin
+
+
+@pytest.mark.parametrize("mode", ["planar", "spatial"])
+@pytest.mark.parametrize("theta", [0.1, 0.4, 0.9])
+def test_mu_star_of_a_block_on_an_incline_is_the_tangent(mode, theta):
+    """One contact below G with its normal tilted by theta from the vertical holds the weight
+    only with the force straight up: mu* = tan(theta) (derived by hand), to 1e-9 relative (the
+    bisection's MU_RTOL is 1e-6; the force it finds is the only one, so the result is exact); the
+    commanded mu* with no internal forces is the particular solution's ratio."""
+    normal = [[math.sin(theta), math.cos(theta), 0.0]]
+    kin = _statics([[0.0, -0.02, 0.0]], normal, mode)
+    w = np.array([0.0, 2.0, 0.0] if mode == "planar" else [0.0, 2.0, 0.0, 0.0, 0.0, 0.0])
+    settings = QualitySettings()
+    assert mu_star(kin, None, w, settings) == pytest.approx(math.tan(theta), rel=1e-9)
+    f0 = np.linalg.lstsq(kin.G_O, w, rcond=None)[0]
+    fixed = SimpleNamespace(f0=f0, F=np.zeros((f0.size, 0)))
+    assert mu_star(kin, fixed, w, settings) == pytest.approx(math.tan(theta), rel=1e-9)
+    # above mu_max: infinite
+    assert mu_star(kin, None, w, QualitySettings(mu_max=0.9 * math.tan(theta))) == math.inf
+
+
+@pytest.mark.parametrize("theta", [0.3, 0.7])
+def test_a_frictionless_v_support_needs_no_friction(theta):
+    """Two contacts at (-+a, -b) with normals (+-sin, cos)(theta) balance the weight with normal
+    forces alone (their torques cancel): mu* = 0 to round-off (1e-9)."""
+    a, b = 0.03, 0.02
+    kin = _statics([[-a, -b, 0.0], [a, -b, 0.0]],
+                   [[math.sin(theta), math.cos(theta), 0.0],
+                    [-math.sin(theta), math.cos(theta), 0.0]], "planar")
+    assert mu_star(kin, None, np.array([0.0, 2.0, 0.0]), QualitySettings()) <= 1e-9
+
+
 def test_mu_star_of_the_papers_grasp():
     """The paper's design (eq. (33), b = 1) needs mu* of about 0.39 at rest at q0 (0.34-0.39 along
     the motion, docs: notes on the paper): the optimiser finds a design just above it and none just
