@@ -52,6 +52,7 @@ import numpy as np
 from . import validation
 from .exceptions import ConfigurationError
 from .files import atomic_write, json_ready, write_json
+from .internal_forces import InternalForceOptimizer
 from .progress import Progress
 from .quality import QualitySettings, grasp_quality, rest_design, rest_measures
 from .scenario import parse_scenario
@@ -192,7 +193,8 @@ def _measures(data: dict, source: str, settings: BatchSettings, hands: dict) -> 
     scenario = parse_scenario(data, source=source, hands=hands)
     grasp = scenario.grasp()
     quality_settings = QualitySettings(directions=0)
-    design = rest_design(grasp, grasp.q0, grasp.object_pose0, settings.lambda_choice, None)
+    optimizer = InternalForceOptimizer(scenario.internal_forces, fallback=True)
+    design = rest_design(grasp, grasp.q0, grasp.object_pose0, settings.lambda_choice, optimizer)
     dec = design.dec
     out = {"dims": dec.dims, "classes": dec.classes.to_dict(),
            "condition_numbers": dec.condition_numbers}

@@ -6,11 +6,13 @@ from __future__ import annotations
 import json
 import shutil
 
+import numpy as np
 import pytest
 
 from hybrid_grasp.batch import BatchSettings, read_dataset, run_batch, write_dataset
-from hybrid_grasp.cli import main
+from hybrid_grasp.cli import main, quality_report
 from hybrid_grasp.exceptions import ConfigurationError
+from hybrid_grasp.files import write_toml
 from hybrid_grasp.sampling import sample_grasps
 
 
@@ -52,7 +54,7 @@ def test_every_engine_gives_the_same_table(dataset, tmp_path):
     assert "line 9 is not strict JSON: NaN is not a JSON number" in results[8]["message"]
     for r in results[:6]:
         assert r["status"] == "ok" and r["dims"]["D"] in (3, 6)
-        assert 0.0 < r["mu_star_statics"] <= r["mu_star_commanded"] + 1e-9
+        assert 0.0 <= r["mu_star_statics"] <= r["mu_star_commanded"] + 1e-9
     assert (tmp_path / "one" / "results.parquet").is_file()
     assert json.loads((tmp_path / "one" / "batch.json").read_text())["ok"] == 6
     # the pictures: histograms, and the scenes of the least and most demanding grasps
@@ -132,3 +134,24 @@ def test_the_command_line_samples_and_analyses(tmp_path, capsys):
     with pytest.raises(ConfigurationError, match="measures"):
         BatchSettings(measures="all")
     shutil.rmtree(tmp_path / "res")
+
+
+def test_a_row_has_the_measures_of_its_scenario(tmp_path):
+    """A batch row (full measures) holds what ``hybrid-grasp quality --json`` reports for the same
+    scenario, with the scenario's own internal-force settings (here not the defaults): every
+    measure of the row equal to 1e-9 relative."""
+    scenario = sample_grasps(1, seed=5, kinds=("paper",), progress=False)[0]
+    scenario["internal_forces"] = {"safety": 1.0, "min_normal_force": 0.2}
+    path = write_dataset(tmp_path / "one.jsonl", [scenario])
+    scenario_file = write_toml(tmp_path / "one.toml", scenario)
+    run_batch(path, tmp_path / "out", BatchSettings(measures="full"), progress=False,
+              pictures=False)
+    row = json.loads((tmp_path / "out" / "results.jsonl").read_text())
+    assert row["status"] == "ok", row
+    report = json.loads(json.dumps(quality_report(str(scenario_file), "ext")))
+    compared = [k for k in row if k in report]
+    assert {"mu_star_statics", "mu_star_commanded", "passive_capacity", "epsilon_l1"} <= \
+        set(compared)
+    for key in compared:  # (infinities are "inf" strings, which numpy reads)
+        np.testing.assert_allclose(np.array(row[key], float), np.array(report[key], float),
+                                   rtol=1e-9, err_msg=key)
