@@ -319,7 +319,11 @@ class InternalForceOptimizer:
         return H, g
 
     def _criterion(self, cones, force_map: InternalForceMap, torque_offset):
-        """min criterion(f~) subject to the cones: ProxQP (pyramid) or Clarabel (exact)."""
+        """min criterion(f~) subject to the cones: ProxQP (pyramid: persistent and warm-started)
+        or Clarabel (exact). A pyramid QP that ProxQP does not solve goes to Clarabel too: with
+        the criterion's tiny regularisation it is nearly a linear program, on which ProxQP can
+        stop at its iteration cap on a feasible problem (seen on closed Allegro grasps), while an
+        interior-point method solves it or proves it infeasible in a few tens of iterations."""
         H, g = self._objective(force_map, torque_offset)
         F, f0 = force_map.F, force_map.f0
         if isinstance(cones, SecondOrderCones):
@@ -329,7 +333,10 @@ class InternalForceOptimizer:
         qp = self._qp
         if qp is None or (qp.n, qp.n_in) != C.shape[::-1]:
             qp = self._qp = QPSolver(C.shape[1], 0, C.shape[0])
-        return qp.solve(H, g, C=C, l=lower)
+        sol = qp.solve(H, g, C=C, l=lower)
+        if sol.found:
+            return sol
+        return solve_conic(g, -C, -lower, [Cone("nonnegative", C.shape[0])], P=H)
 
     def _max_margin(self, cones, force_map: InternalForceMap) -> ConicSolution:
         """maximise s subject to every cone (row) slack >= s and n <= max_normal_force, with

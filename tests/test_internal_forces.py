@@ -585,3 +585,44 @@ def test_sec8_rotation_has_no_translation():
     end = motion.at(1.0).pose
     np.testing.assert_allclose(end.translation, 0.0, atol=1e-15)
     assert np.degrees(pin.log3(end.rotation)[2]) == pytest.approx(10.0)
+
+
+def test_a_feasible_design_that_proxqp_does_not_solve_goes_to_clarabel():
+    """A sampled closed Allegro grasp whose force-criterion QP (8-facet pyramids) ProxQP does not
+    solve within its caps (nearly a linear program: the criterion's regularisation is tiny): the
+    optimiser solves it with Clarabel instead of falling back (no warning, no error with
+    ``fallback=False``); its optimum agrees with scipy's trust-constr on the same QP (objective to
+    1e-9 relative, forces to 1e-5 N: the Hessian's condition number is about 1e10)."""
+    from scipy.optimize import LinearConstraint
+
+    from hybrid_grasp.conic import ConicSolution
+    from hybrid_grasp.sampling import sample_grasps
+    from hybrid_grasp.scenario import parse_scenario
+
+    grasp = parse_scenario(sample_grasps(9, seed=0, progress=False)[8]).grasp()
+    state = evaluate_state(grasp, grasp.q0, np.zeros(grasp.M), grasp.object_pose0,
+                           np.zeros(grasp.D), lambda_choice="ext")
+    force_map = internal_force_map(state.dec, state.Lambda,
+                                   state.required_wrench(np.zeros(state.E_P2.shape[0])),
+                                   least_norm=True)
+    optimizer = InternalForceOptimizer()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        design = optimizer.solve(state.grasp_state, grasp.mu, force_map)
+    assert not design.fallback and isinstance(design.solution, ConicSolution)
+    cones = pyramid_constraints(state.grasp_state.normals, state.grasp_state.tangents, grasp.mu,
+                                safety=0.8, min_normal_force=0.5, facets=8)
+    F, f0 = force_map.F, force_map.f0
+    C, lower = cones.C @ F, cones.l - cones.C @ f0
+    H, g = optimizer._objective(force_map, None)
+    reference = minimize(lambda x: 0.5 * x @ H @ x + g @ x, np.zeros(F.shape[1]),
+                         jac=lambda x: H @ x + g, method="trust-constr",
+                         constraints=[LinearConstraint(C, lower, np.inf)],
+                         options={"gtol": 1e-12, "xtol": 1e-14, "maxiter": 20000})
+    assert np.min(C @ reference.x - lower) >= -1e-9
+
+    def objective(x):
+        return 0.5 * x @ H @ x + g @ x
+
+    assert objective(design.f_tilde) == pytest.approx(objective(reference.x), rel=1e-9)
+    assert np.max(np.abs(force_map.forces(reference.x) - design.f)) <= 1e-5
