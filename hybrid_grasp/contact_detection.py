@@ -26,7 +26,16 @@ points on the face instead of one nearest point: the two end points of a cylinde
 on it, the corners of a box lying flat on it, each with the face's normal; so does an object lying
 on a flat face of a box or convex link (a box's corners on a palm). The points are the corners or
 ends of one shape that lie inside the other's face, not the clipped polygon: a rod lying across a
-face narrower than itself gives one point.
+face narrower than itself gives one point. Each point's normal belongs to the face it lies on: a
+link's ends on the object's face ``"object"``, the object's corners on a link's face ``"link"``.
+
+Penetrations: coal's EPA gives the direction of a penetration; for pairs of polyhedra it runs to
+:data:`EPA_TOLERANCE`, and a nearest point gives its face's normal only when coal's direction
+agrees with it (:data:`FACE_ANGLE`). A pair whose direction is undefined even after a repeated
+query is a ModelError. Known limits: coal 3.0's sphere-cylinder distance is wrong when the
+sphere's centre is inside the cylinder (a penetration deeper than the sphere's radius), and a
+mesh hull's faces are told apart by their planes, so next to a face bent by less than about
+1e-4 rad a strip of its neighbour reads as an edge.
 
 Cost: one ``computeDistances`` call over every link-object pair, then numpy over the touching
 pairs only (about 50 ``constraintDynamics`` calls' worth of time for the Allegro hand's 21 link
@@ -66,6 +75,14 @@ MERGE_RADIUS = 1e-4
 MERGE_ANGLE = math.radians(10.0)
 #: The displacement [m] of a degenerate query's repetition (see ContactDetector._distance).
 NUDGE = 1e-12
+#: coal's EPA tolerance [m] and iteration cap for pairs of polyhedra (see _make_signed).
+EPA_TOLERANCE, EPA_ITERATIONS = 1e-8, 1000
+#: A nearest point on a face gives that face's normal only when coal's direction is within this
+#: angle [rad] of it, or the pair is not penetrating by more than 10 FEATURE_TOL (EPA places the
+#: nearest points of a penetration to about 1e-6 m only: a point near an edge can seem to lie on
+#: one face, and is then an edge's point, with coal's direction; at a touch, or within that
+#: depth, the face's normal is the better answer).
+FACE_ANGLE = math.radians(1.0)
 #: The z extent given to a planar object's plate for distance queries [m].
 PLANAR_THICKNESS = 0.1
 
@@ -140,8 +157,11 @@ class ContactDetector:
         for i in range(self._object_index):
             self.geometry_model.addCollisionPair(pin.CollisionPair(i, self._object_index))
         self.geometry_data = self.geometry_model.createData()
-        for request in self.geometry_data.distanceRequests:
-            _make_signed(request)
+        polyhedral = isinstance(self._shape, coal.Box | coal.ConvexBase)
+        for request, geometry in zip(self.geometry_data.distanceRequests,
+                                     self.geometry_model.geometryObjects, strict=False):
+            _make_signed(request, polyhedral and isinstance(geometry.geometry,
+                                                            coal.Box | coal.ConvexBase))
         # live views of the per-shape results and placements (updated in place by each
         # computeDistances; indexing the containers anew costs a binding call each time)
         self._results = list(self.geometry_data.distanceResults)
@@ -153,7 +173,6 @@ class ContactDetector:
         self._depth = {f.name: _frame_depth(hand.model, i) for i, f in
                        enumerate(hand.model.frames)}
         self._parent_joint = {f.name: f.parentJoint for f in hand.model.frames}
-        self._request = _make_signed(coal.DistanceRequest())
 
     def object_placement(self, object_pose: pin.SE3) -> pin.SE3:
         """The world placement of the object's shape: at G, in the body axes."""
@@ -175,7 +194,13 @@ class ContactDetector:
         normals /= np.linalg.norm(normals, axis=1)[:, None]
         on_face = faces >= 0  # a face's normal exactly (coal's direction is as exact as GJK)
         if on_face.any():
-            normals[on_face] = -(self._planes[0][faces[on_face]] @ shape_pose.rotation.T)
+            face_normals = -(self._planes[0][faces[on_face]] @ shape_pose.rotation.T)
+            shallow = np.array([gap for _, gap, _ in near])[on_face] > -10.0 * FEATURE_TOL
+            agree = shallow | (np.einsum("kd,kd->k", face_normals, normals[on_face])
+                               >= math.cos(FACE_ANGLE))
+            normals[np.flatnonzero(on_face)[agree]] = face_normals[agree]
+            edge = np.flatnonzero(on_face)[~agree]  # (see FACE_ANGLE)
+            faces[edge], smooth[edge] = -1, False
         ends, end_gaps = self._object_ends_toward(normals, on_link, shape_pose)
         # how many of the object's candidate points touch each contact's plane: the one that
         # touches is always among them, a patch on the link's face needs another
@@ -230,7 +255,11 @@ class ContactDetector:
         R, t = shape_pose.rotation, shape_pose.translation
         if self._object_ends is not None:
             world = self._object_ends @ R.T + t
-            ends = np.broadcast_to(world, (len(normals), *world.shape))
+            if self.hand.mode == "planar":  # a plate's corners at each contact's height (its
+                ends = np.repeat(world[None], len(normals), axis=0)  # slab's are not corners)
+                ends[:, :, 2] = points[:, None, 2]
+            else:
+                ends = np.broadcast_to(world, (len(normals), *world.shape))
         elif isinstance(self._shape, coal.Cylinder | coal.Capsule):
             away = -normals @ R  # (K, 3): toward the link, in the shape's frame
             radial = away if isinstance(self._shape, coal.Capsule) else away * [1.0, 1.0, 0.0]
@@ -273,7 +302,7 @@ class ContactDetector:
             0 if object_gaps is None else int(np.count_nonzero(object_gaps <= tol)))
         if close < 2:
             return []
-        on_link, on_object, gaps = [], [], []
+        on_link, on_object, gaps, bodies = [], [], [], []
         if link_gaps is not None:  # the link's extreme points on the object's face
             feet = link_ends + link_gaps[:, None] * n
             keep = (link_gaps <= tol) & _inside(  # (sideways: on the face, to FEATURE_TOL)
@@ -281,6 +310,7 @@ class ContactDetector:
             on_link.append(link_ends[keep])
             on_object.append(feet[keep])
             gaps.append(link_gaps[keep])
+            bodies += ["object"] * int(np.count_nonzero(keep))  # (on the object's face)
         if object_gaps is not None and link_planes is not None:
             placement = self._placements[index]
             if _on_one_face(placement.actInv(contact.point), link_planes):
@@ -291,6 +321,7 @@ class ContactDetector:
                 on_link.append(feet[keep])
                 on_object.append(object_ends[keep])
                 gaps.append(object_gaps[keep])
+                bodies += ["link"] * int(np.count_nonzero(keep))  # (corners on the link's face)
         if not gaps:
             return []
         on_link, on_object = np.vstack(on_link), np.vstack(on_object)
@@ -303,7 +334,7 @@ class ContactDetector:
         if len(kept) < 2 or max(float(np.linalg.norm(on_link[a] - on_link[b])) for a in kept
                                 for b in kept) <= LINE_MIN_LENGTH:
             return []
-        return [GeometricContact(contact.link, on_link[k], on_object[k], n, contact.normal_on,
+        return [GeometricContact(contact.link, on_link[k], on_object[k], n, bodies[k],
                                  float(gaps[k])) for k in kept]
 
     def link_gaps(self, q, object_pose: pin.SE3) -> dict[str, float]:
@@ -333,27 +364,30 @@ class ContactDetector:
         for index, result in enumerate(self._results):
             gap = result.min_distance
             # (the direction matters, and is checked, only where the link may touch)
-            if not gap > self.tolerance and not (math.isfinite(gap) and all(
-                    map(math.isfinite, result.normal))):
-                gap, result = self._distance(self.geometry_model.geometryObjects[index].geometry,
-                                             self._placements[index], shape_pose)
+            if not gap > self.tolerance and not (math.isfinite(gap) and _has_direction(result)):
+                gap, result = self._distance(index, shape_pose)
             yield index, float(gap), result
 
-    def _distance(self, geometry, placement: pin.SE3, target: pin.SE3):
-        """coal's signed distance of one pair and its result (placements as pin.SE3, which coal
-        takes directly), for the degenerate pairs: a sphere centred exactly on a face has no
-        defined direction (coal returns NaN), so the query is repeated with the link moved by
-        NUDGE, far below any tolerance."""
+    def _distance(self, index: int, target: pin.SE3):
+        """coal's signed distance of one pair (link shape ``index``, the object at ``target``) and
+        its result, for the degenerate pairs: a sphere centred exactly on a face has no defined
+        direction (coal returns NaN, or a zero normal), so the query is repeated with the link
+        moved by NUDGE, far below any tolerance; a pair still without a direction is a
+        ModelError, never a NaN normal."""
+        geometry = self.geometry_model.geometryObjects[index].geometry
+        placement = self._placements[index]
+        request = self.geometry_data.distanceRequests[index]
         for shift in (0.0, NUDGE):
             result = coal.DistanceResult()
             moved = placement if shift == 0.0 else pin.SE3(placement.rotation,
                                                            placement.translation + shift)
-            gap = coal.distance(geometry, moved, self._shape, target, self._request, result)
-            if math.isfinite(float(np.sum(result.normal))) and math.isfinite(
+            gap = coal.distance(geometry, moved, self._shape, target, request, result)
+            if math.isfinite(gap) and _has_direction(result) and math.isfinite(
                     float(np.sum(result.getNearestPoint1()))):
                 return float(gap), result
-        raise ModelError(f"coal's distance between a link and the object is undefined at this "
-                         f"configuration (gap {gap:.3g} m)")
+        raise ModelError(f"coal's distance between link {self._links[index]!r} and the object "
+                         f"has no direction at this configuration (gap {gap:.3g} m: a degenerate "
+                         "penetration, such as a sphere centred on the object's axis)")
 
     def _merged(self, found: list[GeometricContact]) -> list[GeometricContact]:
         """One contact per place on bodies that move together: contacts of one rigid body within
@@ -379,6 +413,13 @@ class ContactDetector:
             if deeper or (level and self._depth[contact.link] > self._depth[other.link]):
                 kept[twin] = contact
         return kept
+
+
+def _has_direction(result: coal.DistanceResult) -> bool:
+    """Whether coal's result has a unit direction (coal returns NaN, or zeros, where the pair's
+    direction is undefined)."""
+    normal = result.normal
+    return all(map(math.isfinite, normal)) and float(normal @ normal) > 0.25
 
 
 def _any_twins(found: list[GeometricContact], bodies: list[int], radius: float) -> bool:
@@ -474,10 +515,18 @@ def collision_model(hand: HandModel) -> pin.GeometryModel:
                                  package_dirs=package_dirs_for(hand.urdf_path))
 
 
-def _make_signed(request: coal.DistanceRequest) -> coal.DistanceRequest:
-    """A distance request for signed distances (penetrations negative), GJK to 1e-10 m."""
+def _make_signed(request: coal.DistanceRequest, polyhedra: bool = False
+                 ) -> coal.DistanceRequest:
+    """A distance request for signed distances (penetrations negative), GJK to 1e-10 m; for a
+    pair of polyhedra (boxes, convex meshes) EPA to EPA_TOLERANCE too: at coal's default (1e-6)
+    its penetration normals of box pairs are off by up to 46 deg in 3 % of shallow penetrations
+    (against a separating-axis test), at 1e-8 by none. (Tighter EPA is unreliable on curved
+    shapes in coal 3.0, which keep its default.)"""
     request.enable_signed_distance = True
     request.gjk_tolerance = 1e-10
+    if polyhedra:
+        request.epa_tolerance = EPA_TOLERANCE
+        request.epa_max_iterations = EPA_ITERATIONS
     return request
 
 

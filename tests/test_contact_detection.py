@@ -333,3 +333,104 @@ def test_points_on_a_cylinders_caps_are_on_its_surface():
     points = np.array([[0, 0, 0.04], [0, 0, 0.0], [0, 0, 0.041], [0.031, 0, 0.0]])
     np.testing.assert_allclose(point_gaps(obj, obj.pose, points), [0.0, -0.03, 0.001, 0.001],
                                atol=1e-12)
+
+
+# ---------------------------------------------------------------------- degenerate and shallow
+def _one_link_hand(tmp_path, geometry: str, mode: str = "spatial") -> HandModel:
+    """A hand of one link whose collision shape is ``geometry`` (URDF text) at the origin."""
+    path = tmp_path / "one.urdf"
+    path.write_text(robot("one", link("base", inertial=False), link("l", geometry),
+                          joint("j", "revolute", "base", "l")))
+    return HandModel.from_urdf(path, mode)
+
+
+def _separating_axis(half_a, half_b, R_b, t_b) -> tuple[float, np.ndarray]:
+    """Penetration depth [m] and unit direction (from A into B) of two boxes, box A at the origin
+    with the world axes, by the separating-axis test over their 15 axes."""
+    axes = [*np.eye(3), *R_b.T] + [np.cross(a, b) for a in np.eye(3) for b in R_b.T]
+    best = (math.inf, None)
+    for axis in axes:
+        if np.linalg.norm(axis) < 1e-9:
+            continue
+        axis = axis / np.linalg.norm(axis)
+        along = float(t_b @ axis)
+        depth = np.sum(half_a * np.abs(axis)) + np.sum(half_b * np.abs(R_b.T @ axis)) - abs(along)
+        if depth < best[0]:
+            best = (float(depth), axis * np.sign(along))
+    return best
+
+
+def test_shallow_box_penetrations_have_the_separating_axis_normal(tmp_path):
+    """A box link penetrating a box object by 2e-5 .. 1e-4 m (inside the tolerance) at 150 random
+    poses: every contact's normal is within 1 deg of the separating-axis direction and the
+    deepest gap is the separating-axis depth to 1e-7 m (coal's EPA at its default tolerance was
+    off by up to 46 deg in about 3 % of such poses)."""
+    hand = _one_link_hand(tmp_path, '<box size="0.04 0.02 0.01"/>')
+    half_a, half_b = np.array([0.02, 0.01, 0.005]), np.array([0.03, 0.02, 0.04])
+    detector = ContactDetector(hand, RigidObject.create(0.2, center_of_gravity=[0, 0, 0],
+                                                        shape=Box(tuple(2 * half_b))))
+    link_box, object_box = coal.Box(*(2 * half_a)), coal.Box(*(2 * half_b))
+    request = coal.DistanceRequest()
+    request.enable_signed_distance = True
+    rng = np.random.default_rng(11)
+    for _ in range(150):
+        R = pin.exp3(rng.normal(size=3))
+        u = rng.normal(size=3)
+        target = rng.uniform(2e-5, 1e-4)
+        pose = pin.SE3(R, -0.2 * u / np.linalg.norm(u))
+        for _ in range(30):  # moved along coal's direction until its gap is -target
+            result = coal.DistanceResult()
+            gap = coal.distance(link_box, pin.SE3.Identity(), object_box, pose, request, result)
+            if abs(gap + target) < 1e-11:
+                break
+            pose = pin.SE3(R, pose.translation - (gap + target) * np.array(result.normal))
+        depth, axis = _separating_axis(half_a, half_b, R, pose.translation)
+        contacts = detector.find(np.zeros(1), pose)
+        assert contacts
+        for c in contacts:
+            assert float(c.normal @ axis) >= math.cos(math.radians(1.0)), (c.normal, axis)
+        assert min(c.gap for c in contacts) == pytest.approx(-depth, abs=1e-7)
+
+
+def test_a_pair_without_a_direction_is_an_error_not_a_nan(tmp_path):
+    """A sphere link (radius 10 mm) centred on a cylinder object's cap centre, where coal's
+    direction is zero: the repeated query gives the cap's contact (gap -10 mm, normal into the
+    cap); centred on the cylinder's centre, where no query has a direction, a ModelError naming
+    the link, not a NaN normal."""
+    hand = _one_link_hand(tmp_path, '<sphere radius="0.01"/>')
+    cylinder = RigidObject.create(0.2, center_of_gravity=[0, 0, 0], shape=Cylinder(0.03, 0.08))
+    detector = ContactDetector(hand, cylinder, tolerance=1e-3)
+    (contact,) = detector.find(np.zeros(1), pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.04])))
+    np.testing.assert_allclose(contact.normal, [0.0, 0.0, -1.0], atol=1e-9)
+    assert contact.gap == pytest.approx(-0.01, abs=1e-9) and contact.normal_on == "object"
+    with pytest.raises(ModelError, match="link 'l'.*no direction"):
+        detector.find(np.zeros(1), pin.SE3.Identity())
+
+
+def test_a_plate_on_a_thin_palm_touches_at_both_corners_in_the_plane(tmp_path):
+    """Planar: a 40 x 20 mm plate resting with its long edge on a 10 mm thick box palm touches
+    it at the edge's two corners (x = -+20 mm), their normals fixed to the palm."""
+    hand = _one_link_hand(tmp_path, '<box size="0.1 0.01 0.01"/>', mode="planar")
+    plate = RigidObject.create(0.1, center_of_gravity=[0, 0], size=[0.04, 0.02])
+    contacts = ContactDetector(hand, plate).find(
+        np.zeros(1), pin.SE3(np.eye(3), np.array([0.0, 0.015, 0.0])))
+    assert len(contacts) == 2
+    np.testing.assert_allclose(sorted(c.point[0] for c in contacts), [-0.02, 0.02], atol=1e-9)
+    for c in contacts:
+        np.testing.assert_allclose(c.point[1:], [0.005, 0.0], atol=1e-9)
+        assert c.normal_on == "link"
+
+
+@pytest.mark.parametrize("tilt", [0.0, 1e-3, -1e-3])
+def test_an_objects_corners_on_a_link_face_keep_the_links_normal(tmp_path, tilt):
+    """A 30 mm cube resting on a palm, flat or tilted by 1 mrad (its corners within the
+    tolerance): the same four corners touch, each with normal_on = "link" (an object's corner
+    on a link's face), whatever the tilt."""
+    hand = _one_link_hand(tmp_path, '<box size="0.1 0.1 0.01"/>')
+    cube = RigidObject.create(0.2, center_of_gravity=[0, 0, 0], shape=Box((0.03, 0.03, 0.03)))
+    R = pin.utils.rotate("x", tilt) @ pin.utils.rotate("y", tilt)
+    corners = np.array(list(itertools.product([-0.015, 0.015], repeat=3))) @ R.T
+    pose = pin.SE3(R, np.array([0.0, 0.0, 0.005 - corners[:, 2].min()]))
+    contacts = ContactDetector(hand, cube).find(np.zeros(1), pose)
+    assert len(contacts) == 4
+    assert [c.normal_on for c in contacts] == ["link"] * 4
