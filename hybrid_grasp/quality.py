@@ -78,7 +78,7 @@ from . import validation
 from .closure import ClosureDecomposition
 from .conic import Cone, solve_conic
 from .controller import evaluate_state
-from .exceptions import InfeasibleInternalForces, ShapeError, SolverError
+from .exceptions import DecompositionError, InfeasibleInternalForces, ShapeError, SolverError
 from .files import json_ready
 from .friction import second_order_cones
 from .grasp import Grasp, GraspState
@@ -87,8 +87,12 @@ from .spatial import skew
 
 #: Relative and absolute tolerances of the bisections on mu.
 MU_RTOL, MU_ATOL = 1e-6, 1e-9
-#: Largest constraint violation of a usable conic solution.
+#: Largest relative residual of the resolved forces' equations.
+RESOLVED_RTOL = 1e-9
+#: Largest constraint violation of a usable conic solution (relative to its size, at least 1).
 FEASIBILITY_TOL = 1e-7
+#: Distinct facet normals (of the lowest h) refined by the exact-cone epsilon search.
+EXACT_REFINED = 8
 #: Random unit directions added to the L1 hull's facet normals as starts of the spatial
 #: epsilon_linf search, and how many of the best starts are refined.
 LINF_STARTS, LINF_REFINED = 4000, 20
@@ -247,15 +251,20 @@ def support_exact(u: np.ndarray, maps: np.ndarray, state: GraspState, mu: np.nda
 def epsilon_exact_cones(state: GraspState, mu: np.ndarray, maps: np.ndarray, mode: str,
                         facets: int) -> float:
     """epsilon with exact cones (see the module docstring): min over unit u of
-    :func:`support_exact`, started at the facet normals of the fine pyramid's hull and refined
-    on the sphere; 0 without force closure."""
-    wrenches = np.einsum("ldk,lmk->lmd", maps, edge_forces(state, mu, facets, mode))
+    :func:`support_exact`, started at the distinct facet normals of the hull of the pyramids
+    with ``facets`` edges circumscribed about the cones (edges at mu / cos(pi / facets), which
+    contain the cones: no force closure there, none with the cones) and refined on the sphere;
+    0 without force closure."""
+    if mode == "planar":  # the two edges are the cone: the pyramid is exact
+        wrenches = np.einsum("ldk,lmk->lmd", maps, edge_forces(state, mu, 2, mode))
+        return hull_epsilon(wrenches.reshape(-1, maps.shape[1]))[0]
+    outer = mu / math.cos(math.pi / facets)
+    wrenches = np.einsum("ldk,lmk->lmd", maps, edge_forces(state, outer, facets, mode))
     epsilon, _, planes = hull_epsilon(wrenches.reshape(-1, maps.shape[1]))
     if planes is None or epsilon <= 0.0:
         return 0.0
-    if mode == "planar":  # the two edges are the cone: the pyramid is exact
-        return epsilon
-    normals = planes[:, :-1]
+    normals = np.unique(np.round(planes[:, :-1], 12), axis=0)  # (qhull splits flat facets)
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
     a_rows = np.einsum("ldk,lk->ld", maps, state.normals)  # a_i(u) = a_rows[i] . u
     b_rows = np.einsum("ldk,ltk->ltd", maps, state.tangents)  # b_i(u) = b_rows[i] @ u
     values = np.max(normals @ a_rows.T + mu * np.linalg.norm(
@@ -265,12 +274,12 @@ def epsilon_exact_cones(state: GraspState, mu: np.ndarray, maps: np.ndarray, mod
             b_rows @ x[:-1], axis=1))},
         {"type": "eq", "fun": lambda x: x[:-1] @ x[:-1] - 1.0}]
     best = float(values.min())
-    for start in normals[np.argsort(values)[:5]]:
+    for start in normals[np.argsort(values)[:EXACT_REFINED]]:
         x0 = np.concatenate([start, [support_exact(start, maps, state, mu)]])
         result = minimize(lambda x: x[-1], x0, method="SLSQP", constraints=constraints,
-                          options={"ftol": 1e-13, "maxiter": 200})
+                          options={"ftol": 1e-13, "maxiter": 300})
         u = result.x[:-1] / np.linalg.norm(result.x[:-1])
-        best = min(best, support_exact(u, maps, state, mu))
+        best = min(best, support_exact(u, maps, state, mu))  # (any unit u bounds the minimum)
     return max(0.0, best)
 
 
@@ -352,8 +361,9 @@ def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str 
     epsilon_l1, volume, l1_planes = hull_epsilon(wrenches.reshape(-1, D))
     epsilon_inf = epsilon_linf(wrenches, l1_planes) if epsilon_l1 > 0.0 else 0.0
     G_scaled = np.concatenate([m[:, : grasp.d] for m in maps], axis=1)
-    sigma = np.linalg.svd(G_scaled, compute_uv=False)  # (D,): a rank-deficient G_O has zeros
-    sigma[sigma <= dec.rtol * max(sigma[0], 1e-300)] = 0.0
+    sigma = np.zeros(D)  # (D,): a rank-deficient G_O has zeros (fewer than D force rows too)
+    values = np.linalg.svd(G_scaled, compute_uv=False)
+    sigma[:values.size] = np.where(values > dec.rtol * max(values[0], 1e-300), values, 0.0)
     rest = rest_measures(design, mu, s)
     return GraspQuality(
         length=length, epsilon_l1=epsilon_l1, epsilon_linf=epsilon_inf,
@@ -463,11 +473,14 @@ def _cone_rows(kin: GraspState, mu: np.ndarray) -> tuple[np.ndarray, list[Cone],
 
 
 def _acceptable(sol) -> bool:
-    """Whether a conic solution is usable: its point meets the constraints (to FEASIBILITY_TOL),
-    whatever Clarabel's status short of infeasibility (it reports AlmostSolved or NumericalError
-    on well-posed problems whose point is right)."""
-    return ("Infeasible" not in sol.status and bool(np.all(np.isfinite(sol.x)))
-            and sol.constraint_violation <= FEASIBILITY_TOL)
+    """Whether a conic solution is usable: its point meets the constraints (to FEASIBILITY_TOL
+    relative to the point's size, at least 1: capacities and margins reach 1e4), whatever
+    Clarabel's status short of infeasibility (it reports AlmostSolved or NumericalError on
+    well-posed problems whose point is right)."""
+    if "Infeasible" in sol.status or not np.all(np.isfinite(sol.x)):
+        return False
+    return sol.constraint_violation <= FEASIBILITY_TOL * max(1.0, float(np.max(np.abs(sol.x),
+                                                                             initial=0.0)))
 
 
 def _largest_along(A_eq: np.ndarray, direction_cols: np.ndarray, f0: np.ndarray, F: np.ndarray,
@@ -521,7 +534,7 @@ def active_margin(kin: GraspState, design: RestDesign, mu: np.ndarray,
                   settings: QualitySettings) -> np.ndarray:
     """(a~, 2): the lowest and highest zeta~'' along e_j that the torques command while some
     internal force keeps every contact inside its cone with bounded normal forces (see the
-    module docstring)."""
+    module docstring); [0, 0] along a direction that no contact force drives."""
     E_P2, fm = design.E_P2, design.force_map
     if E_P2.shape[0] == 0:
         return np.zeros((0, 2))
@@ -532,7 +545,11 @@ def active_margin(kin: GraspState, design: RestDesign, mu: np.ndarray,
     table = np.empty((E_P2.shape[0], 2))
     for j in range(E_P2.shape[0]):
         dw = design.grasp_state.M_Or @ E_P2[j]
-        df = internal_force_map(dec, fm.Lambda, design.w_O + dw, least_norm=True).f0 - base
+        try:
+            df = internal_force_map(dec, fm.Lambda, design.w_O + dw, least_norm=True).f0 - base
+        except DecompositionError:  # no contact force accelerates the object along e_j
+            table[j] = 0.0
+            continue
         for k, sign in enumerate((-1.0, 1.0)):
             table[j, k] = sign * _largest_along(
                 np.zeros((0, 1 + fm.F.shape[1])), sign * df[:, None], base, fm.F, R, cones,
@@ -619,4 +636,9 @@ def resolved_forces(kin: GraspState, w_O: np.ndarray, tau: np.ndarray,
     root = np.sqrt(np.repeat(np.broadcast_to(np.asarray(k_contact, float), (L,)), Ld // L))
     A = np.vstack([kin.G_O, kin.J.T])
     b = np.concatenate([w_O, tau])
-    return root * np.linalg.lstsq(A * root, b, rcond=None)[0]  # f = K^1/2 (A K^1/2)^+ b
+    f = root * np.linalg.lstsq(A * root, b, rcond=None)[0]  # f = K^1/2 (A K^1/2)^+ b
+    residual = float(np.linalg.norm(A @ f - b))
+    if residual > RESOLVED_RTOL * max(1.0, float(np.linalg.norm(b))):
+        raise DecompositionError(f"no contact forces give this wrench and these torques "
+                                 f"(residual {residual:.3e}): w_O and tau are inconsistent")
+    return f

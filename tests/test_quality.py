@@ -15,7 +15,11 @@ from scipy.optimize import linprog
 from hybrid_grasp import load_scenario
 from hybrid_grasp.closure import decompose
 from hybrid_grasp.conic import Cone, solve_conic
-from hybrid_grasp.exceptions import ConfigurationError, InfeasibleInternalForces
+from hybrid_grasp.exceptions import (
+    ConfigurationError,
+    DecompositionError,
+    InfeasibleInternalForces,
+)
 from hybrid_grasp.internal_forces import InternalForceOptimizer
 from hybrid_grasp.problems import load_problem
 from hybrid_grasp.quality import (
@@ -126,7 +130,53 @@ def test_exact_cones_bound_and_limit_the_pyramids():
                         .reshape(-1, 6))[0]
     exact = epsilon_exact_cones(kin, mu, maps, "spatial", 16)
     assert 0.0 < coarse <= fine <= exact * (1 + 1e-9)
-    assert fine >= exact * math.cos(math.pi / 32) * (1 - 1e-9)
+
+
+def _epsilon_l1(kin, mu, facets):
+    maps = contact_wrench_maps(kin, np.zeros(3), 0.05, "spatial")
+    return hull_epsilon(np.einsum("ldk,lmk->lmd", maps, edge_forces(kin, mu, facets, "spatial"))
+                        .reshape(-1, 6))[0]
+
+
+def test_exact_cones_lie_between_inscribed_and_circumscribed_pyramids():
+    """On random 3-5 contact grasps (and a 3-contact one whose 16-edge pyramids have no force
+    closure while the cones do), epsilon_exact lies between epsilon_l1 of the 24-edge pyramids
+    inscribed in the cones (edges at mu) and circumscribed about them (edges at
+    mu / cos(pi / 24)), a bracket 0.9 % wide: the pyramids contain and are contained by the
+    cones. (The search from coinciding facet normals once gave 3.9 % too much on the last random
+    grasp; and scaling the inscribed epsilon by 1 / cos(pi / m) is no upper bound: there
+    epsilon_exact exceeds epsilon_l1(16) / cos(pi / 16).)"""
+    rng = np.random.default_rng(1)
+    cases = []
+    for _ in range(12):
+        L = int(rng.integers(3, 6))
+        normals = rng.normal(size=(L, 3))
+        normals /= np.linalg.norm(normals, axis=1)[:, None]
+        points = -0.05 * normals + rng.normal(scale=0.01, size=(L, 3))
+        cases.append((_contacts(points, normals, "spatial"), rng.uniform(0.3, 1.2, size=L)))
+    gate = np.random.default_rng(3)
+    for _ in range(2):  # the reviewer's third random grasp of 3 contacts at mu = 0.9327
+        normals = gate.normal(size=(3, 3))
+        normals /= np.linalg.norm(normals, axis=1)[:, None]
+        points = -0.05 * normals + gate.normal(scale=0.01, size=(3, 3))
+    cases.append((_contacts(points, normals, "spatial"), np.full(3, 0.9327)))
+    for kin, mu in [cases[0], cases[-2], cases[-1]]:
+        maps = contact_wrench_maps(kin, np.zeros(3), 0.05, "spatial")
+        exact = epsilon_exact_cones(kin, mu, maps, "spatial", 16)
+        inner = _epsilon_l1(kin, mu, 24)
+        outer = _epsilon_l1(kin, mu / math.cos(math.pi / 24), 24)
+        assert inner * (1 - 1e-9) - 1e-12 <= exact <= outer * (1 + 1e-9) + 1e-12, \
+            (inner, exact, outer)
+    # the last: no closure with 16 edges; with 64 inscribed edges epsilon_l1 = 7.54e-4 (computed
+    # once, 20 s of qhull), a lower bound of the exact one
+    assert _epsilon_l1(*cases[-1], 16) == 0.0
+    kin, mu = cases[-1]
+    assert epsilon_exact_cones(kin, mu, contact_wrench_maps(kin, np.zeros(3), 0.05, "spatial"),
+                               "spatial", 16) >= 7.54e-4
+    kin, mu = cases[-2]
+    maps = contact_wrench_maps(kin, np.zeros(3), 0.05, "spatial")
+    assert epsilon_exact_cones(kin, mu, maps, "spatial", 16) > \
+        _epsilon_l1(kin, mu, 16) / math.cos(math.pi / 16)
 
 
 def test_the_linf_space_contains_the_l1_space():
@@ -338,7 +388,8 @@ def test_settings_are_checked():
 
 def test_hybrid_grasp_quality_prints_and_writes_json(capsys):
     """`hybrid-grasp quality` on the Allegro grasp: every measure, JSON without NaN (infinite
-    values are null), epsilon_linf >= epsilon_l1 (the Minkowski sum of 4 contacts in 6-D)."""
+    values are the strings "inf" and "-inf"), epsilon_linf >= epsilon_l1 (the Minkowski sum of
+    4 contacts in 6-D)."""
     from hybrid_grasp.cli import main
 
     assert main(["quality", "allegro-envelope", "--json"]) == 0
@@ -368,3 +419,41 @@ def test_infeasible_and_unbounded_capacities_are_told_apart(capsys):
     f = rest_design(grasp, grasp.q0, grasp.object_pose0, "ext", None).f
     table, _ = passive_capacity(kin, dec, np.array(grasp.mu), f, QualitySettings(directions=0))
     assert np.all(np.isfinite(table)) and np.all(table > 0.0)
+
+
+def test_active_margins_of_large_designs_are_not_called_infeasible():
+    """allegro-8's and allegro-active's intervals reach 1e4 m/s^2, where Clarabel's residuals
+    (1e-7 .. 3e-7) exceed an absolute 1e-7: with the tolerance relative to the solution they are
+    finite, contain 0 (the rest design holds) and contain the intervals of HiGHS on the 64-face
+    pyramids inscribed in the cones (computed once: allegro-8 e_0 [-1259.07, 2135.78],
+    allegro-active e_3 [-16542.05, 14619.82]), as the exact cones contain those pyramids."""
+    inner = {"allegro-8": (0, -1259.07, 2135.78), "allegro-active": (3, -16542.05, 14619.82)}
+    for name, (j, low, high) in inner.items():
+        margin = grasp_quality(load_problem(name), settings=QualitySettings(directions=0)
+                               ).active_margin
+        assert np.all(np.isfinite(margin)) and np.all(margin[:, 0] < 0.0) \
+            and np.all(margin[:, 1] > 0.0), (name, margin)
+        assert margin[j, 0] <= low * (1 - 1e-6) and margin[j, 1] >= high * (1 - 1e-6)
+
+
+@pytest.mark.parametrize("mode", ["planar", "spatial"])
+def test_a_one_contact_grasp_has_d_singular_values_and_no_active_margin(mode):
+    """One contact (Ld < D): G_O's D singular values end in zeros and its isotropy is 0; the
+    SAFC directions that no contact force drives get the interval [0, 0] (no error)."""
+    grasp = load_problem("single-joint", mode=mode, gravity=False)
+    quality = grasp_quality(grasp, settings=QualitySettings(directions=0))
+    assert quality.grasp_singular_values.shape == (grasp.D,)
+    assert quality.grasp_singular_values[grasp.Ld:].tolist() == [0.0] * (grasp.D - grasp.Ld)
+    assert quality.grasp_isotropy == 0.0
+    assert np.all(quality.active_margin == 0.0)
+
+
+def test_resolved_forces_refuse_an_inconsistent_wrench_and_torques():
+    """w_O and tau that no contact forces give together: a DecompositionError, not a
+    least-squares answer."""
+    grasp = load_problem("allegro-4")
+    kin = grasp.initial_state()
+    f = np.linspace(0.5, 2.0, kin.J.shape[0])
+    resolved_forces(kin, kin.G_O @ f, kin.J.T @ f)  # consistent: fine
+    with pytest.raises(DecompositionError, match="inconsistent"):
+        resolved_forces(kin, kin.G_O @ f + 0.75, kin.J.T @ f)
