@@ -38,7 +38,7 @@ mesh hull's faces are told apart by their planes, so next to a face bent by less
 1e-4 rad a strip of its neighbour reads as an edge.
 
 Cost: one ``computeDistances`` call over every link-object pair, then numpy over the touching
-pairs only (about 50 ``constraintDynamics`` calls' worth of time for the Allegro hand's 21 link
+pairs only (about 46 ``constraintDynamics`` calls' worth of time for the Allegro hand's 21 link
 shapes against a box, ``pytest benchmarks --benchmark-only -k "geometry or unit"``).
 """
 
