@@ -272,8 +272,8 @@ BATCH_MEASURES = (
 def measure_distributions(results: Sequence[dict], path: str | os.PathLike,
                           title: str = "") -> Path:
     """A PNG of histograms of a batch's measures (one panel per measure present in the ``ok``
-    rows: mu*, epsilons, isotropy, the condition number of G_O; infinite values left out and
-    counted in the panel's title)."""
+    rows: mu*, epsilons, isotropy, the condition number of G_O; infinite values, ``"inf"`` in
+    JSON-ready rows, left out and counted in the panel's title)."""
     ok = [r for r in results if r.get("status") == "ok"]
 
     def values(key: str) -> list:
@@ -287,7 +287,8 @@ def measure_distributions(results: Sequence[dict], path: str | os.PathLike,
     fig = new_figure(4.0 * cols, 3.0 * rows)
     axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
     for ax, (_, label, data) in zip(axes, panels, strict=False):
-        finite = np.array([x for x in data if x is not None], float)
+        numbers = np.array([np.nan if x is None else float(x) for x in data])  # ("inf" too)
+        finite = numbers[np.isfinite(numbers)]
         ax.hist(finite, bins=30, color="C0", alpha=0.8)
         missing = len(data) - finite.size
         ax.set_title(label + (f" ({missing} infinite)" if missing else ""), fontsize="medium")

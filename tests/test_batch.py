@@ -155,3 +155,15 @@ def test_a_row_has_the_measures_of_its_scenario(tmp_path):
     for key in compared:  # (infinities are "inf" strings, which numpy reads)
         np.testing.assert_allclose(np.array(row[key], float), np.array(report[key], float),
                                    rtol=1e-9, err_msg=key)
+
+
+def test_the_distributions_leave_out_infinite_measures(tmp_path):
+    """Rows with infinite measures ("inf" in JSON-ready rows, as mu* above mu_max) and rows
+    without a value: the histograms draw the finite values and count the others in the panel's
+    title."""
+    from hybrid_grasp.plots import measure_distributions
+
+    rows = [{"status": "ok", "mu_star_statics": value, "mu_star_commanded": 0.3,
+             "condition_numbers": {"G_O": 2.0}} for value in (0.2, 0.4, "inf", None)]
+    path = measure_distributions(rows + [{"status": "error"}], tmp_path / "d.png")
+    assert path.stat().st_size > 10_000
