@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import time
 import warnings
@@ -290,7 +291,9 @@ def write_pictures(rows: list[dict], results: list[dict], out: Path, source: str
     from .visualization import export_scene_html
 
     measure_distributions(results, out / "distributions.png", title=Path(source).name)
-    rated = [r for r in results if r["status"] == "ok" and r.get("mu_star_statics") is not None]
+    rated = [r for r in results if r["status"] == "ok"
+             and isinstance(r.get("mu_star_statics"), int | float)
+             and math.isfinite(r["mu_star_statics"])]  # (not "inf": above mu_max)
     if not rated:
         return
     ranked = sorted(rated, key=lambda r: (r["mu_star_statics"], r["index"]))

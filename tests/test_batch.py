@@ -167,3 +167,18 @@ def test_the_distributions_leave_out_infinite_measures(tmp_path):
              "condition_numbers": {"G_O": 2.0}} for value in (0.2, 0.4, "inf", None)]
     path = measure_distributions(rows + [{"status": "error"}], tmp_path / "d.png")
     assert path.stat().st_size > 10_000
+
+
+def test_the_best_and_worst_scenes_skip_infinite_mu_star(tmp_path):
+    """best.html and worst.html show the grasps of the smallest and the largest *finite* mu*
+    (a row needing more than mu_max, "inf", is neither)."""
+    from hybrid_grasp.batch import write_pictures
+
+    rows = [{"id": k, "scenario": s}
+            for k, s in enumerate(sample_grasps(3, seed=2, kinds=("paper",), progress=False))]
+    results = [{"index": k, "status": "ok", "mu_star_statics": value,
+                "condition_numbers": {"G_O": 1.0}}
+               for k, value in enumerate((0.3, "inf", 0.1))]
+    write_pictures(rows, results, tmp_path, "grasps.jsonl")
+    for name in ("best", "worst"):
+        assert (tmp_path / f"{name}.html").stat().st_size > 100_000
