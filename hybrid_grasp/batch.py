@@ -56,7 +56,7 @@ from .files import atomic_write, json_ready, write_json
 from .internal_forces import InternalForceOptimizer
 from .progress import Progress
 from .quality import QualitySettings, grasp_quality, rest_design, rest_measures
-from .scenario import parse_scenario
+from .scenario import parse_scenario, parse_scenario_grasp
 
 #: The measure sets of a batch.
 MEASURES = ("fast", "full")
@@ -191,8 +191,7 @@ def analyse_row(index: int, row: dict, source: str, settings: BatchSettings,
 
 
 def _measures(data: dict, source: str, settings: BatchSettings, hands: dict) -> dict:
-    scenario = parse_scenario(data, source=source, hands=hands)
-    grasp = scenario.grasp()
+    scenario, grasp = parse_scenario_grasp(data, source=source, hands=hands)
     quality_settings = QualitySettings(directions=0)
     optimizer = InternalForceOptimizer(scenario.internal_forces, fallback=True)
     design = rest_design(grasp, grasp.q0, grasp.object_pose0, settings.lambda_choice, optimizer)

@@ -240,6 +240,13 @@ def parse_scenario(data: dict, source: str = "<dict>", *,
     ``hands``: a cache of the hand models already built, by (URDF path, mode, gravity), shared
     by the scenarios of a dataset (a hand's URDF is read and checked once).
     """
+    return parse_scenario_grasp(data, source, hands=hands)[0]
+
+
+def parse_scenario_grasp(data: dict, source: str = "<dict>", *,
+                         hands: dict | None = None) -> tuple[Scenario, Grasp]:
+    """:func:`parse_scenario`, and the grasp at the initial configuration that validating it
+    built (what ``Scenario.grasp()`` would build again: for a batch, one grasp per row)."""
     top = _Table("", data, _TOP)
     name = _string(top, "name", Path(source).stem)
     description = _string(top, "description", "")
@@ -285,7 +292,7 @@ def parse_scenario(data: dict, source: str = "<dict>", *,
     _check_typed_contacts(grasp, [i for i, entry in enumerate(top.get("contacts"))
                                   if isinstance(entry, dict) and "point" in entry]
                           if isinstance(top.get("contacts"), list) else [])
-    return scenario
+    return scenario, grasp
 
 
 def _check_typed_contacts(grasp: Grasp, typed: list[int]) -> None:
