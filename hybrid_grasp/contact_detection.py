@@ -394,25 +394,24 @@ class ContactDetector:
         MERGE_RADIUS of each other and with normals within MERGE_ANGLE are one, the deepest (of
         equal gaps, the most distal link's); two shapes of one body touching the object at one
         place from different sides stay two contacts."""
-        joint = self._parent_joint
-        radius = min(self.tolerance, MERGE_RADIUS)
-        if len(found) < 2 or not _any_twins(found, [joint[c.link] for c in found], radius):
+        if len(found) < 2:
             return found
-        kept: list[GeometricContact] = []
-        for contact in found:
-            twin = next((k for k, other in enumerate(kept) if joint[other.link] ==
-                         joint[contact.link] and np.linalg.norm(other.point - contact.point)
-                         <= radius and float(other.normal @ contact.normal)
-                         >= math.cos(MERGE_ANGLE)), None)
+        twins = _twins(found, [self._parent_joint[c.link] for c in found],
+                       min(self.tolerance, MERGE_RADIUS))
+        if np.count_nonzero(twins) == len(found):  # (each contact with itself only)
+            return found
+        kept: list[int] = []  # indices into found
+        for i, contact in enumerate(found):
+            twin = next((k for k, j in enumerate(kept) if twins[j, i]), None)
             if twin is None:
-                kept.append(contact)
+                kept.append(i)
                 continue
-            other = kept[twin]
+            other = found[kept[twin]]
             deeper = contact.gap < other.gap - FEATURE_TOL
             level = abs(contact.gap - other.gap) <= FEATURE_TOL
             if deeper or (level and self._depth[contact.link] > self._depth[other.link]):
-                kept[twin] = contact
-        return kept
+                kept[twin] = i
+        return [found[i] for i in kept]
 
 
 def _has_direction(result: coal.DistanceResult) -> bool:
@@ -422,17 +421,16 @@ def _has_direction(result: coal.DistanceResult) -> bool:
     return all(map(math.isfinite, normal)) and float(normal @ normal) > 0.25
 
 
-def _any_twins(found: list[GeometricContact], bodies: list[int], radius: float) -> bool:
-    """Whether two of the contacts lie on one body (``bodies``: their parent joints) within
-    ``radius`` [m] of each other with normals within MERGE_ANGLE (the test of
-    :meth:`ContactDetector._merged`, for all pairs at once)."""
+def _twins(found: list[GeometricContact], bodies: list[int], radius: float) -> np.ndarray:
+    """(n, n) bool: which pairs of the contacts lie on one body (``bodies``: their parent
+    joints) within ``radius`` [m] of each other with normals within MERGE_ANGLE (the diagonal is
+    True)."""
     points = np.array([c.point for c in found])
     normals = np.array([c.normal for c in found])
     body = np.array(bodies)
-    twins = ((body[:, None] == body[None, :])
-             & (np.linalg.norm(points[:, None] - points[None], axis=2) <= radius)
-             & (normals @ normals.T >= math.cos(MERGE_ANGLE)))
-    return bool(np.count_nonzero(twins) > len(found))  # (beyond each contact with itself)
+    return ((body[:, None] == body[None, :])
+            & (np.linalg.norm(points[:, None] - points[None], axis=2) <= radius)
+            & (normals @ normals.T >= math.cos(MERGE_ANGLE)))
 
 
 def _reach(geometry) -> float:
