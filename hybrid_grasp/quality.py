@@ -569,27 +569,27 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     first force found is optimal (a determinate grasp), 0 to round-off where none is needed.
     """
     L, Ld = kin.normals.shape[0], kin.J.shape[0]
+    R1, cones, _ = _cone_rows(kin, np.ones(L))  # the cones of mu = 1; of mu: normal rows * mu
+    normal_rows = np.arange(L) * (Ld // L)
+    if force_map is None:  # f = x with G_O f = w_O
+        F, f0 = np.eye(Ld), np.zeros(Ld)
+        A_eq, b_eq, blocks = kin.G_O, np.asarray(w_O, float), [Cone("zero", kin.G_O.shape[0])]
+    else:  # f = f0 + F x
+        F = force_map.F if force_map.F.shape[1] else np.zeros((Ld, 1))
+        f0 = force_map.f0
+        A_eq, b_eq, blocks = np.zeros((0, F.shape[1])), np.zeros(0), []
+    S, s0 = R1 @ F, R1 @ f0  # per contact (n_i . f, T_i f) = s0 + S x
 
     def attained(mu: float) -> float | None:
         """The friction (<= mu) needed by a force found inside the cones of mu, or None."""
-        R, cones, _ = _cone_rows(kin, np.full(L, mu))
-        if force_map is None:
-            A = np.vstack([kin.G_O, -R])
-            b = np.concatenate([w_O, np.zeros(Ld)])
-            blocks = [Cone("zero", kin.G_O.shape[0]), *cones]
-            n = Ld
-        else:
-            F, f0 = force_map.F, force_map.f0
-            n = max(F.shape[1], 1)
-            A = -R @ (F if F.shape[1] else np.zeros((Ld, 1)))
-            b = R @ f0
-            blocks = cones
-        sol = solve_conic(np.zeros(n), A, b, blocks)
+        S_mu, s0_mu = S.copy(), s0.copy()
+        S_mu[normal_rows] *= mu
+        s0_mu[normal_rows] *= mu
+        sol = solve_conic(np.zeros(F.shape[1]), np.vstack([A_eq, -S_mu]),
+                          np.concatenate([b_eq, s0_mu]), blocks + cones)
         if not _acceptable(sol):
             return None
-        f = sol.x if force_map is None else force_map.f0 + (
-            force_map.F @ sol.x if force_map.F.shape[1] else 0.0)
-        return min(mu, friction_ratio(kin, f, mu))
+        return min(mu, friction_ratio((s0 + S @ sol.x).reshape(L, -1), mu))
 
     if not math.isfinite(lower):
         return math.inf
@@ -605,12 +605,11 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     return high
 
 
-def friction_ratio(kin: GraspState, f: np.ndarray, mu: float) -> float:
-    """max_i ||T_i f|| / (n_i . f): the friction coefficient the contact forces f (Ld,) need, for
-    forces found inside the cones of friction mu to FEASIBILITY_TOL (a contact without normal
-    force counts as 0 when its tangential force is within that tolerance, as mu otherwise)."""
-    L = kin.normals.shape[0]
-    rows = (_cone_rows(kin, np.ones(L))[0] @ f).reshape(L, -1)
+def friction_ratio(rows: np.ndarray, mu: float) -> float:
+    """max_i ||T_i f|| / (n_i . f): the friction coefficient that contact forces need, from their
+    rows (L, d) in the contact frames (per contact n_i . f, then T_i f) [N], for forces found
+    inside the cones of friction mu to FEASIBILITY_TOL (a contact without normal force counts as
+    0 when its tangential force is within that tolerance, as mu otherwise)."""
     normal, tangential = rows[:, 0], np.linalg.norm(rows[:, 1:], axis=1)
     loaded = normal > FEASIBILITY_TOL
     ratios = np.where(loaded, tangential / np.where(loaded, normal, 1.0),
