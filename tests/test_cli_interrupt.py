@@ -76,3 +76,27 @@ def test_ctrl_c_while_the_package_loads_is_one_line_too(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("hybrid-grasp: "), err
     assert "interrupted" in lines[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_ctrl_c_python_cannot_raise_while_loading_is_not_lost(monkeypatch, capsys):
+    """A KeyboardInterrupt raised where Python only reports it (an object's __del__, as in an
+    import lock's callback) while the package loads: one line, exit 130, nothing run."""
+    import builtins
+
+    from hybrid_grasp import __main__ as entry
+
+    real_import = builtins.__import__
+
+    class Interrupting:
+        def __del__(self):
+            raise KeyboardInterrupt
+
+    def importing(name, *args, **kwargs):
+        if name == "cli":
+            Interrupting()  # (collected at once: an unraisable KeyboardInterrupt)
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", importing)
+    assert entry.main() == 130
+    assert capsys.readouterr().err.strip() == \
+        "hybrid-grasp: interrupted while starting; nothing was run"
