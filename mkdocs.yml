@@ -112,6 +112,8 @@ nav:
           - hybrid_grasp.simulation.state: api/simulation.state.md
           - hybrid_grasp.simulation.controllers: api/simulation.controllers.md
           - hybrid_grasp.simulation.bilateral: api/simulation.bilateral.md
+          - hybrid_grasp.simulation.bilateral_dynamics: api/simulation.bilateral_dynamics.md
+          - hybrid_grasp.simulation.compiled: api/simulation.compiled.md
           - hybrid_grasp.simulation.frictional: api/simulation.frictional.md
           - hybrid_grasp.simulation.contact_states: api/simulation.contact_states.md
           - hybrid_grasp.simulation.mujoco_peer: api/simulation.mujoco_peer.md

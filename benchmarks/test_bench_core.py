@@ -12,7 +12,9 @@ hand with 4, 8 and 12 contacts, a synthetic 30-joint / 40-contact hand), time
 * ``control-step``: ``controller.step`` (kinematics, assembly, decomposition, law (36), online QP;
   hyperstatic grasps use the controller's least-norm choice of contact forces);
 * ``simulator-step-rk4`` / ``simulator-step-euler``: ``Simulator.step`` (dt = 1e-4 s, projection
-  included), advancing the state from call to call;
+  included), advancing the state from call to call, on the compiled core (the default);
+* ``simulator-step-rk4-python``: the same RK4 step on the readable Python reference
+  (``backend="python"``), the figure the compiled core is measured against;
 * ``paper-run``: the paper's 1 s controlled run end to end (``run_scenario``, no files);
 * ``geometry``: contacts from geometry on the closed Allegro grasps (``ContactDetector.find``);
 * ``closing``: closing the Allegro hand on a box and a cylinder (``close_hand``).
@@ -35,7 +37,7 @@ from hybrid_grasp import decompose, load_scenario
 from hybrid_grasp.contact_detection import ContactDetector
 from hybrid_grasp.experiment import run_scenario
 from hybrid_grasp.scenario import load_closing_problem
-from hybrid_grasp.simulation import INTEGRATORS
+from hybrid_grasp.simulation import INTEGRATORS, Simulator
 
 KEYS = tuple(SCENES)
 
@@ -119,6 +121,20 @@ def test_simulator_step(benchmark, key, integrator):
     separation, _ = sim.constraint_violation(current[0])
     benchmark.extra_info["separation_after_m"] = separation
     assert separation < 1e-9
+
+
+@pytest.mark.benchmark(group="simulator-step-rk4-python")
+@pytest.mark.parametrize("key", KEYS)
+def test_simulator_step_python_reference(benchmark, key):
+    s = setup(key)
+    sim = Simulator(s.grasp, dt=s.simulators["rk4"].dt, backend="python")
+    tau = np.zeros(s.grasp.M)
+    current = [s.state]
+
+    def one_step():
+        current[0] = sim.step(current[0], tau)
+
+    pedantic(benchmark, one_step, **FAST, **s.sizes(), dt=sim.dt, integrator="rk4")
 
 
 @pytest.mark.benchmark(group="paper-run")

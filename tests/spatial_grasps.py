@@ -121,8 +121,12 @@ class ConstrainedMotion:
     f: np.ndarray
 
 
-def constrained_dynamics(grasp: Grasp, q, v, pose: pin.SE3, v_O, tau) -> ConstrainedMotion:
-    """Forward dynamics of hand + object under the no-sliding constraint (module docstring)."""
+def constrained_dynamics(grasp: Grasp, q, v, pose: pin.SE3, v_O, tau,
+                         least_norm: bool = False) -> ConstrainedMotion:
+    """Forward dynamics of hand + object under the no-sliding constraint (module docstring).
+
+    ``least_norm``: solve the KKT system in the least-norm sense (a hyperstatic grasp's is
+    singular: its forces are then the least-norm ones, the motion is unique)."""
     kin = grasp.state(q, pose)
     J, G_O = kin.J, kin.G_O
     M_q, h_q = hand_inertia_terms(grasp, q, v)
@@ -137,7 +141,7 @@ def constrained_dynamics(grasp: Grasp, q, v, pose: pin.SE3, v_O, tau) -> Constra
     K[M + D:, :M] = J
     K[M + D:, M:M + D] = -G_O.T
     rhs = np.concatenate([np.asarray(tau, float) - h_q, -h_Or, -c])
-    x = np.linalg.solve(K, rhs)
+    x = np.linalg.lstsq(K, rhs, rcond=None)[0] if least_norm else np.linalg.solve(K, rhs)
     return ConstrainedMotion(x[:M], x[M:M + D], x[M + D:])
 
 

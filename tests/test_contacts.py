@@ -711,7 +711,7 @@ def test_the_simulator_checks_object_fixed_normals_in_its_constraint_frames():
         for _ in range(100):
             state = sim.step(state, np.zeros(grasp.M))
         contacts.accelerations(state.q, state.v, np.zeros(grasp.nv))
-        lam = contacts.data.lambda_c.copy()
+        lam = contacts.dynamics.lambda_c.copy()
         world = grasp.state(state.hand_q, state.object_pose)
         f = contacts.forces(lam)
         expected = friction_margins(world.normals, world.tangents, f, grasp.mu)

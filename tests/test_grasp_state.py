@@ -159,9 +159,10 @@ def test_a_planar_object_keeps_its_height():
 
 def test_the_simulator_integrates_the_grasps_model():
     grasp = load_problem("paper")
-    sim = Simulator(grasp)
+    sim = Simulator(grasp, backend="python")
     assert sim.model is grasp.model
-    assert sim.contacts.data is not grasp.data  # the plant's data, apart from the controller's
+    # the plant's data, apart from the controller's
+    assert sim.contacts.dynamics.data is not grasp.data
 
 
 def test_contact_errors_name_the_contact():

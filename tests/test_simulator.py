@@ -122,6 +122,26 @@ def test_accelerations_and_forces_match_an_independent_kkt_solve(case, allegro):
         assert_close(f, f_ref, 1e-10, "contact forces (by the fingers on the object, world)")
 
 
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_a_hyperstatic_grasps_forces_are_the_least_norm_ones(backend):
+    """Allegro with 8 contacts (24 rows, rank 22): the motion and the least-norm forces of an
+    independent least-squares KKT solve, to 1e-9, at states along a passive run; the proximal
+    iterations' drift along ker A^T (tens of N after 20 iterations) is gone."""
+    grasp = load_problem("allegro-8")
+    sim = Simulator(grasp, backend=backend)
+    state = sim.initial_state(object_twist=np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.5]))
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        for _ in range(100):
+            state = sim.step(state, np.zeros(grasp.M))
+        tau = rng.normal(size=grasp.M) * 0.1
+        a, f = sim.accelerations_and_forces(state, tau)
+        motion = constrained_dynamics(grasp, state.hand_q, state.hand_v, state.object_pose,
+                                      state.object_twist, tau, least_norm=True)
+        assert_close(a[: grasp.M], motion.qdd, 1e-9, "joint accelerations")
+        assert_close(f, motion.f, 1e-9, "least-norm contact forces")
+
+
 def test_free_motion_conserves_energy_and_the_constraint():
     """Paper hand, gravity off, tau = 0, started along its free motion: 1 s of RK4, dt = 1e-4."""
     sim = Simulator(load_problem("paper", gravity=False), dt=1e-4, integrator="rk4")

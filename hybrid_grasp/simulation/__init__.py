@@ -4,7 +4,11 @@
 * :mod:`~hybrid_grasp.simulation.controllers` - the :class:`Controller` protocol,
   :class:`ZeroTorque`, :class:`ConstantTorque`;
 * :mod:`~hybrid_grasp.simulation.bilateral` - the paper's contact model: bilateral point
-  constraints, Pinocchio's ``constraintDynamics``, the projection onto the constraint;
+  constraints, their friction checks and slip events;
+* :mod:`~hybrid_grasp.simulation.bilateral_dynamics` - its dynamics, the readable reference:
+  Pinocchio's ``constraintDynamics``, the integration step, the projection onto the constraint;
+* :mod:`~hybrid_grasp.simulation.compiled` - the same dynamics in the compiled core (the
+  default);
 * :mod:`~hybrid_grasp.simulation.frictional` - the second contact model: unilateral Coulomb
   contacts between the hand's and the object's shapes, Pinocchio's ADMM / PGS solvers;
 * :mod:`~hybrid_grasp.simulation.integrators` - commutator-free RK4 and semi-implicit Euler;

@@ -1,46 +1,32 @@
-"""The paper's contact model: every contact a bilateral point-coincidence constraint (Sec. III).
+"""The paper's contact model as the simulator's plant: bilateral point contacts (Sec. III), their
+per-step friction check and slip events.
 
-The equations solved are eq. (12) for the hand, eq. (13) for the object and the no-slip constraint
-eq. (3) differentiated once, on the grasp's one Pinocchio model (hand + object joint):
-
-    M_q q'' + h_q + J^T f = tau,    M_Or v_O' + h_Or = G_O f,
-    J q'' + J' q' = G_O^T v_O' + omega x (omega x r_i)   (per contact, r_i = p_Ci - p_O).
-
-Each contact is a ``RigidConstraintModel`` of type ``CONTACT_3D`` between the finger-link point and
-the object's material point; Pinocchio's ``constraintDynamics`` solves them (proximal iterations
-with damping ``proximal_mu`` = 1e-12, three iterations in practice; a planar model's z rows are
-identically zero and the damping keeps their multipliers at zero). Each constraint frame is
-attached to the finger link and world-aligned at the initial configuration; the multipliers
-``data.lambda_c`` are expressed in it (``ReferenceFrame.LOCAL``) and are the force applied **on the
-finger** (joint 1 of the constraint). Hence the force by finger i on the object, world axes, is
-f_i = -R_ci lambda_i, R_ci the constraint frame's rotation (verified against an independent KKT
-solve in the tests). The frames being fixed to the links, each link-fixed contact normal is
-constant in its frame, so the per-step friction check is one matrix product on lambda; a normal
-fixed to the object (``normal_on = "object"``) turns in the link's frame, R_c^T R_O n_O, and its
-contact is checked exactly at every step.
-
-**Projection.** The integrators preserve the constraint only to their truncation error. After each
-step the state is projected back: one Gauss-Newton step on the point coincidence,
-q <- q (+) dq with A dq = -phi(q), and the velocity onto the constraint tangent space,
-v <- v - dv with A dv = A v, both of least norm in the **mass metric**
-(dv = M^-1 A^T (A M^-1 A^T)^-1 A v, the velocity closest to v in kinetic energy, so the projection
-does not pump energy). A is the constraint Jacobian. Both solves reuse the KKT factorisation that
-``constraintDynamics`` makes at the state; its accelerations also serve as the next step's first
-RK4 stage. A second pass runs when the position correction was not negligible (semi-implicit
-Euler, inconsistent inputs), so the velocity ends projected at the corrected configuration.
+The dynamics (the equations, the constraint frames, the integration step and the projection onto
+the constraint) are :mod:`~hybrid_grasp.simulation.bilateral_dynamics`, the readable reference,
+or :mod:`~hybrid_grasp.simulation.compiled`, the same operations in the compiled core (the
+default). The multipliers lambda_c are the force applied **on the finger** in each contact's
+constraint frame, which is fixed to the finger link and world-aligned at q0; the force by finger
+i on the object, world axes, is f_i = -R_ci lambda_i. Each link-fixed contact normal is constant
+in its frame, so the per-step friction check is one matrix product on lambda (an inscribed
+pyramid first, exact margins when it says a force may be outside its cone); a normal fixed to the
+object (``normal_on = "object"``) turns in the link's frame, R_c^T R_O n_O, and its contact is
+checked exactly at every step.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from ..contacts import tangent_basis
 from ..friction import friction_margins, pyramid_constraints
 from ..grasp import Grasp
-from .integrators import STEPPERS
+from .bilateral_dynamics import BilateralDynamics, constraint_rank
+from .compiled import CompiledBilateralDynamics
 from .results import SLIP, Event
-from .state import check_state
+from .state import out_of_bounds
+
+#: The implementations of the bilateral dynamics: the compiled core, the Python reference.
+BACKENDS = {"compiled": CompiledBilateralDynamics, "python": BilateralDynamics}
 
 #: Facets of the inscribed pyramid of the cheap per-step friction check (exact margins follow
 #: whenever the pyramid says a force may be outside its cone).
@@ -48,64 +34,47 @@ CHECK_FACETS = 8
 
 
 class BilateralContacts:
-    """Closed-chain dynamics of a grasp with bilateral point contacts (see the module docstring).
-
-    Owns its own ``pin.Data`` of the grasp's model (the plant's, apart from the controller's).
+    """Closed-chain dynamics of a grasp with bilateral point contacts (see the module docstring):
+    the simulator's plant, with its friction checks and slip events.
 
     Args:
         grasp: the grasp; its model, contacts and initial state define the constraints.
         proximal_mu: damping of Pinocchio's proximal constraint solver (1e-12 .. 1e-9).
-        max_iterations: cap on its proximal iterations (3 are typical).
+        max_iterations: cap on its proximal iterations (3 are typical); ``None``: 20, or 1 on a
+            hyperstatic grasp (:mod:`~hybrid_grasp.simulation.bilateral_dynamics`).
         integrator: ``"rk4"`` or ``"euler"`` (:mod:`~hybrid_grasp.simulation.integrators`), for
             :meth:`advance`.
+        backend: ``"compiled"`` (the C++ core,
+            :class:`~hybrid_grasp.simulation.compiled.CompiledBilateralDynamics`) or
+            ``"python"`` (the reference, :class:`BilateralDynamics`).
 
     Attributes:
-        data: the plant's data; after :meth:`accelerations` it holds lambda_c, the constraint
-            frames and the KKT factorisation at that state.
+        dynamics: the constrained dynamics, integration step and projection (its own data of the
+            grasp's model, apart from the controller's); after :meth:`accelerations` it holds
+            lambda_c and the constraint frames at that state.
         nc: rows of the constraint Jacobian (3 per contact).
     """
 
     name = "bilateral"
 
-    def __init__(self, grasp: Grasp, *, proximal_mu: float = 1e-12, max_iterations: int = 20,
-                 integrator: str = "rk4"):
+    def __init__(self, grasp: Grasp, *, proximal_mu: float = 1e-12,
+                 max_iterations: int | None = None, integrator: str = "rk4",
+                 backend: str = "compiled"):
         self.grasp = grasp
         model = grasp.model
         self.model = model
-        self.data = model.createData()
         L, d = grasp.L, grasp.d
         self.L, self.d, self.nc = L, d, 3 * L
-        self.planar = grasp.mode == "planar"
-        data0 = model.createData()
-        pin.framesForwardKinematics(model, data0, grasp.initial_configuration())
+        self.dynamics = BACKENDS[backend](grasp, proximal_mu, max_iterations, integrator)
+        self.backend = backend
         kin0 = grasp.initial_state()
-        self.models = pin.StdVec_RigidConstraintModel()
-        normals_c, tangents_c = [], []
-        for i, frame_id in enumerate(grasp.frame_ids):
-            frame = model.frames[frame_id]
-            parent = frame.parentJoint
-            # The constraint frame: at the contact point on the link, world-aligned at q0.
-            placement1 = pin.SE3(data0.oMi[parent].rotation.T, frame.placement.translation)
-            placement2 = pin.SE3(np.eye(3), np.array(grasp.points_in_object[i], float))
-            cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, model, parent, placement1,
-                                          grasp.object_joint, placement2,
-                                          pin.ReferenceFrame.LOCAL)
-            cm.name = f"contact_{i}"
-            self.models.append(cm)
-            # Constant in the constraint frame, which is world-aligned at q0.
-            n = kin0.normals[i]
-            normals_c.append(n)
-            tangents_c.append(tangent_basis(n, d))
-        self.datas = pin.StdVec_RigidConstraintData()
-        for cm in self.models:
-            self.datas.append(cm.createData())
-        self._cdatas = list(self.datas)
-        pin.initConstraintDynamics(model, self.data, self.models, self.datas)
-        self._settings = pin.ProximalSettings(1e-13, float(proximal_mu), int(max_iterations))
+        # Constant in the constraint frames, which are world-aligned at q0.
+        normals_c = np.array(kin0.normals)
+        tangents_c = np.array([tangent_basis(n, d) for n in normals_c])
         self.mu = np.array(grasp.mu, float)
         self._on_object = np.array(grasp.normal_on_object, bool)
-        self._normals_c = np.array(normals_c)  # (L, 3), at q0 (the link-fixed ones for good)
-        self._tangents_c = np.array(tangents_c)  # (L, d - 1, 3)
+        self._normals_c = normals_c  # (L, 3), at q0 (the link-fixed ones for good)
+        self._tangents_c = tangents_c  # (L, d - 1, 3)
         # The cheap check: f = -lambda in the constraint frames; planar lambda rows are (x, y, z).
         pyramid = pyramid_constraints(self._normals_c, self._tangents_c, self.mu,
                                       facets=CHECK_FACETS)
@@ -113,9 +82,6 @@ class BilateralContacts:
         self._check_rows = np.zeros((pyramid.C.shape[0], L, 3))
         self._check_rows[:, :, :d] = -rows  # applied to lambda = -f
         self._check_rows = self._check_rows.reshape(-1, self.nc)
-        self._rhs = np.zeros((self.nc + model.nv, 2))
-        self._stepper = STEPPERS[integrator]
-        self._latest = None  # (q, v, tau_full, a, lambda) at the latest state held or reached
         self._in_slip = np.zeros(L, dtype=bool)
 
     # ------------------------------------------------------------------ the simulator's plant
@@ -131,32 +97,34 @@ class BilateralContacts:
 
     def hold(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray) -> np.ndarray:
         """Start holding tau_full (nv,) at (q, v): the forces f (L, d) it produces there."""
-        a = self.accelerations(q, v, tau_full)
-        lam = self.data.lambda_c.copy()
-        self._latest = (q, v, tau_full, a, lam)
-        return self.forces(lam)
+        self.dynamics.hold(q, v, tau_full)
+        return self.forces(self.dynamics.latest_lambda)
 
     def advance(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray, dt: float,
                 step: int, t_next: float) -> tuple[np.ndarray, np.ndarray]:
-        """One integration step of dt under tau_full, then the projection; the accelerations at
-        the start are reused from :meth:`hold` or the previous step when the state is theirs."""
-        latest = self._latest
-        if latest is not None and all(np.array_equal(a, b) for a, b in
-                                      zip(latest[:3], (q, v, tau_full), strict=True)):
-            a1 = latest[3]
-        else:
-            a1 = self.accelerations(q, v, tau_full)
-        q, v = self._stepper(self.model, lambda q_, v_: self.accelerations(q_, v_, tau_full),
-                             q, v, a1, dt)
-        check_state(q, v, step, t_next)
-        q, v, a, lam = self.project(q, v, tau_full)
-        self._latest = (q, v, tau_full, a, lam)
+        """One integration step of dt under tau_full, then the projection (the dynamics'
+        ``advance``: the accelerations at the start are reused from :meth:`hold` or the previous
+        step when the state is theirs).
+
+        Raises:
+            SimulationError: the step left a non-finite or runaway state (step ``step``, time
+                ``t_next``).
+        """
+        q, v, within = self.dynamics.advance(q, v, tau_full, dt)
+        if not within:
+            hint = ""
+            if self.dynamics.hyperstatic and not np.all(np.isfinite(q)):
+                hint = (f"; the constraint's KKT factorisation failed: this grasp is "
+                        f"hyperstatic (rank A_O = {constraint_rank(self.grasp)} < Ld = "
+                        f"{self.grasp.Ld}), and proximal_mu may be too small to regularise its "
+                        f"dependent rows (try 1e-9)")
+            raise out_of_bounds(q, v, step, t_next, hint)
         return q, v
 
     def friction_events(self, t: float, step: int) -> tuple[list[Event], bool]:
         """Slip events at the latest state (a force entering the outside of its cone, once per
         episode), and whether some force is outside its cone now."""
-        lam = self._latest[4]
+        lam = self.dynamics.latest_lambda
         if not self.may_slip(lam):
             self._in_slip[:] = False
             return [], False
@@ -176,18 +144,16 @@ class BilateralContacts:
 
     # ------------------------------------------------------------------ dynamics
     def accelerations(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray) -> np.ndarray:
-        """Constrained accelerations a (nv,) under whole-model torques tau_full (nv,); leaves
-        lambda_c, the constraint frames and the KKT factorisation at (q, v) in ``data``."""
-        return pin.constraintDynamics(self.model, self.data, q, v, tau_full, self.models,
-                                      self.datas, self._settings)
+        """Constrained accelerations a (nv,) under whole-model torques tau_full (nv,); the
+        multipliers and constraint frames at (q, v) stay in :attr:`dynamics`."""
+        return self.dynamics.accelerations(q, v, tau_full)
 
     def forces(self, lam: np.ndarray | None = None) -> np.ndarray:
         """f (L, d): forces by the fingers on the object in world axes, from lambda (3L,) in the
         constraint frames of the latest :meth:`accelerations` state (default its lambda_c)."""
-        lam = self.data.lambda_c if lam is None else lam
-        f = np.empty((self.L, 3))
-        for i, cd in enumerate(self._cdatas):
-            f[i] = -(cd.oMc1.rotation @ lam[3 * i: 3 * i + 3])
+        lam = self.dynamics.lambda_c if lam is None else lam
+        rotations = self.dynamics.constraint_rotations()
+        f = -np.einsum("lij,lj->li", rotations, lam.reshape(self.L, 3))
         return f[:, : self.d]
 
     def may_slip(self, lam: np.ndarray) -> bool:
@@ -205,9 +171,10 @@ class BilateralContacts:
         normals, tangents = self._normals_c, self._tangents_c
         if self._on_object.any():  # object-fixed axes, seen from the link's constraint frame
             normals, tangents = normals.copy(), tangents.copy()
-            R_O = self.data.oMi[self.grasp.object_joint].rotation
+            R_O = self.dynamics.object_rotation()
+            rotations = self.dynamics.constraint_rotations()
             for i in np.flatnonzero(self._on_object):
-                R = self._cdatas[i].oMc1.rotation.T @ R_O
+                R = rotations[i].T @ R_O
                 normals[i] = R @ self.grasp.normals_local[i]
                 tangents[i] = self.grasp.tangents_local[i] @ R.T
         return friction_margins(normals, tangents, f_c, self.mu)
@@ -217,24 +184,6 @@ class BilateralContacts:
 
         Returns:
             (q, v, a, lambda): the projected state, and the accelerations and multipliers under
-            tau_full at the state of the last pass (before its correction, which moves the state
-            by round-off only).
+            tau_full at the state of the last pass.
         """
-        rhs = self._rhs
-        nc = self.nc
-        for _ in range(3):
-            a = self.accelerations(q, v, tau_full)
-            lam = self.data.lambda_c.copy()
-            for i, cd in enumerate(self._cdatas):
-                rhs[3 * i: 3 * i + 3, 0] = cd.c1Mc2.translation  # = -phi_i, constraint frame
-            jac = pin.getConstraintsJacobian(self.model, self.data, self.models, self.datas)
-            rhs[:nc, 1] = jac @ v
-            if self.planar:
-                rhs[2:nc:3] = 0.0  # the z rows of a planar model are identically zero
-            sol = self.data.constraint_chol.solve(rhs)
-            dq = sol[nc:, 0]
-            q = pin.integrate(self.model, q, dq)
-            v = v - sol[nc:, 1]
-            if float(dq @ dq) < 1e-20:
-                break
-        return q, v, a, lam
+        return self.dynamics.project(q, v, tau_full)

@@ -36,7 +36,7 @@ from ..exceptions import (
 from ..grasp import Grasp
 from ..progress import Progress
 from ..spatial import body_velocity, world_acceleration
-from .bilateral import BilateralContacts
+from .bilateral import BACKENDS, BilateralContacts
 from .controllers import Controller, check_period
 from .frictional import FrictionalContacts, FrictionalSettings
 from .integrators import INTEGRATORS
@@ -61,13 +61,17 @@ class Simulator:
         integrator: ``"rk4"`` (commutator-free Lie-group RK4, default) or ``"euler"``
             (semi-implicit) for bilateral contacts (frictional contacts step semi-implicitly).
         proximal_mu: damping of Pinocchio's proximal constraint solver (1e-12 .. 1e-9).
-        max_iterations: cap on its proximal iterations (3 are typical).
+        max_iterations: cap on its proximal iterations (3 are typical); ``None``: 20, or 1 on a
+            hyperstatic grasp, where further iterations only move the multipliers along
+            ker A^T (:mod:`~hybrid_grasp.simulation.bilateral_dynamics`).
         contacts: ``"bilateral"`` (the paper's model), ``"frictional"`` (unilateral Coulomb
             contacts between the hand's collision shapes and the object's shape) or
             ``"mujoco"`` (the same contacts simulated by MuJoCo,
             :class:`~hybrid_grasp.simulation.mujoco_peer.MujocoContacts`).
         frictional: settings of the frictional model
             (:class:`~hybrid_grasp.simulation.frictional.FrictionalSettings`).
+        backend: the implementation of the bilateral dynamics: ``"compiled"`` (the C++ core,
+            default) or ``"python"`` (the readable reference); they agree to round-off.
 
     Attributes:
         model: the grasp's Pinocchio model (nq, nv); do not modify.
@@ -81,25 +85,29 @@ class Simulator:
     """
 
     def __init__(self, grasp: Grasp, *, dt: float = DEFAULT_DT, integrator: str = "rk4",
-                 proximal_mu: float = 1e-12, max_iterations: int = 20,
-                 contacts: str = "bilateral", frictional: FrictionalSettings | None = None):
+                 proximal_mu: float = 1e-12, max_iterations: int | None = None,
+                 contacts: str = "bilateral", frictional: FrictionalSettings | None = None,
+                 backend: str = "compiled"):
         if not isinstance(grasp, Grasp):
             raise SimulationError(f"expected a Grasp, got {type(grasp).__name__}")
         self.dt = validation.time_step(dt, "dt")
         self.integrator = validation.choice(integrator, "integrator", INTEGRATORS)
         proximal_mu = validation.real(proximal_mu, "proximal_mu", positive=True, high=1e-3,
                                       high_open=True)
-        max_iterations = validation.integer(max_iterations, "max_iterations", minimum=1,
-                                            maximum=10_000)
+        if max_iterations is not None:
+            max_iterations = validation.integer(max_iterations, "max_iterations", minimum=1,
+                                                maximum=10_000)
         self.grasp = grasp
         self.mode = grasp.mode
         self.L, self.d, self.D, self.M = grasp.L, grasp.d, grasp.D, grasp.M
         self.model = grasp.model
         self.nq, self.nv = grasp.nq, grasp.nv
         self.contact_model = validation.choice(contacts, "contacts", CONTACT_MODELS)
+        self.backend = validation.choice(backend, "backend", tuple(BACKENDS))
         self.bilateral = BilateralContacts(grasp, proximal_mu=proximal_mu,
                                            max_iterations=max_iterations,
-                                           integrator=self.integrator)
+                                           integrator=self.integrator, backend=self.backend)
+        self._data = self.model.createData()  # scratch data of measurements
         if self.contact_model == "bilateral":
             self.contacts = self.bilateral
         elif self.contact_model == "frictional":
@@ -202,7 +210,7 @@ class Simulator:
         """
         step = int(round(state.t / self.dt)) + 1
         tau_full = self._torque(tau, step=step, t=state.t)
-        q, v = self.contacts.advance(state.q.copy(), state.v.copy(), tau_full, self.dt, step,
+        q, v = self.contacts.advance(state.q, state.v, tau_full, self.dt, step,
                                      state.t + self.dt)
         return SimState(state.t + self.dt, q, v, grasp=self.grasp)
 
@@ -216,7 +224,7 @@ class Simulator:
 
     def energies(self, state: SimState) -> tuple[float, float]:
         """(kinetic, potential) energy of the whole model [J]; potential of gravity."""
-        data = self.bilateral.data
+        data = self._data
         kinetic = pin.computeKineticEnergy(self.model, data, state.q, state.v)
         potential = pin.computePotentialEnergy(self.model, data, state.q)
         return float(kinetic), float(potential)

@@ -14,16 +14,27 @@ from ..grasp import Grasp
 RUNAWAY_SPEED = 1e6
 
 
+def within_bounds(q: np.ndarray, v: np.ndarray) -> bool:
+    """Whether v (nv,) is finite with |v| < RUNAWAY_SPEED and q (nq,) is finite."""
+    return float(v @ v) < RUNAWAY_SPEED**2 and bool(np.all(np.isfinite(q)))  # NaN: False
+
+
 def check_state(q: np.ndarray, v: np.ndarray, step: int, t: float) -> None:
-    """SimulationError (naming the step and time) unless v (nv,) is finite with |v| <
-    RUNAWAY_SPEED and q (nq,) is finite."""
-    if not float(v @ v) < RUNAWAY_SPEED**2 or not np.all(np.isfinite(q)):  # also catches NaN
-        speed = float(np.linalg.norm(v))
-        if np.all(np.isfinite(v)) and np.all(np.isfinite(q)):
-            what = f"runaway state: |v| = {speed:.3g} > {RUNAWAY_SPEED:g}"
-        else:
-            what = "non-finite state (NaN or inf in q or v)"
-        raise SimulationError(what, step=step, time=t)
+    """SimulationError (naming the step and time) unless :func:`within_bounds`."""
+    if not within_bounds(q, v):
+        raise out_of_bounds(q, v, step, t)
+
+
+def out_of_bounds(q: np.ndarray, v: np.ndarray, step: int, t: float,
+                  hint: str = "") -> SimulationError:
+    """The SimulationError of a state that is not :func:`within_bounds` (what is wrong with it,
+    the step and the time, then ``hint``)."""
+    speed = float(np.linalg.norm(v))
+    if np.all(np.isfinite(v)) and np.all(np.isfinite(q)):
+        what = f"runaway state: |v| = {speed:.3g} > {RUNAWAY_SPEED:g}"
+    else:
+        what = "non-finite state (NaN or inf in q or v)"
+    return SimulationError(what + hint, step=step, time=t)
 
 
 @dataclass(frozen=True, eq=False)

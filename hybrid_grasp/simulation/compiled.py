@@ -1,0 +1,79 @@
+"""The bilateral contacts' dynamics in compiled code (``hybrid_grasp._core``, C++ and nanobind).
+
+:class:`CompiledBilateralDynamics` has the interface of the reference
+:class:`~hybrid_grasp.simulation.bilateral_dynamics.BilateralDynamics` and performs the same
+operations in the same order: Pinocchio's ``constraintDynamics`` through its C++ API on the same
+model (passed once, as the text of ``pin.Model.saveToString``), the commutator-free RK4 or
+semi-implicit Euler step of :mod:`~hybrid_grasp.simulation.integrators`, and the mass-metric
+projection. What it saves is the Python around them: a step is one call into the core for the
+integrator (its ``constraintDynamics`` calls inside) and one for the projection, with numpy
+arrays across the boundary. The sources are ``cpp/bilateral_dynamics.cpp`` and
+``cpp/module.cpp``, built by ``pip install`` (scikit-build-core) against the ``pin`` wheel's
+headers and libraries.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import _core
+from ..grasp import Grasp
+from .bilateral_dynamics import (
+    PROXIMAL_ACCURACY,
+    RANGE_RTOL,
+    constraint_frames,
+    default_iterations,
+    is_hyperstatic,
+)
+from .state import RUNAWAY_SPEED
+
+
+class CompiledBilateralDynamics:
+    """The bilateral dynamics of a grasp in the compiled core (see the module docstring).
+
+    Args:
+        grasp: the grasp.
+        proximal_mu: damping of Pinocchio's proximal constraint solver.
+        max_iterations: cap on its proximal iterations; ``None``: the reference's default.
+        integrator: ``"rk4"`` or ``"euler"``, for :meth:`step`.
+
+    Attributes:
+        hyperstatic: whether the constraint rows are dependent: the multipliers read are then
+            the least-norm ones.
+    """
+
+    def __init__(self, grasp: Grasp, proximal_mu: float, max_iterations: int | None,
+                 integrator: str):
+        joints1, placements1, joint2, placements2 = constraint_frames(grasp)
+        self.L = grasp.L
+        self.hyperstatic = is_hyperstatic(grasp)
+        if max_iterations is None:
+            max_iterations = default_iterations(self.hyperstatic)
+        self._core = _core.BilateralDynamics(
+            grasp.model.saveToString(), joints1, list(placements1), joint2, list(placements2),
+            grasp.mode == "planar", PROXIMAL_ACCURACY, float(proximal_mu), int(max_iterations),
+            integrator, RUNAWAY_SPEED, self.hyperstatic, RANGE_RTOL)
+        # the methods of the reference, bound straight to the core's
+        self.accelerations = self._core.accelerations
+        self.step = self._core.step
+        self.project = self._core.project
+        self.hold = self._core.hold
+        self.advance = self._core.advance
+
+    @property
+    def lambda_c(self) -> np.ndarray:
+        """(3L,) the multipliers of the latest accelerations, in the constraint frames [N]."""
+        return self._core.lambda_c()
+
+    @property
+    def latest_lambda(self) -> np.ndarray:
+        """(3L,) lambda at the latest state held or reached [N]."""
+        return self._core.latest_lambda
+
+    def constraint_rotations(self) -> np.ndarray:
+        """(L, 3, 3) the constraint frames' world rotations at the latest accelerations."""
+        return self._core.constraint_rotations().reshape(self.L, 3, 3)
+
+    def object_rotation(self) -> np.ndarray:
+        """(3, 3) the object joint's world rotation at the latest accelerations."""
+        return self._core.object_rotation()
