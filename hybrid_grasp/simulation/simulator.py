@@ -177,7 +177,7 @@ class Simulator:
         if tau.shape != (self.M,):
             raise ShapeError(f"tau must have {self.M} entries (one per hand joint), got shape "
                              f"{tau.shape}")
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             raise SimulationError(f"non-finite torque {tau}", step=step, time=t)
         full = np.zeros(self.nv)
         full[: self.M] = tau

@@ -16,7 +16,7 @@ RUNAWAY_SPEED = 1e6
 
 def within_bounds(q: np.ndarray, v: np.ndarray) -> bool:
     """Whether v (nv,) is finite with |v| < RUNAWAY_SPEED and q (nq,) is finite."""
-    return float(v @ v) < RUNAWAY_SPEED**2 and bool(np.all(np.isfinite(q)))  # NaN: False
+    return float(v @ v) < RUNAWAY_SPEED**2 and bool(np.isfinite(q).all())  # NaN: False
 
 
 def check_state(q: np.ndarray, v: np.ndarray, step: int, t: float) -> None:
