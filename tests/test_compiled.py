@@ -38,12 +38,7 @@ def close(compiled: np.ndarray, reference: np.ndarray, rtol: float = RTOL) -> bo
     return float(np.abs(compiled - reference).max(initial=0.0)) <= rtol * scale
 
 
-#: proximal_mu of the dynamics compared: the default, but on the mixed-joint chain (18 rows of
-#: rank 11), whose KKT factorisation fails at 1e-12 after a few steps (see the last tests).
-PROXIMAL_MU = {"mixed-joint": 1e-9}
-
-
-def _pair(grasp, integrator: str, proximal_mu: float = 1e-12):
+def _pair(grasp, integrator: str, proximal_mu: float | None = None):
     return (BilateralDynamics(grasp, proximal_mu, None, integrator),
             CompiledBilateralDynamics(grasp, proximal_mu, None, integrator))
 
@@ -92,10 +87,10 @@ def grasp(key):
 
 
 @pytest.mark.parametrize("integrator", ["rk4", "euler"])
-def test_compiled_dynamics_equal_the_reference(key, grasp, integrator):
+def test_compiled_dynamics_equal_the_reference(grasp, integrator):
     """Accelerations, multipliers (least-norm ones on a hyperstatic grasp: unique too), frames,
     a step, a projection, hold and two steps."""
-    reference, compiled = _pair(grasp, integrator, PROXIMAL_MU.get(key, 1e-12))
+    reference, compiled = _pair(grasp, integrator)
     for q, v, tau in _states(grasp, 1):
         a = reference.accelerations(q, v, tau)
         assert close(compiled.accelerations(q, v, tau), a)
@@ -178,16 +173,18 @@ def test_the_compiled_core_rejects_what_the_reference_rejects():
 def test_a_failed_kkt_factorisation_is_named_by_both(backend):
     """The mixed-joint chain's 6 contacts give 18 rows of rank 11: at proximal_mu = 1e-12 the
     KKT factorisation fails (NaN) after a few steps under random torques; the step that
-    produced the NaN is named, with the cause and the way out."""
+    produced the NaN is named, with the cause and the way out. At the default (1e-9 on a
+    hyperstatic grasp) it runs."""
     grasp = load_problem("mixed-joint")
-    sim = Simulator(grasp, backend=backend, integrator="euler")
+    sim = Simulator(grasp, backend=backend, integrator="euler", proximal_mu=1e-12)
     state = sim.initial_state()
     tau = np.random.default_rng(1).normal(size=grasp.M)
     with pytest.raises(SimulationError, match=r"non-finite state .*hyperstatic \(rank A_O = "
-                                              r"11 < Ld = 18\).*try 1e-9"):
+                                              r"11 < Ld = 18\), and proximal_mu = 1e-12 .*"
+                                              r"the default is 1e-9"):
         for _ in range(50):
             state = sim.step(state, tau)
-    sim = Simulator(grasp, backend=backend, integrator="euler", proximal_mu=1e-9)
+    sim = Simulator(grasp, backend=backend, integrator="euler")
     state = sim.initial_state()
     for _ in range(50):
         state = sim.step(state, tau)

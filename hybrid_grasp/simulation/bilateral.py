@@ -39,9 +39,11 @@ class BilateralContacts:
 
     Args:
         grasp: the grasp; its model, contacts and initial state define the constraints.
-        proximal_mu: damping of Pinocchio's proximal constraint solver (1e-12 .. 1e-9).
-        max_iterations: cap on its proximal iterations (3 are typical); ``None``: 20, or 1 on a
-            hyperstatic grasp (:mod:`~hybrid_grasp.simulation.bilateral_dynamics`).
+        proximal_mu: damping of Pinocchio's proximal constraint solver (1e-12 .. 1e-9);
+            ``None``: 1e-12, or 1e-9 on a hyperstatic grasp
+            (:mod:`~hybrid_grasp.simulation.bilateral_dynamics`).
+        max_iterations: cap on its proximal iterations (3 are typical); ``None``: 20, or 2 on a
+            hyperstatic grasp.
         integrator: ``"rk4"`` or ``"euler"`` (:mod:`~hybrid_grasp.simulation.integrators`), for
             :meth:`advance`.
         backend: ``"compiled"`` (the C++ core,
@@ -57,7 +59,7 @@ class BilateralContacts:
 
     name = "bilateral"
 
-    def __init__(self, grasp: Grasp, *, proximal_mu: float = 1e-12,
+    def __init__(self, grasp: Grasp, *, proximal_mu: float | None = None,
                  max_iterations: int | None = None, integrator: str = "rk4",
                  backend: str = "compiled"):
         self.grasp = grasp
@@ -116,8 +118,8 @@ class BilateralContacts:
             if self.dynamics.hyperstatic and not np.all(np.isfinite(q)):
                 hint = (f"; the constraint's KKT factorisation failed: this grasp is "
                         f"hyperstatic (rank A_O = {constraint_rank(self.grasp)} < Ld = "
-                        f"{self.grasp.Ld}), and proximal_mu may be too small to regularise its "
-                        f"dependent rows (try 1e-9)")
+                        f"{self.grasp.Ld}), and proximal_mu = {self.dynamics.proximal_mu:g} may "
+                        f"be too small to regularise its dependent rows (the default is 1e-9)")
             raise out_of_bounds(q, v, step, t_next, hint)
         return q, v
 

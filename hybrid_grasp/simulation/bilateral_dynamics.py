@@ -21,12 +21,15 @@ solve in the tests).
 determined only up to a vector of ker A^T (an internal force the rigid pins cannot tell); the
 proximal iterations from lambda = 0 converge to the least-norm lambda in exact arithmetic, but in
 floating point every iteration moves lambda along ker A^T by the rhs's round-off over
-``proximal_mu`` (about 1e-4 of the forces per iteration at 1e-12, 1e16 N on a 6-contact chain
-with 11 independent rows), which then shows up as spurious slip events and as energy drift
-through the accelerations' round-off. So on a hyperstatic grasp the multipliers are the
-least-norm ones, lambda projected onto Im A (one SVD of A per reading), and the default cap on
-the proximal iterations is one (the range part is then already converged to proximal_mu over
-the Delassus operator's smallest nonzero eigenvalue, 1e-12 relative on the test grasps).
+``proximal_mu`` (4 N per iteration on the Allegro grasp with 12 contacts at 1e-12), which shows
+up as spurious slip events and, through the accelerations' round-off, as energy drift; and at
+1e-12 the KKT factorisation of a chain with many dependent rows can fail outright (NaN). So on a
+hyperstatic grasp the multipliers are the least-norm ones, lambda projected onto Im A (one SVD
+of A per reading), and the defaults are ``proximal_mu`` = 1e-9 and two iterations: the range
+part is then converged to (proximal_mu / the Delassus operator's smallest nonzero eigenvalue)^2,
+the forces agree with an independent least-squares KKT solve to about 2e-11 and the energy
+drift is 1000 times smaller than at 1e-12 (measured on the Allegro grasps with 8 and 12
+contacts).
 
 **Projection.** The integrators preserve the constraint only to their truncation error. After each
 step the state is projected back: one Gauss-Newton step on the point coincidence,
@@ -58,8 +61,10 @@ from .state import within_bounds
 
 #: Accuracy asked of Pinocchio's proximal constraint solver (absolute and relative).
 PROXIMAL_ACCURACY = 1e-13
-#: Default cap on the proximal iterations: with independent constraint rows, and on a
-#: hyperstatic grasp (see the module docstring).
+#: Default damping of the proximal solver and cap on its iterations: with independent constraint
+#: rows, and on a hyperstatic grasp (see the module docstring).
+PROXIMAL_MU = 1e-12
+PROXIMAL_MU_HYPERSTATIC = 1e-9
 MAX_ITERATIONS = 20
 MAX_ITERATIONS_HYPERSTATIC = 2
 #: Singular values of the constraint Jacobian A above this fraction of the largest span Im A.
@@ -77,9 +82,15 @@ def is_hyperstatic(grasp: Grasp) -> bool:
     return constraint_rank(grasp) < grasp.L * grasp.d
 
 
-def default_iterations(hyperstatic: bool) -> int:
-    """The default cap on the proximal iterations (see the module docstring)."""
-    return MAX_ITERATIONS_HYPERSTATIC if hyperstatic else MAX_ITERATIONS
+def proximal_settings(hyperstatic: bool, proximal_mu: float | None,
+                      max_iterations: int | None) -> tuple[float, int]:
+    """(proximal_mu, max_iterations): the given ones, or the defaults for a grasp that is or is
+    not hyperstatic (see the module docstring)."""
+    if proximal_mu is None:
+        proximal_mu = PROXIMAL_MU_HYPERSTATIC if hyperstatic else PROXIMAL_MU
+    if max_iterations is None:
+        max_iterations = MAX_ITERATIONS_HYPERSTATIC if hyperstatic else MAX_ITERATIONS
+    return float(proximal_mu), int(max_iterations)
 
 
 def least_norm(jacobian: np.ndarray, lam: np.ndarray) -> np.ndarray:
@@ -122,8 +133,9 @@ class BilateralDynamics:
 
     Args:
         grasp: the grasp.
-        proximal_mu: damping of Pinocchio's proximal constraint solver.
-        max_iterations: cap on its proximal iterations; ``None``: :func:`default_iterations`.
+        proximal_mu: damping of Pinocchio's proximal constraint solver; ``None``: the default
+            (:func:`proximal_settings`).
+        max_iterations: cap on its proximal iterations; ``None``: the default.
         integrator: ``"rk4"`` or ``"euler"``, for :meth:`step`.
 
     Attributes:
@@ -133,7 +145,7 @@ class BilateralDynamics:
             multipliers read are then the least-norm ones.
     """
 
-    def __init__(self, grasp: Grasp, proximal_mu: float, max_iterations: int | None,
+    def __init__(self, grasp: Grasp, proximal_mu: float | None, max_iterations: int | None,
                  integrator: str):
         model = grasp.model
         self.model = model
@@ -156,10 +168,10 @@ class BilateralDynamics:
             self.datas.append(cm.createData())
         self._cdatas = list(self.datas)
         pin.initConstraintDynamics(model, self.data, self.models, self.datas)
-        if max_iterations is None:
-            max_iterations = default_iterations(self.hyperstatic)
-        self._settings = pin.ProximalSettings(PROXIMAL_ACCURACY, float(proximal_mu),
-                                              int(max_iterations))
+        self.proximal_mu, self.max_iterations = proximal_settings(self.hyperstatic, proximal_mu,
+                                                                  max_iterations)
+        self._settings = pin.ProximalSettings(PROXIMAL_ACCURACY, self.proximal_mu,
+                                              self.max_iterations)
         self._rhs = np.zeros((self.nc + model.nv, 2))
         self._stepper = STEPPERS[integrator]
         self._latest = None  # (q, v, tau_full, a, lambda) at the latest state held or reached

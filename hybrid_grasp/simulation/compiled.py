@@ -22,8 +22,8 @@ from .bilateral_dynamics import (
     PROXIMAL_ACCURACY,
     RANGE_RTOL,
     constraint_frames,
-    default_iterations,
     is_hyperstatic,
+    proximal_settings,
 )
 from .state import RUNAWAY_SPEED
 
@@ -33,7 +33,8 @@ class CompiledBilateralDynamics:
 
     Args:
         grasp: the grasp.
-        proximal_mu: damping of Pinocchio's proximal constraint solver.
+        proximal_mu: damping of Pinocchio's proximal constraint solver; ``None``: the
+            reference's default.
         max_iterations: cap on its proximal iterations; ``None``: the reference's default.
         integrator: ``"rk4"`` or ``"euler"``, for :meth:`step`.
 
@@ -42,16 +43,16 @@ class CompiledBilateralDynamics:
             the least-norm ones.
     """
 
-    def __init__(self, grasp: Grasp, proximal_mu: float, max_iterations: int | None,
+    def __init__(self, grasp: Grasp, proximal_mu: float | None, max_iterations: int | None,
                  integrator: str):
         joints1, placements1, joint2, placements2 = constraint_frames(grasp)
         self.L = grasp.L
         self.hyperstatic = is_hyperstatic(grasp)
-        if max_iterations is None:
-            max_iterations = default_iterations(self.hyperstatic)
+        self.proximal_mu, self.max_iterations = proximal_settings(self.hyperstatic, proximal_mu,
+                                                                  max_iterations)
         self._core = _core.BilateralDynamics(
             grasp.model.saveToString(), joints1, list(placements1), joint2, list(placements2),
-            grasp.mode == "planar", PROXIMAL_ACCURACY, float(proximal_mu), int(max_iterations),
+            grasp.mode == "planar", PROXIMAL_ACCURACY, self.proximal_mu, self.max_iterations,
             integrator, RUNAWAY_SPEED, self.hyperstatic, RANGE_RTOL)
         # the methods of the reference, bound straight to the core's
         self.accelerations = self._core.accelerations

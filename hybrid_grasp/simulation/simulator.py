@@ -60,10 +60,12 @@ class Simulator:
         dt: simulation time step [s].
         integrator: ``"rk4"`` (commutator-free Lie-group RK4, default) or ``"euler"``
             (semi-implicit) for bilateral contacts (frictional contacts step semi-implicitly).
-        proximal_mu: damping of Pinocchio's proximal constraint solver (1e-12 .. 1e-9).
-        max_iterations: cap on its proximal iterations (3 are typical); ``None``: 20, or 1 on a
+        proximal_mu: damping of Pinocchio's proximal constraint solver (1e-12 .. 1e-9);
+            ``None``: 1e-12, or 1e-9 on a hyperstatic grasp
+            (:mod:`~hybrid_grasp.simulation.bilateral_dynamics`).
+        max_iterations: cap on its proximal iterations (3 are typical); ``None``: 20, or 2 on a
             hyperstatic grasp, where further iterations only move the multipliers along
-            ker A^T (:mod:`~hybrid_grasp.simulation.bilateral_dynamics`).
+            ker A^T.
         contacts: ``"bilateral"`` (the paper's model), ``"frictional"`` (unilateral Coulomb
             contacts between the hand's collision shapes and the object's shape) or
             ``"mujoco"`` (the same contacts simulated by MuJoCo,
@@ -85,15 +87,16 @@ class Simulator:
     """
 
     def __init__(self, grasp: Grasp, *, dt: float = DEFAULT_DT, integrator: str = "rk4",
-                 proximal_mu: float = 1e-12, max_iterations: int | None = None,
+                 proximal_mu: float | None = None, max_iterations: int | None = None,
                  contacts: str = "bilateral", frictional: FrictionalSettings | None = None,
                  backend: str = "compiled"):
         if not isinstance(grasp, Grasp):
             raise SimulationError(f"expected a Grasp, got {type(grasp).__name__}")
         self.dt = validation.time_step(dt, "dt")
         self.integrator = validation.choice(integrator, "integrator", INTEGRATORS)
-        proximal_mu = validation.real(proximal_mu, "proximal_mu", positive=True, high=1e-3,
-                                      high_open=True)
+        if proximal_mu is not None:
+            proximal_mu = validation.real(proximal_mu, "proximal_mu", positive=True, high=1e-3,
+                                          high_open=True)
         if max_iterations is not None:
             max_iterations = validation.integer(max_iterations, "max_iterations", minimum=1,
                                                 maximum=10_000)
