@@ -101,6 +101,10 @@ Vector BilateralDynamics::lambda_c() {
 std::tuple<Vector, Vector> BilateralDynamics::step(const Vector & q, const Vector & v,
                                                    const Vector & tau, const Vector & a1,
                                                    double h) {
+  if (q.size() != model_.nq || v.size() != model_.nv || tau.size() != model_.nv ||
+      a1.size() != model_.nv)
+    throw std::invalid_argument("step: q must have nq = " + std::to_string(model_.nq) +
+                                " entries and v, tau, a1 nv = " + std::to_string(model_.nv));
   if (integrator_ == Integrator::rk4) return rk4_step(q, v, tau, a1, h);
   return euler_step(q, v, tau, a1, h);
 }

@@ -2,12 +2,14 @@
 
 ``hybrid_grasp.simulation.compiled`` (C++) and ``hybrid_grasp.simulation.bilateral_dynamics``
 (Python) perform the same operations on the same Pinocchio model, so they agree to round-off:
-every quantity is held to 1e-12 relative (to the largest entry of the reference's value), on
-planar, spatial, hyperstatic and redundant grasps and on hands with spherical, continuous and
-prismatic joints. The states are moving states on the constraint (the projection then corrects the
-integrator's truncation error) and, where the constraint rows are independent, random states off
-it (a hyperstatic grasp's constraint cannot be met from an arbitrary configuration: its damped KKT
-solve then amplifies round-off by 1 / proximal_mu in both implementations alike).
+every quantity is held to 1e-12 relative (to the largest entry of the reference's value, or of
+the state's speed scale for velocities: a grasp that cannot move has velocities of round-off
+size), on every grasp of the problem registry: planar, spatial, hyperstatic, redundant, locked
+(30 joints, 40 contacts), and hands with spherical, continuous and prismatic joints. The states
+are moving states on the constraint (the projection then corrects the integrator's truncation
+error) and, where the constraint rows are independent, random states off it (a hyperstatic
+grasp's constraint cannot be met from an arbitrary configuration: its damped KKT solve then
+amplifies round-off by 1 / proximal_mu in both implementations alike).
 """
 
 from __future__ import annotations
@@ -26,15 +28,17 @@ from hybrid_grasp.simulation.compiled import CompiledBilateralDynamics
 pytestmark = pytest.mark.filterwarnings("ignore:initial object_twist:UserWarning")
 
 RTOL = 1e-12
-#: Every registry grasp but the 30-finger synthetic one (its 40 contacts take seconds here; it
-#: runs in the slow check below once).
-KEYS = [key for key in PROBLEMS if key != "spatial-30x40"]
+#: The speed of the moving states: the object's requested twist about z [rad/s], the scale of
+#: their velocities.
+TWIST = 0.5
 
 
-def close(compiled: np.ndarray, reference: np.ndarray, rtol: float = RTOL) -> bool:
+def close(compiled: np.ndarray, reference: np.ndarray, rtol: float = RTOL,
+          floor: float = 0.0) -> bool:
+    """|compiled - reference|_inf <= rtol * max(|reference|_inf, floor)."""
     compiled, reference = np.asarray(compiled), np.asarray(reference)
     assert compiled.shape == reference.shape
-    scale = max(float(np.abs(reference).max(initial=0.0)), 1e-300)
+    scale = max(float(np.abs(reference).max(initial=0.0)), floor, 1e-300)
     return float(np.abs(compiled - reference).max(initial=0.0)) <= rtol * scale
 
 
@@ -66,7 +70,7 @@ def _states(grasp, seed: int):
     are independent (q0 moved by a random tangent step, a random v), with random torques."""
     rng = np.random.default_rng(seed)
     twist = np.zeros(grasp.D)
-    twist[-1] = 0.5
+    twist[-1] = TWIST
     moving = Simulator(grasp, backend="python").initial_state(twist)
     states = [(moving.q, moving.v, rng.normal(size=grasp.nv))]
     if _independent(grasp):
@@ -76,14 +80,9 @@ def _states(grasp, seed: int):
     return states
 
 
-@pytest.fixture(scope="module", params=KEYS)
-def key(request):
-    return request.param
-
-
-@pytest.fixture(scope="module")
-def grasp(key):
-    return load_problem(key)
+@pytest.fixture(scope="module", params=list(PROBLEMS))
+def grasp(request):
+    return load_problem(request.param)
 
 
 @pytest.mark.parametrize("integrator", ["rk4", "euler"])
@@ -97,12 +96,13 @@ def test_compiled_dynamics_equal_the_reference(grasp, integrator):
         assert close(compiled.lambda_c, reference.lambda_c)
         assert close(compiled.constraint_rotations(), reference.constraint_rotations())
         assert close(compiled.object_rotation(), reference.object_rotation())
+        speed = max(float(np.abs(v).max()), TWIST)
         stepped = reference.step(q, v, tau, a, 1e-4)
-        for c, r in zip(compiled.step(q, v, tau, a, 1e-4), stepped, strict=True):
-            assert close(c, r)
+        q_c, v_c = compiled.step(q, v, tau, a, 1e-4)
+        assert close(q_c, stepped[0]) and close(v_c, stepped[1], floor=speed)
         q_c, v_c, a_c, lam_c = compiled.project(*stepped, tau)
         q_r, v_r, a_r, lam_r = reference.project(*stepped, tau)
-        assert close(q_c, q_r) and close(v_c, v_r) and close(a_c, a_r)
+        assert close(q_c, q_r) and close(v_c, v_r, floor=speed) and close(a_c, a_r)
         assert close(lam_c, lam_r)
         # hold, then two steps (the first reusing the held accelerations, the second the
         # first's); the multipliers compared at the same state
@@ -114,25 +114,27 @@ def test_compiled_dynamics_equal_the_reference(grasp, integrator):
             *state_c, within_c = compiled.advance(*state_c, tau, 1e-4)
             *state_r, within_r = reference.advance(*state_r, tau, 1e-4)
             assert within_c and within_r
-            assert close(state_c[0], state_r[0]) and close(state_c[1], state_r[1])
+            assert close(state_c[0], state_r[0]) and close(state_c[1], state_r[1], floor=speed)
             for dynamics in (reference, compiled):
                 dynamics.accelerations(*state_r, tau)
             assert close(compiled.lambda_c, reference.lambda_c,
                          _multiplier_rtol(reference, state_r[0]))
+        # a new torque from the latest state: its accelerations must not be reused
+        tau_new = tau + 1.0
+        state_c = compiled.advance(*state_c, tau_new, 1e-4)
+        state_r = reference.advance(*state_r, tau_new, 1e-4)
+        assert close(state_c[1], state_r[1], floor=speed)
 
 
 def _run(grasp, backend: str, perturbation: float = 0.0):
     """100 steps (RK4, dt = 1e-4 s, zero torque) from a moving state (its v scaled by
-    1 + perturbation), or the step where the run stopped (a runaway)."""
+    1 + perturbation)."""
     sim = Simulator(grasp, backend=backend)
     twist = np.zeros(grasp.D)
-    twist[-1] = 0.2
+    twist[-1] = TWIST
     start = sim.initial_state(twist)
-    try:
-        return sim.run(ZeroTorque(period=1e-3), 0.01,
-                       sim.state(0.0, start.q, start.v * (1.0 + perturbation)))
-    except SimulationError as exc:
-        return exc.step
+    return sim.run(ZeroTorque(period=1e-3), 0.01,
+                   sim.state(0.0, start.q, start.v * (1.0 + perturbation)))
 
 
 def _events(result):
@@ -140,19 +142,16 @@ def _events(result):
 
 
 def test_compiled_runs_equal_the_reference(grasp):
-    """A run's records agree to 1e-12 relative, or to 10 times the reference's own sensitivity
-    to round-off where that is larger (the reference differs from itself when its initial v is
-    scaled by 1 + 1e-15). Events are compared where such a perturbation leaves the reference's
-    events as they are (a contact whose margin sits at zero flickers in and out of slip); runs
-    that run away stop at the same step."""
+    """A run's records agree to 1e-12 relative (velocities relative to the requested speed at
+    least), or to 10 times the reference's own sensitivity to round-off where that is larger
+    (the reference differs from itself when its initial v is scaled by 1 + 1e-15). Events are
+    compared where such a perturbation leaves the reference's events as they are (a contact
+    whose margin sits at zero flickers in and out of slip)."""
     reference, compiled = _run(grasp, "python"), _run(grasp, "compiled")
-    if isinstance(reference, int):
-        assert compiled == reference
-        return
     perturbed = _run(grasp, "python", 1e-15)
-    for name in ("q", "v", "forces"):
+    for name, floor in (("q", 0.0), ("v", TWIST), ("forces", 0.0)):
         r, c, p = (getattr(x, name) for x in (reference, compiled, perturbed))
-        scale = float(np.abs(r).max())
+        scale = max(float(np.abs(r).max()), floor)
         sensitivity = float(np.abs(p - r).max())
         assert float(np.abs(c - r).max()) <= max(RTOL * scale, 10.0 * sensitivity), name
     if _events(perturbed) == _events(reference):
@@ -160,11 +159,18 @@ def test_compiled_runs_equal_the_reference(grasp):
 
 
 def test_the_compiled_core_rejects_what_the_reference_rejects():
+    """Wrong sizes raise in both (ValueError: Pinocchio's size checks, the core's own for the
+    step's a1); asking for the latest multipliers before any state was held is a
+    SimulationError in both."""
     grasp = load_problem("paper")
-    _, compiled = _pair(grasp, "rk4")
     q, v, tau = _states(grasp, 2)[-1]
-    with pytest.raises(ValueError):
-        compiled.accelerations(q[:-1], v, tau)
+    for dynamics in _pair(grasp, "rk4"):
+        with pytest.raises(ValueError):
+            dynamics.accelerations(q[:-1], v, tau)
+        with pytest.raises(ValueError):
+            dynamics.step(q, v, tau, np.zeros(grasp.nv + 1), 1e-4)
+        with pytest.raises(SimulationError, match="no state held"):
+            _ = dynamics.latest_lambda
     with pytest.raises(ConfigurationError, match="backend"):
         Simulator(grasp, backend="fortran")
 

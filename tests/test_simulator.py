@@ -124,7 +124,7 @@ def test_accelerations_and_forces_match_an_independent_kkt_solve(case, allegro):
 
 @pytest.mark.parametrize("backend", ["python", "compiled"])
 def test_a_hyperstatic_grasps_forces_are_the_least_norm_ones(backend):
-    """Allegro with 8 contacts (24 rows, rank 22): the motion and the least-norm forces of an
+    """Allegro with 8 contacts (24 rows, rank 20): the motion and the least-norm forces of an
     independent least-squares KKT solve, to 1e-9, at states along a passive run; the proximal
     iterations' drift along ker A^T (tens of N after 20 iterations) is gone."""
     grasp = load_problem("allegro-8")

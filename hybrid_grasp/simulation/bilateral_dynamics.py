@@ -54,6 +54,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..exceptions import SimulationError
 from ..grasp import Grasp
 from ..subspaces import svd_subspaces
 from .integrators import STEPPERS
@@ -96,6 +97,8 @@ def proximal_settings(hyperstatic: bool, proximal_mu: float | None,
 def least_norm(jacobian: np.ndarray, lam: np.ndarray) -> np.ndarray:
     """lambda (nc,) projected onto Im A, A = jacobian (nc, nv): the least-norm multipliers with
     the same generalised force A^T lambda."""
+    if not (np.isfinite(lam).all() and np.isfinite(jacobian).all()):  # a failed KKT solve
+        return np.full_like(lam, np.nan)
     basis = svd_subspaces(jacobian, "A", RANGE_RTOL).range
     return basis @ (basis.T @ lam)
 
@@ -210,6 +213,9 @@ class BilateralDynamics:
     def step(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray, a1: np.ndarray,
              dt: float) -> tuple[np.ndarray, np.ndarray]:
         """One integration step of dt [s] from (q, v) under tau_full; a1 = accelerations there."""
+        if np.shape(a1) != (self.model.nv,):
+            raise ValueError(f"step: a1 must have nv = {self.model.nv} entries, got shape "
+                             f"{np.shape(a1)}")
         return self._stepper(self.model, lambda q_, v_: self.accelerations(q_, v_, tau_full),
                              q, v, a1, dt)
 
@@ -217,7 +223,7 @@ class BilateralDynamics:
         """Start holding tau_full (nv,) at (q, v): its accelerations there become the latest
         state's."""
         a = self.accelerations(q, v, tau_full)
-        self._latest = (q, v, tau_full, a, self._multipliers())
+        self._latest = (q.copy(), v.copy(), tau_full.copy(), a, self._multipliers())
 
     def advance(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray,
                 dt: float) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -243,12 +249,14 @@ class BilateralDynamics:
         q, v, a, lam = self.project(q, v, tau_full)
         if not within_bounds(q, v):  # the KKT factorisation failed (NaN)
             return q, v, False
-        self._latest = (q, v, tau_full, a, lam)
+        self._latest = (q.copy(), v.copy(), tau_full.copy(), a, lam)
         return q, v, True
 
     @property
     def latest_lambda(self) -> np.ndarray:
         """(3L,) lambda at the latest state held or reached [N]."""
+        if self._latest is None:
+            raise SimulationError("no state held yet: hold(q, v, tau) starts a run")
         return self._latest[4]
 
     def project(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray):

@@ -5,9 +5,9 @@
 operations in the same order: Pinocchio's ``constraintDynamics`` through its C++ API on the same
 model (passed once, as the text of ``pin.Model.saveToString``), the commutator-free RK4 or
 semi-implicit Euler step of :mod:`~hybrid_grasp.simulation.integrators`, and the mass-metric
-projection. What it saves is the Python around them: a step is one call into the core for the
-integrator (its ``constraintDynamics`` calls inside) and one for the projection, with numpy
-arrays across the boundary. The sources are ``cpp/bilateral_dynamics.cpp`` and
+projection. What it saves is the Python around them: a simulator step is one call into the core
+(``advance``: the integrator's ``constraintDynamics`` calls, the bound check and the projection
+inside), with numpy arrays across the boundary. The sources are ``cpp/bilateral_dynamics.cpp`` and
 ``cpp/module.cpp``, built by ``pip install`` (scikit-build-core) against the ``pin`` wheel's
 headers and libraries.
 """
@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _core
+from ..exceptions import SimulationError
 from ..grasp import Grasp
 from .bilateral_dynamics import (
     PROXIMAL_ACCURACY,
@@ -69,7 +70,10 @@ class CompiledBilateralDynamics:
     @property
     def latest_lambda(self) -> np.ndarray:
         """(3L,) lambda at the latest state held or reached [N]."""
-        return self._core.latest_lambda
+        lam = self._core.latest_lambda
+        if lam.size == 0:  # (the core's answer before any hold)
+            raise SimulationError("no state held yet: hold(q, v, tau) starts a run")
+        return lam
 
     def constraint_rotations(self) -> np.ndarray:
         """(L, 3, 3) the constraint frames' world rotations at the latest accelerations."""
