@@ -377,11 +377,9 @@ def to_urdf(grasp: RandomGrasp) -> str:
     return "\n".join(parts)
 
 
-def pinocchio_kinematics(grasp: RandomGrasp, directory: Path):
-    """J and G_O of the random grasp computed by hybrid_grasp (Pinocchio) at q = 0.
-
-    Returns ``(J, G_O)`` with J's columns in this module's joint order (finger by finger).
-    """
+def hybrid_grasp_of(grasp: RandomGrasp, directory: Path):
+    """The random grasp as a hybrid_grasp ``Grasp`` at q = 0 (its URDF written to
+    ``directory``; unit normals along x, mu = 0.5, a 1 kg object of 0.1 m at Sigma_O)."""
     from hybrid_grasp import Contact, Grasp, HandModel, RigidObject
 
     path = Path(directory) / "random_hand.urdf"
@@ -402,7 +400,16 @@ def pinocchio_kinematics(grasp: RandomGrasp, directory: Path):
         1.0, center_of_gravity=grasp.object_origin[:size], size=[0.1] * size,
         frame_origin=grasp.object_origin[:size],
     )
-    hybrid = Grasp(hand, obj, contacts, np.zeros(hand.nq))
+    return Grasp(hand, obj, contacts, np.zeros(hand.nq))
+
+
+def pinocchio_kinematics(grasp: RandomGrasp, directory: Path):
+    """J and G_O of the random grasp computed by hybrid_grasp (Pinocchio) at q = 0.
+
+    Returns ``(J, G_O)`` with J's columns in this module's joint order (finger by finger).
+    """
+    hybrid = hybrid_grasp_of(grasp, directory)
+    hand = hybrid.hand
     kin = hybrid.state(np.zeros(hand.nq), hybrid.object_pose0)
     names = [f"f{i}_j{k}" for i, n in enumerate(grasp.finger_sizes) for k in range(n)]
     columns = [hand.joint_names.index(name) for name in names]

@@ -14,15 +14,20 @@ amplifies round-off by 1 / proximal_mu in both implementations alike).
 
 from __future__ import annotations
 
+import tempfile
+
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import HealthCheck, given, settings
+from scipy.linalg import null_space
 
 from hybrid_grasp.exceptions import ConfigurationError, SimulationError
 from hybrid_grasp.problems import PROBLEMS, load_problem
 from hybrid_grasp.simulation import Simulator, ZeroTorque
 from hybrid_grasp.simulation.bilateral_dynamics import BilateralDynamics
 from hybrid_grasp.simulation.compiled import CompiledBilateralDynamics
+from tests.random_grasps import hybrid_grasp_of, random_grasps
 
 # The moving states start from a twist about z, projected onto what each grasp allows.
 pytestmark = pytest.mark.filterwarnings("ignore:initial object_twist:UserWarning")
@@ -124,6 +129,35 @@ def test_compiled_dynamics_equal_the_reference(grasp, integrator):
         state_c = compiled.advance(*state_c, tau_new, 1e-4)
         state_r = reference.advance(*state_r, tau_new, 1e-4)
         assert close(state_c[1], state_r[1], floor=speed)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(structure=random_grasps(kinds=("generic", "redundant", "hyperstatic", "pivot", "active")))
+def test_compiled_dynamics_equal_the_reference_on_random_hands(structure):
+    """Random hands the registry does not have (random axes, offsets, fingers and contacts,
+    tests/random_grasps.py), planar and spatial: at q = 0 with a random velocity in ker A_O and
+    random torques, the accelerations, the multipliers and one step with its projection."""
+    with tempfile.TemporaryDirectory() as folder:
+        grasp = hybrid_grasp_of(structure, folder)
+    rng = np.random.default_rng(0)
+    q = grasp.initial_configuration()
+    kin = grasp.initial_state()
+    x = null_space(kin.A_O) @ rng.normal(size=null_space(kin.A_O).shape[1])
+    v = grasp.velocity(grasp.object_pose0, x[: grasp.M], x[grasp.M:])
+    tau = rng.normal(size=grasp.nv)
+    reference, compiled = _pair(grasp, "rk4")
+    speed = max(float(np.abs(v).max()), 1.0)
+    a = reference.accelerations(q, v, tau)
+    assert close(compiled.accelerations(q, v, tau), a)
+    assert close(compiled.lambda_c, reference.lambda_c, _multiplier_rtol(reference, q))
+    q_r, v_r = reference.step(q, v, tau, a, 1e-4)
+    q_c, v_c = compiled.step(q, v, tau, a, 1e-4)
+    assert close(q_c, q_r) and close(v_c, v_r, floor=speed)
+    projected_c = compiled.project(q_r, v_r, tau)
+    projected_r = reference.project(q_r, v_r, tau)
+    assert close(projected_c[0], projected_r[0])
+    assert close(projected_c[1], projected_r[1], floor=speed)
+    assert close(projected_c[2], projected_r[2])
 
 
 def _run(grasp, backend: str, perturbation: float = 0.0):
