@@ -4,7 +4,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include <Eigen/SVD>
+#include <Eigen/QR>
 
 #include "pinocchio/algorithm/joint-configuration.hpp"
 #include "pinocchio/serialization.hpp"
@@ -79,17 +79,16 @@ void BilateralDynamics::compute_jacobian() {
                                     jacobian_);
 }
 
-// bilateral_dynamics.least_norm: the columns of U whose singular values exceed range_rtol times
-// the largest span Im A (subspaces.svd_subspaces' rank rule).
+// bilateral_dynamics.least_norm / range_basis: Im A spanned by the first r columns of Q of a QR
+// decomposition with column pivoting, r the number of |R_ii| above range_rtol |R_00|.
 Vector BilateralDynamics::multipliers() const {
   if (!hyperstatic_) return data_.lambda_c;
-  const Eigen::BDCSVD<Matrix> svd(jacobian_, Eigen::ComputeThinU);
-  const Vector & s = svd.singularValues();
-  const double threshold =
-    s.size() > 0 && s(0) > 0 ? range_rtol_ * s(0) : std::numeric_limits<double>::min();
-  Eigen::Index rank = 0;
-  while (rank < s.size() && s(rank) > threshold) ++rank;
-  const auto basis = svd.matrixU().leftCols(rank);
+  if (!data_.lambda_c.allFinite() || !jacobian_.allFinite())  // a failed KKT solve
+    return Vector::Constant(data_.lambda_c.size(), std::numeric_limits<double>::quiet_NaN());
+  Eigen::ColPivHouseholderQR<Matrix> qr(jacobian_);
+  qr.setThreshold(range_rtol_);
+  const Eigen::Index rank = qr.rank();
+  const Matrix basis = qr.householderQ() * Matrix::Identity(jacobian_.rows(), rank);
   return basis * (basis.transpose() * data_.lambda_c);
 }
 

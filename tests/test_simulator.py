@@ -37,6 +37,7 @@ from hybrid_grasp.simulation import (
     ZeroTorque,
     recorder,
 )
+from hybrid_grasp.simulation.bilateral_dynamics import range_basis
 from tests.spatial_grasps import constrained_dynamics, hand_inertia_terms
 
 #: Five contacts on five different finger links: four fingertips and the middle finger's
@@ -120,6 +121,23 @@ def test_accelerations_and_forces_match_an_independent_kkt_solve(case, allegro):
         assert_close(a[: grasp.M], qdd, 1e-10, "joint accelerations")
         assert_close(sim.object_acceleration(state, a), vdot_O, 1e-10, "object acceleration")
         assert_close(f, f_ref, 1e-10, "contact forces (by the fingers on the object, world)")
+
+
+@pytest.mark.parametrize("shape, rank", [((24, 22), 20), ((9, 7), 5), ((18, 12), 11),
+                                         ((6, 8), 6), ((5, 5), 0)])
+def test_the_range_basis_spans_what_an_svd_spans(shape, rank):
+    """range_basis (pivoted QR) against the SVD: the same projector onto Im A, to eps kappa
+    (2e-11, the accuracy either can have), on matrices of known rank whose smallest kept singular
+    value is 1e-5 of the largest (kappa = 1e5)."""
+    rng = np.random.default_rng(rank)
+    U = np.linalg.qr(rng.normal(size=(shape[0], shape[0])))[0][:, :rank]
+    V = np.linalg.qr(rng.normal(size=(shape[1], shape[1])))[0][:, :rank]
+    A = U @ np.diag(np.geomspace(1.0, 1e-5, rank)) @ V.T
+    basis = range_basis(A)
+    assert basis.shape == (shape[0], rank)
+    kappa = 1e5
+    np.testing.assert_allclose(basis @ basis.T, U @ U.T, rtol=0,
+                               atol=np.finfo(float).eps * kappa)
 
 
 @pytest.mark.parametrize("backend", ["python", "compiled"])

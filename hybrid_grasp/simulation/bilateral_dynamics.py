@@ -24,12 +24,12 @@ floating point every iteration moves lambda along ker A^T by the rhs's round-off
 ``proximal_mu`` (4 N per iteration on the Allegro grasp with 12 contacts at 1e-12), which shows
 up as spurious slip events and, through the accelerations' round-off, as energy drift; and at
 1e-12 the KKT factorisation of a chain with many dependent rows can fail outright (NaN). So on a
-hyperstatic grasp the multipliers are the least-norm ones, lambda projected onto Im A (one SVD
-of A per reading), and the defaults are ``proximal_mu`` = 1e-9 and two iterations: the range
-part is then converged to (proximal_mu / the Delassus operator's smallest nonzero eigenvalue)^2,
-the forces agree with an independent least-squares KKT solve to about 2e-11 and the energy
-drift is 1000 times smaller than at 1e-12 (measured on the Allegro grasps with 8 and 12
-contacts).
+hyperstatic grasp the multipliers are the least-norm ones, lambda projected onto Im A (one
+pivoted QR of A per reading, :func:`range_basis`), and the defaults are ``proximal_mu`` = 1e-9
+and two iterations: the range part is then converged to (proximal_mu / the Delassus operator's
+smallest nonzero eigenvalue)^2, the forces agree with an independent least-squares KKT solve to
+about 2e-11 and the energy drift is 1000 times smaller than at 1e-12 (measured on the Allegro
+grasps with 8 and 12 contacts).
 
 **Projection.** The integrators preserve the constraint only to their truncation error. After each
 step the state is projected back: one Gauss-Newton step on the point coincidence,
@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import scipy.linalg
 
 from ..exceptions import SimulationError
 from ..grasp import Grasp
@@ -68,7 +69,8 @@ PROXIMAL_MU = 1e-12
 PROXIMAL_MU_HYPERSTATIC = 1e-9
 MAX_ITERATIONS = 20
 MAX_ITERATIONS_HYPERSTATIC = 2
-#: Singular values of the constraint Jacobian A above this fraction of the largest span Im A.
+#: Rank rule of the constraint Jacobian A: singular values (of A_O, for is_hyperstatic) or QR
+#: pivots (of A, for the least-norm multipliers) above this fraction of the largest count.
 RANGE_RTOL = 1e-9
 
 
@@ -94,12 +96,24 @@ def proximal_settings(hyperstatic: bool, proximal_mu: float | None,
     return float(proximal_mu), int(max_iterations)
 
 
+def range_basis(jacobian: np.ndarray) -> np.ndarray:
+    """(nc, r) orthonormal basis of Im A, A = jacobian (nc, nv), from a QR decomposition with
+    column pivoting (LAPACK dgeqp3): the first r columns of Q, r the number of |R_ii| above
+    RANGE_RTOL |R_00|. A few times cheaper than an SVD, which matters once per step; the rank
+    gaps of the constraint Jacobians are wide (kept pivots above 1e-5, dropped ones round-off),
+    so the rule decides like the SVD's."""
+    Q, R, _ = scipy.linalg.qr(jacobian, mode="economic", pivoting=True)
+    pivots = np.abs(np.diag(R))
+    rank = int(np.count_nonzero(pivots > RANGE_RTOL * pivots[0])) if pivots.size else 0
+    return Q[:, :rank]
+
+
 def least_norm(jacobian: np.ndarray, lam: np.ndarray) -> np.ndarray:
     """lambda (nc,) projected onto Im A, A = jacobian (nc, nv): the least-norm multipliers with
     the same generalised force A^T lambda."""
     if not (np.isfinite(lam).all() and np.isfinite(jacobian).all()):  # a failed KKT solve
         return np.full_like(lam, np.nan)
-    basis = svd_subspaces(jacobian, "A", RANGE_RTOL).range
+    basis = range_basis(jacobian)
     return basis @ (basis.T @ lam)
 
 
