@@ -87,9 +87,11 @@ Vector BilateralDynamics::multipliers() const {
     return Vector::Constant(data_.lambda_c.size(), std::numeric_limits<double>::quiet_NaN());
   Eigen::ColPivHouseholderQR<Matrix> qr(jacobian_);
   qr.setThreshold(range_rtol_);
-  const Eigen::Index rank = qr.rank();
-  const Matrix basis = qr.householderQ() * Matrix::Identity(jacobian_.rows(), rank);
-  return basis * (basis.transpose() * data_.lambda_c);
+  // Q_r Q_r^T lambda with the Householder reflectors applied, not Q formed: Q^T lambda, its
+  // entries past the rank zeroed, Q times that.
+  Vector coordinates = qr.householderQ().adjoint() * data_.lambda_c;
+  coordinates.tail(coordinates.size() - qr.rank()).setZero();
+  return qr.householderQ() * coordinates;
 }
 
 Vector BilateralDynamics::lambda_c() {
