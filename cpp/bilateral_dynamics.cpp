@@ -135,17 +135,16 @@ std::tuple<Vector, Vector> BilateralDynamics::euler_step(const Vector & q, const
   return {std::move(q_next), std::move(v_next)};
 }
 
-// BilateralContacts.project: Gauss-Newton on the point coincidence and the mass-metric velocity
+// BilateralDynamics.project of the reference: Gauss-Newton on the point coincidence and the mass-metric velocity
 // projection, both through the KKT factorisation constraintDynamics left in data.
 std::tuple<Vector, Vector, Vector, Vector> BilateralDynamics::project(const Vector & q0,
                                                                       const Vector & v0,
                                                                       const Vector & tau) {
   const Eigen::Index nc = jacobian_.rows(), nv = model_.nv;
-  Vector q = q0, v = v0, a, lambda;
+  Vector q = q0, v = v0, a;
   for (int pass = 0; pass < 3; ++pass) {
     a = accelerations(q, v, tau);
     compute_jacobian();
-    lambda = multipliers();
     rhs_.setZero();
     for (std::size_t i = 0; i < constraint_datas_.size(); ++i)
       rhs_.block<3, 1>(3 * static_cast<Eigen::Index>(i), 0) =
@@ -160,7 +159,8 @@ std::tuple<Vector, Vector, Vector, Vector> BilateralDynamics::project(const Vect
     const double size = dq.dot(dq);
     if (size < 1e-20 || !std::isfinite(size)) break;  // converged, or the KKT solve failed
   }
-  return {std::move(q), std::move(v), std::move(a), std::move(lambda)};
+  // lambda_c and jacobian_ are still the last pass's
+  return {std::move(q), std::move(v), std::move(a), multipliers()};
 }
 
 // state.within_bounds: v finite with |v| < runaway_speed, q finite (NaN fails both).

@@ -58,10 +58,6 @@ class BilateralDynamics {
   Matrix constraint_rotations() const;
   // The object joint's world rotation (3 x 3) at the latest accelerations.
   Eigen::Matrix3d object_rotation() const { return data_.oMi[joint2_].rotation(); }
-  // Proximal iterations of the latest accelerations.
-  int iterations() const { return settings_.iter; }
-  int nq() const { return model_.nq; }
-  int nv() const { return model_.nv; }
 
  private:
   std::tuple<Vector, Vector> rk4_step(const Vector & q, const Vector & v, const Vector & tau,

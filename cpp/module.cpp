@@ -33,8 +33,5 @@ NB_MODULE(_core, m) {
     .def_prop_ro("latest_lambda", &BilateralDynamics::latest_lambda, nb::rv_policy::copy)
     .def("lambda_c", &BilateralDynamics::lambda_c)
     .def("constraint_rotations", &BilateralDynamics::constraint_rotations)
-    .def("object_rotation", &BilateralDynamics::object_rotation)
-    .def_prop_ro("iterations", &BilateralDynamics::iterations)
-    .def_prop_ro("nq", &BilateralDynamics::nq)
-    .def_prop_ro("nv", &BilateralDynamics::nv);
+    .def("object_rotation", &BilateralDynamics::object_rotation);
 }

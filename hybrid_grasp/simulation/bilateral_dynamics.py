@@ -286,7 +286,6 @@ class BilateralDynamics:
         for _ in range(3):
             a = self.accelerations(q, v, tau_full)
             jac = self._jacobian()
-            lam = self._multipliers(jac)
             for i, cd in enumerate(self._cdatas):
                 rhs[3 * i: 3 * i + 3, 0] = cd.c1Mc2.translation  # = -phi_i, constraint frame
             rhs[:nc, 1] = jac @ v
@@ -299,4 +298,4 @@ class BilateralDynamics:
             size = float(dq @ dq)
             if size < 1e-20 or not np.isfinite(size):  # converged, or the KKT solve failed
                 break
-        return q, v, a, lam
+        return q, v, a, self._multipliers(jac)  # (data's lambda_c is the last pass's)
