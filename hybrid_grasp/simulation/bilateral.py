@@ -20,7 +20,7 @@ import numpy as np
 from ..contacts import tangent_basis
 from ..friction import friction_margins, pyramid_constraints
 from ..grasp import Grasp
-from .bilateral_dynamics import PROXIMAL_MU_HYPERSTATIC, BilateralDynamics, constraint_rank
+from .bilateral_dynamics import BilateralDynamics, constraint_rank
 from .compiled import CompiledBilateralDynamics
 from .results import SLIP, Event
 from .state import out_of_bounds
@@ -119,8 +119,7 @@ class BilateralContacts:
                 hint = (f"; the constraint's KKT factorisation failed: this grasp is "
                         f"hyperstatic (rank A_O = {constraint_rank(self.grasp)} < Ld = "
                         f"{self.grasp.Ld}), and proximal_mu = {self.dynamics.proximal_mu:g} may "
-                        f"be too small to regularise its dependent rows (the default is "
-                        f"{PROXIMAL_MU_HYPERSTATIC:g})")
+                        f"be too small to regularise its dependent rows (the default is 1e-9)")
             raise out_of_bounds(q, v, step, t_next, hint)
         return q, v
 
