@@ -22,7 +22,6 @@ from typing import Literal
 
 import clarabel
 import numpy as np
-from scipy import sparse
 
 from .exceptions import SolverError
 
@@ -33,6 +32,10 @@ _CONES = {
     "nonnegative": clarabel.NonnegativeConeT,
     "second_order": clarabel.SecondOrderConeT,
 }
+
+
+#: Clarabel's statuses of a converged solve (to full or to its reduced accuracy).
+_CONVERGED = ("Solved", "AlmostSolved")
 
 
 @dataclass(frozen=True)
@@ -68,8 +71,13 @@ class ConicSolution:
 
 def cone_violation(s: np.ndarray, cones: Sequence[Cone]) -> float:
     """Largest violation of s in K (0 when s lies in every cone)."""
+    return _violation(s, _runs(cones))
+
+
+def _violation(s: np.ndarray, runs: list[tuple[str, int, int]]) -> float:
+    """:func:`cone_violation` with the cones as :func:`_runs`."""
     worst, start = 0.0, 0
-    for kind, dim, count in _runs(cones):
+    for kind, dim, count in runs:
         block = s[start:start + dim * count]
         start += dim * count
         if kind == "zero":
@@ -94,17 +102,56 @@ def _runs(cones: Sequence[Cone]) -> list[tuple[str, int, int]]:
     return runs
 
 
+@dataclass(frozen=True)
+class _CscMatrix:
+    """A compressed-sparse-column matrix as Clarabel's Python binding reads it (the attributes
+    it takes from a ``scipy.sparse.csc_matrix``: ``shape``, ``indptr``, ``indices``, ``data``,
+    ``nnz``, ``has_canonical_format``): built from a dense matrix and a fixed pattern by two
+    gathers, where scipy's constructor costs as much as solving a small problem."""
+
+    shape: tuple[int, int]
+    indptr: np.ndarray
+    indices: np.ndarray
+    data: np.ndarray
+    nnz: int
+    has_canonical_format: bool = True
+
+
+class _Pattern:
+    """The nonzero pattern (m, n) of a matrix, in column-major order: the positions whose values
+    a :class:`_CscMatrix` holds (explicit zeros included, so that updates keep the pattern)."""
+
+    def __init__(self, mask: np.ndarray):
+        self.mask = mask
+        cols, rows = np.nonzero(mask.T)  # sorted by column, then row
+        self.rows, self.cols = rows, cols
+        self.indptr = np.zeros(mask.shape[1] + 1, dtype=np.int64)
+        np.cumsum(np.count_nonzero(mask, axis=0), out=self.indptr[1:])
+
+    def matrix(self, dense: np.ndarray) -> _CscMatrix:
+        data = dense[self.rows, self.cols]
+        return _CscMatrix(dense.shape, self.indptr, self.rows, data, data.size)
+
+    def holds(self, dense: np.ndarray) -> bool:
+        """Whether every nonzero of ``dense`` lies inside the pattern."""
+        return not np.any(dense[~self.mask])
+
+
 @functools.lru_cache(maxsize=64)
-def _no_quadratic_cost(n: int) -> sparse.csc_matrix:
-    """The (n, n) zero P of a linear cost (Clarabel only reads it, and building one costs about
-    as much as solving a small problem)."""
-    return sparse.csc_matrix((n, n))
+def _no_quadratic_cost(n: int) -> _CscMatrix:
+    """The (n, n) zero P of a linear cost."""
+    return _Pattern(np.zeros((n, n), dtype=bool)).matrix(np.zeros((n, n)))
 
 
-def solve_conic(q: np.ndarray, A: np.ndarray, b: np.ndarray, cones: Sequence[Cone], *,
-                P: np.ndarray | None = None, tolerance: float = 1e-10,
-                feasibility_tol: float = 1e-7, max_iter: int = 200) -> ConicSolution:
-    """Solve a conic program with Clarabel (see the module docstring).
+class ConicProgram:
+    """A conic program kept between solves (see the module docstring): Clarabel's solver is set
+    up once (its KKT system's pattern, ordering and storage) and :meth:`update` changes q, A and b
+    in place, as the iterations and the sweeps over directions of :mod:`hybrid_grasp.quality`
+    do. Clarabel restarts its interior-point iterations at every :meth:`solve` (it has no warm
+    start), but it keeps the equilibration (row and column scaling) of the data it was set up
+    with; where that fails on updated data (a status other than ``Solved`` or ``AlmostSolved``,
+    seen as a ``NumericalError`` at a feasible but not optimal point), the solver is set up again
+    on the current data and the solve repeated, so a solution is then the one-shot solve's.
 
     Args:
         q: (n,) linear cost.
@@ -112,12 +159,79 @@ def solve_conic(q: np.ndarray, A: np.ndarray, b: np.ndarray, cones: Sequence[Con
         b: (m,) their right-hand side.
         cones: the blocks of K, in the order of A's rows.
         P: (n, n) symmetric positive semi-definite quadratic cost, or None (a linear cost).
+        pattern: (m, n) bool, the entries of A that updates may change (default: A's nonzeros);
+            an update with a nonzero outside it sets the solver up again.
         tolerance: Clarabel's feasibility and duality-gap tolerances.
-        feasibility_tol: cone residual above which the solution is rejected.
+        feasibility_tol: cone residual above which a solution is rejected.
         max_iter: interior-point iterations.
     Raises:
         SolverError: inconsistent or non-finite data.
     """
+
+    def __init__(self, q: np.ndarray, A: np.ndarray, b: np.ndarray, cones: Sequence[Cone], *,
+                 P: np.ndarray | None = None, pattern: np.ndarray | None = None,
+                 tolerance: float = 1e-10, feasibility_tol: float = 1e-7, max_iter: int = 200):
+        self.q, self.A, self.b = _checked(q, A, b, cones, P)
+        self.cones = tuple(cones)
+        self.P = None if P is None else np.asarray(P, float)
+        self.feasibility_tol = float(feasibility_tol)
+        self._runs = _runs(self.cones)
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.max_iter = int(max_iter)
+        for name in ("tol_feas", "tol_gap_abs", "tol_gap_rel"):
+            setattr(settings, name, float(tolerance))
+        self._settings = settings
+        n = self.q.size
+        self._P = (_no_quadratic_cost(n) if self.P is None
+                   else _Pattern(np.triu(np.ones((n, n), dtype=bool))).matrix(self.P))
+        self._setup(self.A != 0.0 if pattern is None else np.asarray(pattern, bool) | (self.A != 0))
+
+    def _setup(self, mask: np.ndarray) -> None:
+        self._pattern = _Pattern(mask)
+        try:
+            self._solver = clarabel.DefaultSolver(
+                self._P, self.q, self._pattern.matrix(self.A), self.b,
+                [_CONES[c.kind](c.dim) for c in self.cones], self._settings)
+        except (RuntimeError, ValueError, TypeError) as exc:
+            raise SolverError(f"Clarabel rejected the problem: {exc}") from exc
+        self._updatable = self._solver.is_data_update_allowed()
+        self._updated = False  # (whether the data changed since the set-up)
+
+    def update(self, *, q: np.ndarray | None = None, A: np.ndarray | None = None,
+               b: np.ndarray | None = None) -> None:
+        """Replace q (n,), A (m, n) and b (m,) (each optional; shapes as at construction)."""
+        q, A, b = _checked(self.q if q is None else q, self.A if A is None else A,
+                           self.b if b is None else b, self.cones, self.P)
+        if not self._updatable or not self._pattern.holds(A):
+            self.q, self.A, self.b = q, A, b
+            self._setup(self._pattern.mask | (A != 0.0))
+            return
+        self._solver.update(q=q, A=self._pattern.matrix(A).data, b=b)
+        self.q, self.A, self.b = q, A, b
+        self._updated = True
+
+    def solve(self) -> ConicSolution:
+        """Solve with the current data (see :class:`ConicSolution`)."""
+        start = time.perf_counter()
+        result = self._solver.solve()
+        status = str(result.status)
+        if self._updated and status not in _CONVERGED:  # (the first data's scaling failed)
+            self._setup(self._pattern.mask)
+            result = self._solver.solve()
+            status = str(result.status)
+        elapsed = time.perf_counter() - start
+        x = np.array(result.x, dtype=float)
+        violation = (_violation(self.b - self.A @ x, self._runs) if np.all(np.isfinite(x))
+                     else np.inf)
+        found = status == "Solved" and violation <= self.feasibility_tol
+        objective = float(self.q @ x + (0.0 if self.P is None else 0.5 * x @ self.P @ x))
+        return ConicSolution(x, found, status, int(result.iterations), float(violation),
+                             objective, elapsed)
+
+
+def _checked(q, A, b, cones: Sequence[Cone], P) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q, A, b as float arrays, their shapes and values checked against the cones and P."""
     q = np.asarray(q, float)
     A = np.asarray(A, float)
     b = np.asarray(b, float)
@@ -130,25 +244,17 @@ def solve_conic(q: np.ndarray, A: np.ndarray, b: np.ndarray, cones: Sequence[Con
         raise SolverError("conic data contain non-finite values")
     if any(c.kind not in _CONES or c.dim < 1 for c in cones):
         raise SolverError(f"unknown cone in {cones}")
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    settings.max_iter = int(max_iter)
-    for name in ("tol_feas", "tol_gap_abs", "tol_gap_rel"):
-        setattr(settings, name, float(tolerance))
-    P_upper = (_no_quadratic_cost(n) if P is None
-               else sparse.triu(sparse.csc_matrix(np.asarray(P, float)), format="csc"))
-    start = time.perf_counter()
-    try:
-        solver = clarabel.DefaultSolver(P_upper, q, sparse.csc_matrix(A), b,
-                                        [_CONES[c.kind](c.dim) for c in cones], settings)
-        result = solver.solve()
-    except (RuntimeError, ValueError, TypeError) as exc:
-        raise SolverError(f"Clarabel rejected the problem: {exc}") from exc
-    elapsed = time.perf_counter() - start
-    x = np.array(result.x, dtype=float)
-    status = str(result.status)
-    violation = cone_violation(b - A @ x, cones) if np.all(np.isfinite(x)) else np.inf
-    found = status == "Solved" and violation <= feasibility_tol
-    objective = float(q @ x + (0.0 if P is None else 0.5 * x @ np.asarray(P) @ x))
-    return ConicSolution(x, found, status, int(result.iterations), float(violation), objective,
-                         elapsed)
+    return q, A, b
+
+
+def solve_conic(q: np.ndarray, A: np.ndarray, b: np.ndarray, cones: Sequence[Cone], *,
+                P: np.ndarray | None = None, tolerance: float = 1e-10,
+                feasibility_tol: float = 1e-7, max_iter: int = 200) -> ConicSolution:
+    """Solve a conic program once with Clarabel (see the module docstring; the arguments are
+    :class:`ConicProgram`'s).
+
+    Raises:
+        SolverError: inconsistent or non-finite data.
+    """
+    return ConicProgram(q, A, b, cones, P=P, tolerance=tolerance,
+                        feasibility_tol=feasibility_tol, max_iter=max_iter).solve()

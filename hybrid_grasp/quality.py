@@ -52,10 +52,11 @@ wrench plus the chosen Lambda's internal force of the internal-force optimiser):
   such a bound a squeeze would make any acceleration feasible) [m/s^2 or rad/s^2]; an interval
   that excludes 0 means the design cannot even hold the object at rest;
 * ``mu_star``: the smallest friction coefficient, the same at every contact, for which contact
-  forces inside the cones balance the wrench that holds the object at rest: ``statics`` over
-  every contact force (G_O f = w_O), ``commanded`` over the forces the controller can command
-  (f = f0 + F f~, the particular solution plus Lambda's internal forces); by bisection on mu,
-  each step a conic feasibility problem (Clarabel).
+  forces inside the cones, with normal forces up to ``max_normal_force``, balance the wrench
+  that holds the object at rest: ``statics`` over every contact force (G_O f = w_O),
+  ``commanded`` over the forces the controller can command (f = f0 + F f~, the particular
+  solution plus Lambda's internal forces); by bisection on mu, each step a conic feasibility
+  problem (Clarabel) that counts only through a force it finds.
 
 **Stiffness** (SynGrasp's model: Malvezzi et al., "SynGrasp: a MATLAB toolbox for underactuated
 and compliant hands", IEEE RAM 2015): contact stiffness k_c I (d x d per contact) [N/m] and joint
@@ -76,7 +77,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from . import validation
 from .closure import ClosureDecomposition
-from .conic import Cone, solve_conic
+from .conic import Cone, ConicProgram
 from .controller import evaluate_state
 from .exceptions import DecompositionError, InfeasibleInternalForces, ShapeError, SolverError
 from .files import json_ready
@@ -109,7 +110,7 @@ class QualitySettings:
             G to a contact.
         directions: unit SPFC directions of the worst passive capacity (beyond the +- columns).
         mu_max: the largest friction coefficient the mu* bisections try (above: infinite).
-        max_normal_force: the normal-force bound of the active margin [N].
+        max_normal_force: the normal-force bound of the active margin and of mu* [N].
         max_wrench: capacities and margins larger than this are reported as infinite.
         contact_stiffness: k_c [N/m] of the stiffness model.
         joint_stiffness: k_q [N m/rad] of the stiffness model.
@@ -433,10 +434,10 @@ def rest_measures(design: RestDesign, mu: np.ndarray, settings: QualitySettings)
     kin = design.grasp_state
     capacity, worst = passive_capacity(kin, design.dec, mu, design.f, settings)
     statics = mu_star(kin, None, design.w_O, settings)
+    commanded = mu_star(kin, design.force_map, design.w_O, settings, lower=statics)
+    # (a commandable force balances w_O too: within the searches' tolerance it may need less)
     return {"passive_capacity": capacity, "passive_capacity_worst": worst,
-            "mu_star_statics": statics,
-            "mu_star_commanded": mu_star(kin, design.force_map, design.w_O, settings,
-                                         lower=statics)}
+            "mu_star_statics": min(statics, commanded), "mu_star_commanded": commanded}
 
 
 def velocity_ellipsoid(kin: GraspState, dec: ClosureDecomposition
@@ -483,12 +484,13 @@ def _acceptable(sol) -> bool:
                                                                              initial=0.0)))
 
 
-def _largest_along(A_eq: np.ndarray, direction_cols: np.ndarray, f0: np.ndarray, F: np.ndarray,
-                   R: np.ndarray, cones: list[Cone], cap: float,
-                   bound: tuple[np.ndarray, float] | None = None) -> float:
-    """max s over (s, y) with A_eq [s; y] = 0 and R (f0 + [direction_cols, F] [s; y]) in the
-    cones, s <= cap, and N_rows f <= limit for ``bound`` = (N_rows, limit) (returns inf at the
-    cap; -inf when infeasible)."""
+def _along_program(A_eq: np.ndarray, direction_cols: np.ndarray, f0: np.ndarray,
+                   F: np.ndarray, R: np.ndarray, cones: list[Cone], cap: float,
+                   bound: tuple[np.ndarray, float] | None = None,
+                   pattern: np.ndarray | None = None) -> ConicProgram:
+    """The program of max s over (s, y) with A_eq [s; y] = 0 and R (f0 + [direction_cols, F]
+    [s; y]) in the cones, s <= cap, and N_rows f <= limit for ``bound`` = (N_rows, limit)
+    (``pattern``: the entries of its A that later updates may change)."""
     n = 1 + F.shape[1]
     B = np.hstack([direction_cols, F])
     rows, limits = (np.zeros((0, f0.size)), np.zeros(0)) if bound is None else (
@@ -500,7 +502,12 @@ def _largest_along(A_eq: np.ndarray, direction_cols: np.ndarray, f0: np.ndarray,
         [Cone("nonnegative", 1 + rows.shape[0])]
     q = np.zeros(n)
     q[0] = -1.0
-    sol = solve_conic(q, A, b, blocks)
+    return ConicProgram(q, A, b, blocks, pattern=pattern)
+
+
+def _largest(program: ConicProgram, cap: float) -> float:
+    """The value of an :func:`_along_program`: inf at the cap, -inf when infeasible."""
+    sol = program.solve()
     if not _acceptable(sol):
         return -math.inf
     return math.inf if sol.x[0] >= cap * (1 - 1e-6) else float(sol.x[0])
@@ -509,21 +516,34 @@ def _largest_along(A_eq: np.ndarray, direction_cols: np.ndarray, f0: np.ndarray,
 def passive_capacity(kin: GraspState, dec: ClosureDecomposition, mu: np.ndarray, f: np.ndarray,
                      settings: QualitySettings) -> tuple[np.ndarray, float]:
     """((p, 2) capacities along -xi_j, +xi_j; the worst over sampled unit SPFC directions) with
-    the designed forces f (Ld,) and the torques unchanged (see the module docstring)."""
+    the designed forces f (Ld,) and the torques unchanged (see the module docstring). One
+    program serves every direction: only the column of xi in its equality rows changes."""
     Xi = dec.Xi
+    p = Xi.shape[1]
+    if p == 0:
+        return np.zeros((0, 2)), math.inf
     R, cones, _ = _cone_rows(kin, mu)
     N = dec.ker_J_T  # extra forces that change no torque: delta f = N y
-    G = kin.G_O
+    GN = kin.G_O @ N
+    cap = settings.max_wrench
+    program = None
 
     def capacity(xi: np.ndarray) -> float:
         # G (N y) + s xi = 0 (the structure balances the external wrench s xi)
-        A_eq = np.hstack([xi[:, None], G @ N])
-        return _largest_along(A_eq, np.zeros((f.size, 1)), f, N, R, cones, settings.max_wrench)
+        nonlocal program
+        A_eq = np.hstack([xi[:, None], GN])
+        if program is None:
+            pattern = np.zeros((A_eq.shape[0] + f.size + 1, 1 + N.shape[1]), dtype=bool)
+            pattern[:A_eq.shape[0], 0] = True  # (the xi column)
+            program = _along_program(A_eq, np.zeros((f.size, 1)), f, N, R, cones, cap,
+                                     pattern=pattern)
+        else:
+            A = program.A.copy()
+            A[:xi.size, 0] = xi
+            program.update(A=A)
+        return _largest(program, cap)
 
-    p = Xi.shape[1]
     table = np.array([[capacity(sign * Xi[:, j]) for sign in (-1.0, 1.0)] for j in range(p)])
-    if p == 0:
-        return table.reshape(0, 2), math.inf
     rng = np.random.default_rng(0)
     samples = rng.normal(size=(settings.directions, p))
     samples /= np.linalg.norm(samples, axis=1)[:, None]
@@ -551,9 +571,10 @@ def active_margin(kin: GraspState, design: RestDesign, mu: np.ndarray,
             table[j] = 0.0
             continue
         for k, sign in enumerate((-1.0, 1.0)):
-            table[j, k] = sign * _largest_along(
+            table[j, k] = sign * _largest(_along_program(
                 np.zeros((0, 1 + fm.F.shape[1])), sign * df[:, None], base, fm.F, R, cones,
-                settings.max_wrench, (normal_rows, settings.max_normal_force))
+                settings.max_wrench, (normal_rows, settings.max_normal_force)),
+                settings.max_wrench)
     return table
 
 
@@ -564,45 +585,84 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     (f = f0 + F f~); bisection to MU_RTOL relative or MU_ATOL absolute, inf above ``mu_max``.
     ``lower``: a known lower bound (the statics' mu* for the commandable one), tried first.
 
-    Each feasible trial lowers the upper end to the friction the force it found needs
-    (:func:`friction_ratio`), so the result is always attained by some force: exact where the
-    first force found is optimal (a determinate grasp), 0 to round-off where none is needed.
+    Each trial is a conic feasibility problem in the cones of its mu; the point the solver returns
+    is moved onto the balance equations (which it meets only to its tolerance) and counts only if
+    that force, pushing at every contact, needs at most mu (:func:`friction_ratio`, to MU_RTOL):
+    the upper end is then lowered to what it needs, so the result is always attained by a force
+    that balances w_O: exact where the first force found is optimal (a determinate grasp), 0 to
+    round-off where none is needed (tried second, after mu_max). One program serves every trial:
+    mu scales its normal rows.
     """
     L, Ld = kin.normals.shape[0], kin.J.shape[0]
     R1, cones, _ = _cone_rows(kin, np.ones(L))  # the cones of mu = 1; of mu: normal rows * mu
     normal_rows = np.arange(L) * (Ld // L)
+    w_O = np.asarray(w_O, float)
     if force_map is None:  # f = x with G_O f = w_O
         F, f0 = np.eye(Ld), np.zeros(Ld)
-        A_eq, b_eq, blocks = kin.G_O, np.asarray(w_O, float), [Cone("zero", kin.G_O.shape[0])]
+        A_eq, b_eq, blocks = kin.G_O, w_O, [Cone("zero", kin.G_O.shape[0])]
+        correction = np.linalg.pinv(kin.G_O)
     else:  # f = f0 + F x
         F = force_map.F if force_map.F.shape[1] else np.zeros((Ld, 1))
         f0 = force_map.f0
-        A_eq, b_eq, blocks = np.zeros((0, F.shape[1])), np.zeros(0), []
+        A_eq, b_eq, blocks, correction = np.zeros((0, F.shape[1])), np.zeros(0), [], None
     S, s0 = R1 @ F, R1 @ f0  # per contact (n_i . f, T_i f) = s0 + S x
+    # n_i . f <= max_normal_force
+    bound_A, bound_b = S[normal_rows], settings.max_normal_force - s0[normal_rows]
+    blocks = blocks + cones + [Cone("nonnegative", L)]
+    scaled = A_eq.shape[0] + normal_rows  # the rows of the program that mu scales
+    pattern = np.zeros((A_eq.shape[0] + Ld + L, F.shape[1]), dtype=bool)
+    pattern[scaled] = True
+    program = None
 
     def attained(mu: float) -> float | None:
-        """The friction (<= mu) needed by a force found inside the cones of mu, or None."""
+        """The friction (<= mu to MU_RTOL) a force found inside the cones of mu needs, or
+        None."""
+        nonlocal program
         S_mu, s0_mu = S.copy(), s0.copy()
         S_mu[normal_rows] *= mu
         s0_mu[normal_rows] *= mu
-        sol = solve_conic(np.zeros(F.shape[1]), np.vstack([A_eq, -S_mu]),
-                          np.concatenate([b_eq, s0_mu]), blocks + cones)
-        if not _acceptable(sol):
+        A = np.vstack([A_eq, -S_mu, bound_A])
+        b = np.concatenate([b_eq, s0_mu, bound_b])
+        if program is None:
+            program = ConicProgram(np.zeros(F.shape[1]), A, b, blocks, pattern=pattern)
+        else:
+            program.update(A=A, b=b)
+        sol = program.solve()
+        if "Infeasible" in sol.status or not np.all(np.isfinite(sol.x)):
             return None
-        return min(mu, friction_ratio((s0 + S @ sol.x).reshape(L, -1), mu))
+        x = sol.x if correction is None else sol.x - correction @ (A_eq @ sol.x - b_eq)
+        rows = (s0 + S @ x).reshape(L, -1)
+        scale = max(1.0, float(np.abs(rows).max()))
+        if rows[:, 0].min() < -FEASIBILITY_TOL * scale or \
+                rows[:, 0].max() > settings.max_normal_force * (1.0 + FEASIBILITY_TOL):
+            return None  # a contact pulls, or pushes harder than the bound
+        needed = friction_ratio(rows, mu)
+        return needed if needed <= mu * (1.0 + MU_RTOL) + MU_ATOL else None
 
     if not math.isfinite(lower):
         return math.inf
-    if lower > 0.0 and attained(lower * (1.0 + MU_RTOL)) is not None:
-        return lower * (1.0 + MU_RTOL)
-    low, high = lower, attained(settings.mu_max)
-    if high is None:
+    if lower > 0.0:
+        found = attained(lower * (1.0 + MU_RTOL))
+        if found is not None:
+            return found
+    best = attained(settings.mu_max)  # the least friction a force found needs
+    if best is None:
         return math.inf
+    low, high = lower, min(best, settings.mu_max)  # infeasible at low, feasible at high
+    if low < MU_ATOL < high:  # needing no friction ends the search at once
+        found = attained(MU_ATOL)
+        if found is not None:
+            return found
+        low = MU_ATOL
     while high - low > max(MU_RTOL * high, MU_ATOL):
         middle = 0.5 * (low + high)
         found = attained(middle)
-        low, high = (low, found) if found is not None else (middle, high)
-    return high
+        if found is None:
+            low = middle
+        else:
+            best = min(best, found)
+            high = min(middle, best)
+    return best
 
 
 def friction_ratio(rows: np.ndarray, mu: float) -> float:

@@ -47,11 +47,7 @@ def sample_grasps(count: int, *, seed: int = 0, kinds: Sequence[str] = KINDS,
     count = validation.integer(count, "count", minimum=1, maximum=10_000_000)
     workers = validation.integer(workers, "workers", minimum=1, maximum=4096)
     seed = validation.integer(seed, "seed", minimum=0)
-    kinds = tuple(kinds)
-    if not kinds:
-        raise ConfigurationError("kinds", kinds, f"one or more of {', '.join(KINDS)}")
-    for kind in kinds:
-        validation.choice(kind, "kinds", KINDS)
+    kinds = _checked_kinds(kinds)
     blocks = [range(k, min(k + BLOCK, count)) for k in range(0, count, BLOCK)]
     rows: list[dict] = []
     with Progress(count, "sampling grasps", unit="grasp", show=progress) as bar:
@@ -68,6 +64,23 @@ def sample_grasps(count: int, *, seed: int = 0, kinds: Sequence[str] = KINDS,
         if workers > 1:
             pool.shutdown()
     return rows
+
+
+def sample_row(index: int, *, seed: int = 0, kinds: Sequence[str] = KINDS) -> dict:
+    """Row ``index`` of ``sample_grasps(count, seed=seed, kinds=kinds)`` (any count above it),
+    sampled alone."""
+    index = validation.integer(index, "index", minimum=0)
+    seed = validation.integer(seed, "seed", minimum=0)
+    return _sample_block(range(index, index + 1), seed, _checked_kinds(kinds))[0]
+
+
+def _checked_kinds(kinds: Sequence[str]) -> tuple[str, ...]:
+    kinds = tuple(kinds)
+    if not kinds:
+        raise ConfigurationError("kinds", kinds, f"one or more of {', '.join(KINDS)}")
+    for kind in kinds:
+        validation.choice(kind, "kinds", KINDS)
+    return kinds
 
 
 #: Rows per task of the sampling pool.

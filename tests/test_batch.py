@@ -13,7 +13,7 @@ from hybrid_grasp.batch import BatchSettings, read_dataset, run_batch, write_dat
 from hybrid_grasp.cli import main, quality_report
 from hybrid_grasp.exceptions import ConfigurationError
 from hybrid_grasp.files import write_toml
-from hybrid_grasp.sampling import sample_grasps
+from hybrid_grasp.sampling import sample_grasps, sample_row
 
 
 @pytest.fixture(scope="module")
@@ -119,6 +119,10 @@ def test_sampling_is_reproducible_on_any_number_of_workers():
     assert json.dumps(one, sort_keys=True) == json.dumps(two, sort_keys=True)
     assert one[0]["object"]["shape"] == "box" and one[0]["contacts"]
     assert one[1]["object"]["mass"] != one[3]["object"]["mass"]
+    assert json.dumps(sample_row(2, seed=9, kinds=("box", "paper")), sort_keys=True) == \
+        json.dumps(one[2], sort_keys=True)
+    with pytest.raises(ConfigurationError, match="kinds"):
+        sample_row(0, kinds=())
 
 
 def test_the_command_line_samples_and_analyses(tmp_path, capsys):

@@ -36,8 +36,11 @@ from hybrid_grasp.quality import (
     passive_capacity,
     resolved_forces,
     rest_design,
+    rest_measures,
     support_exact,
 )
+from hybrid_grasp.sampling import sample_row
+from hybrid_grasp.scenario import parse_scenario_grasp
 
 
 def _contacts(points, normals, mode: str) -> SimpleNamespace:
@@ -314,6 +317,63 @@ def test_mu_star_of_the_papers_grasp():
     # excludes 0; Lambda_ext's contains it
     assert paper.active_margin[0, 1] < 0.0 or paper.active_margin[0, 0] > 0.0
     assert ext.active_margin[0, 0] < 0.0 < ext.active_margin[0, 1]
+
+
+def _pyramids_hold(kin, F, f0, A_eq, b_eq, mu: float, facets: int, bound: float) -> bool:
+    """Whether some f = f0 + F x with A_eq x = b_eq lies inside every contact's pyramid of
+    ``facets`` facets inscribed in the cone of mu (planar: the two edges, the cone itself),
+    normal forces up to ``bound``: HiGHS on the LP. The pyramid lies inside the cone of mu and
+    contains the cone of mu cos(pi / facets)."""
+    L, Ld = kin.normals.shape[0], F.shape[0]
+    d = Ld // L
+    angles = (2.0 * np.pi * (np.arange(facets) + 0.5) / facets if d == 3
+              else np.array([0.0, np.pi]))
+    reach = mu * math.cos(math.pi / facets) if d == 3 else mu
+    rows, normal = [], np.zeros((L, Ld))
+    for i in range(L):
+        n, t = kin.normals[i, :d], kin.tangents[i, :, :d]
+        normal[i, d * i: d * i + d] = n
+        for a in angles:  # reach n . f >= u . f, u the facet's outward tangent direction
+            u = np.cos(a) * t[0] + (np.sin(a) * t[1] if d == 3 else 0.0)
+            row = np.zeros(Ld)
+            row[d * i: d * i + d] = reach * n - u
+            rows.append(row)
+    C = np.array(rows)
+    res = linprog(np.zeros(F.shape[1]), A_ub=np.vstack([-C @ F, normal @ F]),
+                  b_ub=np.concatenate([C @ f0, bound - normal @ f0]),
+                  A_eq=A_eq if A_eq.size else None, b_eq=b_eq if A_eq.size else None,
+                  bounds=[(None, None)] * F.shape[1], method="highs-ipm")
+    assert res.status in (0, 2), res.message  # solved or infeasible, nothing else
+    return res.status == 0
+
+
+@pytest.mark.parametrize("row", [0, 1, 3, 105, 166, 190, 248])
+def test_mu_star_is_bracketed_by_pyramid_lps(row):
+    """Sampled grasps (seed 0; 166 and 190 once reported a commanded mu* of 1e-11 that no force
+    attains, 105 and 1 one that needed a squeeze without bound): the inscribed 512-facet pyramids
+    of mu* (1 + 1e-4) hold the object and the circumscribed ones of mu* (1 - 1e-4) do not, as
+    HiGHS decides on the LPs (the pyramids lie within 2e-5 of the cones). So mu* is right to
+    1e-4 relative, statics and commanded, with normal forces up to max_normal_force. Planar
+    (row 3, the paper): the cones are exact."""
+    scenario, grasp = parse_scenario_grasp(sample_row(row), source=f"row {row}", hands={})
+    design = rest_design(grasp, grasp.q0, grasp.object_pose0, "ext",
+                         InternalForceOptimizer(scenario.internal_forces, fallback=True))
+    settings = QualitySettings(directions=0)
+    measures = rest_measures(design, np.array(grasp.mu), settings)
+    kin, fm, Ld = design.grasp_state, design.force_map, grasp.Ld
+    facets = 512
+    cases = {"mu_star_statics": (np.eye(Ld), np.zeros(Ld), kin.G_O, design.w_O),
+             "mu_star_commanded": (fm.F, fm.f0, np.zeros((0, fm.F.shape[1])), np.zeros(0))}
+    for key, (F, f0, A_eq, b_eq) in cases.items():
+        mu = measures[key]
+        assert 0.0 <= mu < settings.mu_max
+        bound = settings.max_normal_force
+        if mu < 1e-6:  # (no friction needed: held at mu = 1e-6 already)
+            assert _pyramids_hold(kin, F, f0, A_eq, b_eq, 1e-6, facets, bound), key
+            continue
+        assert _pyramids_hold(kin, F, f0, A_eq, b_eq, mu * (1 + 1e-4), facets, bound), key
+        outer = mu * (1 - 1e-4) / (math.cos(math.pi / facets) if grasp.d == 3 else 1.0)
+        assert not _pyramids_hold(kin, F, f0, A_eq, b_eq, outer, facets, bound), key
 
 
 def test_passive_capacity_agrees_with_an_lp():
