@@ -177,3 +177,41 @@ def test_decomposition_of_the_poor_grasp():
     s = load_problem("three-link-planar").initial_state()
     dims = decompose(s.J, s.G_O).dims
     assert (dims["M"], dims["a_tilde"], dims["p"], dims["b"], dims["b_ext"]) == (6, 2, 1, 2, 3)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_program_updated_in_place_solves_like_a_new_one(seed):
+    """ConicProgram.update (inside the pattern, and outside it: set up again) gives the one-shot
+    solve's solution to 1e-7 on random second-order-cone programs, and its CSC matrix is scipy's."""
+    from scipy import sparse
+
+    from hybrid_grasp.conic import ConicProgram, _Pattern
+
+    rng = np.random.default_rng(seed)
+    n, k = 4, 3  # variables, second-order cones of dimension 3
+    cones = [Cone("nonnegative", 2 * n)] + [Cone("second_order", 3)] * k
+
+    def data():
+        G = rng.normal(size=(3 * k, n))
+        G[rng.random(G.shape) < 0.3] = 0.0
+        x0 = rng.normal(size=n)  # feasible: the cones hold at x0 with a margin
+        h = G @ x0 + np.tile([3.0 + np.abs(G @ x0).max() * 3, 0.0, 0.0], k)
+        A = np.vstack([np.eye(n), -np.eye(n), G])  # a box keeps it bounded
+        return rng.normal(size=n), A, np.concatenate([np.full(2 * n, 5.0), h])
+
+    q, A, b = data()
+    program = ConicProgram(q, A, b, cones, pattern=A != 0.0)
+    np.testing.assert_allclose(program.solve().x, solve_conic(q, A, b, cones).x, atol=1e-7)
+    for _ in range(3):
+        q2, A2, b2 = data()  # new zeros and nonzeros: some outside the first pattern
+        program.update(q=q2, A=A2, b=b2)
+        ours, fresh = program.solve(), solve_conic(q2, A2, b2, cones)
+        assert ours.found and fresh.found
+        np.testing.assert_allclose(ours.x, fresh.x, atol=1e-7)
+    csc = _Pattern(A2 != 0.0).matrix(A2)
+    reference = sparse.csc_matrix(A2)
+    reference.sort_indices()
+    for name in ("indptr", "indices", "data"):
+        np.testing.assert_array_equal(getattr(csc, name), getattr(reference, name))
+    with pytest.raises(SolverError, match="non-finite"):
+        program.update(b=np.full(b.size, np.nan))
