@@ -178,17 +178,23 @@ def edge_forces(state: GraspState, mu: np.ndarray, facets: int, mode: str) -> np
 
 
 def _hull(points: np.ndarray) -> ConvexHull | None:
-    """qhull's convex hull of points (N, D), or ``None`` when they are flat (no interior). A
-    precision failure of the exact algorithm (sums of many nearly coplanar points) is retried
-    with joggled input ("QJ": the points moved by about 1e-11 of their extent)."""
+    """qhull's convex hull of points (N, D), or ``None`` when they are flat (no interior).
+
+    First without pre-merging of facets ("Q0": in 6-D about 2.4x faster than scipy's default
+    "Qbb Qc Qz Qx", the same epsilon and volume to round-off on sampled grasps); a precision
+    failure there (about 3 % of closed Allegro grasps) is retried with the default options, and
+    one of those (sums of many nearly coplanar points) with joggled input ("QJ": the points
+    moved by about 1e-11 of their extent)."""
     if len(points) <= points.shape[1] or np.linalg.matrix_rank(
             points - points.mean(axis=0), tol=1e-12 * max(np.abs(points).max(), 1e-300)) \
             < points.shape[1]:
         return None
-    try:
-        return ConvexHull(points)
-    except QhullError:
-        return ConvexHull(points, qhull_options="QJ")
+    for options in ("Q0", None):
+        try:
+            return ConvexHull(points, qhull_options=options)
+        except QhullError:
+            pass
+    return ConvexHull(points, qhull_options="QJ")
 
 
 def hull_epsilon(points: np.ndarray) -> tuple[float, float, np.ndarray | None]:

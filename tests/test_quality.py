@@ -76,6 +76,29 @@ def test_a_planar_pinch_has_the_epsilon_computed_by_hand(mu):
     assert volume == pytest.approx(8 * mu**2 / 3, rel=1e-12)
 
 
+def test_the_hull_without_premerging_agrees_with_qhulls_default():
+    """hull_epsilon builds hulls without pre-merging ("Q0") for speed: on 12 sampled grasps (closed
+    Allegro ones with 40-72 edge wrenches in 6-D, paper ones in 3-D) its epsilon and volume are
+    those of scipy's default options to 1e-12 relative."""
+    from scipy.spatial import ConvexHull
+
+    for row in range(12):
+        data = sample_row(row)
+        _, grasp = parse_scenario_grasp(data, source=f"row {row}", hands={})
+        kin = grasp.initial_state()
+        centre = grasp.object_pose0.act(np.array(grasp.object.com))
+        length = float(np.max(np.linalg.norm(kin.points - centre, axis=1)))
+        maps = contact_wrench_maps(kin, centre, length, grasp.mode)
+        points = np.einsum("ldk,lmk->lmd", maps, edge_forces(kin, np.array(grasp.mu), 8,
+                                                             grasp.mode))
+        points = points.reshape(-1, maps.shape[1])
+        epsilon, volume, _ = hull_epsilon(points.copy())  # (qhull may scale its input)
+        reference = ConvexHull(points)
+        assert epsilon == pytest.approx(max(0.0, float((-reference.equations[:, -1]).min())),
+                                        rel=1e-12)
+        assert volume == pytest.approx(reference.volume, rel=1e-12)
+
+
 def test_the_l1_epsilon_agrees_with_an_lp_of_ball_containment():
     """Second formulation on a random spatial grasp: r u lies in the hull (an LP over convex
     weights) for random unit u at r = epsilon, and (1 + 1e-6) epsilon u* does not for the nearest
