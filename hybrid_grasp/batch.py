@@ -28,8 +28,10 @@ exception's class) and ``message``: a bad row never stops the batch. The measure
 
 * ``"fast"``: the decomposition's dims and classes, its condition numbers, the passive capacity
   along the SPFC columns, mu* (statics and commanded);
-* ``"full"``: also the Ferrari-Canny epsilons, the L1 volume, G_O's singular values and isotropy,
-  the active margin and the stiffness (:mod:`hybrid_grasp.quality`).
+* ``"epsilon"``: also the L1 wrench space: its Ferrari-Canny epsilon and volume, G_O's singular
+  values and isotropy;
+* ``"full"``: also the L-inf and exact-cone epsilons, the active margin and the stiffness
+  (:mod:`hybrid_grasp.quality`).
 
 Rows are computed by a pure function of the row, so the tables are byte-identical whatever the
 engine (``"local"``: a process pool; ``"ray"``: Ray tasks on a local instance or a cluster at
@@ -55,11 +57,11 @@ from .exceptions import ConfigurationError
 from .files import atomic_write, json_ready, write_json
 from .internal_forces import InternalForceOptimizer
 from .progress import Progress
-from .quality import QualitySettings, grasp_quality, rest_design, rest_measures
+from .quality import QualitySettings, grasp_quality, rest_design, rest_measures, wrench_space
 from .scenario import parse_scenario, parse_scenario_grasp
 
 #: The measure sets of a batch.
-MEASURES = ("fast", "full")
+MEASURES = ("fast", "epsilon", "full")
 #: The engines.
 ENGINES = ("local", "ray")
 
@@ -69,7 +71,7 @@ class BatchSettings:
     """How a batch runs (validated on construction).
 
     Attributes:
-        measures: ``"fast"`` or ``"full"`` (see the module docstring).
+        measures: ``"fast"``, ``"epsilon"`` or ``"full"`` (see the module docstring).
         chunk_size: rows per chunk file.
         engine: ``"local"`` (a process pool) or ``"ray"``.
         workers: processes of the local engine (default: the machine's cores).
@@ -204,10 +206,15 @@ def _measures(data: dict, source: str, settings: BatchSettings, hands: dict) -> 
             "epsilon_l1", "epsilon_linf", "epsilon_exact", "volume_l1", "grasp_singular_values",
             "grasp_isotropy", "passive_capacity", "active_margin", "mu_star_statics",
             "mu_star_commanded", "stiffness")})
-    else:
-        rest = rest_measures(design, np.array(grasp.mu, float), quality_settings)
-        out.update({k: rest[k] for k in ("passive_capacity", "mu_star_statics",
-                                         "mu_star_commanded")})
+        return out
+    rest = rest_measures(design, np.array(grasp.mu, float), quality_settings)
+    out.update({k: rest[k] for k in ("passive_capacity", "mu_star_statics", "mu_star_commanded")})
+    if settings.measures == "epsilon":
+        space = wrench_space(grasp, design.grasp_state, grasp.object_pose0, dec.rtol,
+                             quality_settings)
+        out.update({"epsilon_l1": space.epsilon_l1, "volume_l1": space.volume_l1,
+                    "grasp_singular_values": space.grasp_singular_values,
+                    "grasp_isotropy": space.grasp_isotropy})
     return out
 
 

@@ -380,8 +380,10 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("dataset", help="a .jsonl or .parquet file, one scenario per row")
     batch.add_argument("--out", required=True, help="the results folder (an interrupted "
                                                     "batch resumes there)")
-    batch.add_argument("--measures", choices=("fast", "full"), default="fast",
-                       help="fast: dims, conditioning, passive capacity, mu*; full: all")
+    batch.add_argument("--measures", choices=("fast", "epsilon", "full"), default="fast",
+                       help="fast: dims, conditioning, passive capacity, mu*; epsilon: also the "
+                            "L1 wrench space (epsilon, volume) and G_O's singular values; "
+                            "full: all")
     batch.add_argument("--engine", choices=("local", "ray"), default="local",
                        help="a process pool (default) or Ray")
     batch.add_argument("--address", default=None, help="the Ray cluster to join")

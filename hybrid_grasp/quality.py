@@ -343,6 +343,53 @@ class GraspQuality:
         })
 
 
+@dataclass(frozen=True)
+class WrenchSpace:
+    """The L1 grasp wrench space of a state and the grasp matrix it is made of (see the module
+    docstring; torques divided by ``length``).
+
+    Attributes:
+        length: the characteristic length [m].
+        maps: G_i (L, D, 3), the wrench of a unit force at each contact.
+        wrenches: (L, m, D) the edge wrenches of the friction pyramids [N].
+        epsilon_l1: Ferrari-Canny epsilon [N]; volume_l1: the hull's volume [N^D].
+        planes: the hull's facet planes (F, D + 1), ``None`` when it is flat.
+        grasp_singular_values: (D,) of G_O, 0 below the rank tolerance.
+        grasp_isotropy: sigma_min / sigma_max.
+    """
+
+    length: float
+    maps: np.ndarray
+    wrenches: np.ndarray
+    epsilon_l1: float
+    volume_l1: float
+    planes: np.ndarray | None
+    grasp_singular_values: np.ndarray
+    grasp_isotropy: float
+
+
+def wrench_space(grasp: Grasp, kin: GraspState, pose, rtol: float,
+                 settings: QualitySettings) -> WrenchSpace:
+    """The L1 wrench space of a grasp at the state ``kin`` with the object at ``pose`` (its
+    centre of gravity the torques' reference point), singular values below ``rtol`` times the
+    largest counted as 0."""
+    mode, mu = grasp.mode, np.array(grasp.mu, float)
+    centre = pose.act(np.array(grasp.object.com))
+    length = settings.length or float(np.max(np.linalg.norm(kin.points - centre, axis=1)))
+    if not length > 0.0:
+        raise ShapeError("the contacts are at the centre of gravity: give QualitySettings.length")
+    maps = contact_wrench_maps(kin, centre, length, mode)
+    wrenches = np.einsum("ldk,lmk->lmd", maps, edge_forces(kin, mu, settings.facets, mode))
+    D = maps.shape[1]
+    epsilon_l1, volume, planes = hull_epsilon(wrenches.reshape(-1, D))
+    G_scaled = np.concatenate([m[:, : grasp.d] for m in maps], axis=1)
+    sigma = np.zeros(D)  # (D,): a rank-deficient G_O has zeros (fewer than D force rows too)
+    values = np.linalg.svd(G_scaled, compute_uv=False)
+    sigma[:values.size] = np.where(values > rtol * max(values[0], 1e-300), values, 0.0)
+    return WrenchSpace(length, maps, wrenches, epsilon_l1, volume, planes, _readonly(sigma),
+                       float(sigma[-1] / sigma[0]) if sigma.size else 0.0)
+
+
 def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str = "ext",
                   optimizer: InternalForceOptimizer | None = None,
                   settings: QualitySettings | None = None,
@@ -354,29 +401,18 @@ def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str 
     s = settings or QualitySettings()
     q = grasp.q0 if q is None else q
     pose = grasp.object_pose0 if object_pose is None else object_pose
-    mode, mu = grasp.mode, np.array(grasp.mu, float)
+    mu = np.array(grasp.mu, float)
     design = design or rest_design(grasp, q, pose, lambda_choice, optimizer)
     kin, dec = design.grasp_state, design.dec
-    centre = pose.act(np.array(grasp.object.com))
-    length = s.length or float(np.max(np.linalg.norm(kin.points - centre, axis=1)))
-    if not length > 0.0:
-        raise ShapeError("the contacts are at the centre of gravity: give QualitySettings.length")
-    maps = contact_wrench_maps(kin, centre, length, mode)
-    edges = edge_forces(kin, mu, s.facets, mode)
-    wrenches = np.einsum("ldk,lmk->lmd", maps, edges)  # (L, m, D)
-    D = maps.shape[1]
-    epsilon_l1, volume, l1_planes = hull_epsilon(wrenches.reshape(-1, D))
-    epsilon_inf = epsilon_linf(wrenches, l1_planes) if epsilon_l1 > 0.0 else 0.0
-    G_scaled = np.concatenate([m[:, : grasp.d] for m in maps], axis=1)
-    sigma = np.zeros(D)  # (D,): a rank-deficient G_O has zeros (fewer than D force rows too)
-    values = np.linalg.svd(G_scaled, compute_uv=False)
-    sigma[:values.size] = np.where(values > dec.rtol * max(values[0], 1e-300), values, 0.0)
+    space = wrench_space(grasp, kin, pose, dec.rtol, s)
+    epsilon_inf = (epsilon_linf(space.wrenches, space.planes) if space.epsilon_l1 > 0.0
+                   else 0.0)
     rest = rest_measures(design, mu, s)
     return GraspQuality(
-        length=length, epsilon_l1=epsilon_l1, epsilon_linf=epsilon_inf,
-        epsilon_exact=epsilon_exact_cones(kin, mu, maps, mode, s.exact_facets),
-        volume_l1=volume, grasp_singular_values=_readonly(sigma),
-        grasp_isotropy=float(sigma[-1] / sigma[0]) if sigma.size else 0.0,
+        length=space.length, epsilon_l1=space.epsilon_l1, epsilon_linf=epsilon_inf,
+        epsilon_exact=epsilon_exact_cones(kin, mu, space.maps, grasp.mode, s.exact_facets),
+        volume_l1=space.volume_l1, grasp_singular_values=space.grasp_singular_values,
+        grasp_isotropy=space.grasp_isotropy,
         velocity_ellipsoid=velocity_ellipsoid(kin, dec),
         passive_capacity=_readonly(rest["passive_capacity"]),
         passive_capacity_worst=rest["passive_capacity_worst"],

@@ -135,8 +135,23 @@ def test_the_command_line_samples_and_analyses(tmp_path, capsys):
     assert "2 grasps: 2 ok, 0 with errors" in capsys.readouterr().out
     row = json.loads((tmp_path / "res" / "results.jsonl").read_text().splitlines()[0])
     assert row["epsilon_l1"] > 0.0 and "active_margin" in row
+    # the epsilon set: the full set's L1 wrench space and singular values, no L-inf epsilon
+    assert main(["batch", str(data), "--out", str(tmp_path / "eps"), "--measures", "epsilon",
+                 "--no-progress", "--no-pictures"]) == 0
+    capsys.readouterr()
+    eps = json.loads((tmp_path / "eps" / "results.jsonl").read_text().splitlines()[0])
+    for key in ("epsilon_l1", "volume_l1", "grasp_singular_values", "grasp_isotropy",
+                "mu_star_statics", "mu_star_commanded", "passive_capacity", "dims"):
+        assert eps[key] == row[key], key
+    assert "epsilon_linf" not in eps and "active_margin" not in eps
     with pytest.raises(ConfigurationError, match="measures"):
         BatchSettings(measures="all")
+    from hybrid_grasp.batch import MEASURES
+    from hybrid_grasp.cli import build_parser
+
+    action = next(a for a in build_parser()._subparsers._group_actions[0].choices["batch"]
+                  ._actions if a.dest == "measures")
+    assert tuple(action.choices) == MEASURES
     shutil.rmtree(tmp_path / "res")
 
 
