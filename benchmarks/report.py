@@ -31,6 +31,11 @@ TIME_TARGETS = (
     ("closing the Allegro hand on a box", "closing", "test_closing_the_hand[allegro-box]", 2.0),
     ("closing the Allegro hand on a cylinder", "closing",
      "test_closing_the_hand[allegro-cylinder]", 2.0),
+    # a batch of 500 grasps/s (fast) and 50 grasps/s (with epsilon) on 2 cores
+    ("one batch row, fast measures, Allegro on a box", "batch-row",
+     "test_batch_row[allegro-box-fast]", 4e-3),
+    ("one batch row, with the L1 epsilon, Allegro on a box", "batch-row",
+     "test_batch_row[allegro-box-epsilon]", 40e-3),
 )
 #: The benchmark whose median is the unit of the machine-independent figures.
 UNIT = "test_unit_constraint_dynamics"

@@ -195,7 +195,8 @@ def analyse_row(index: int, row: dict, source: str, settings: BatchSettings,
 def _measures(data: dict, source: str, settings: BatchSettings, hands: dict) -> dict:
     scenario, grasp = parse_scenario_grasp(data, source=source, hands=hands)
     quality_settings = QualitySettings(directions=0)
-    optimizer = InternalForceOptimizer(scenario.internal_forces, fallback=True)
+    optimizer = InternalForceOptimizer(scenario.internal_forces, fallback=True,
+                                       qp_solver="clarabel")  # (one design per row)
     design = rest_design(grasp, grasp.q0, grasp.object_pose0, settings.lambda_choice, optimizer)
     dec = design.dec
     out = {"dims": dec.dims, "classes": dec.classes.to_dict(),

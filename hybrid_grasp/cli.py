@@ -85,7 +85,7 @@ def quality_report(source: str | None, lambda_choice: str | None = None) -> dict
     choice = lambda_choice or scenario.controller.lambda_choice
     quality = grasp_quality(scenario.grasp(), lambda_choice=choice,
                             optimizer=InternalForceOptimizer(scenario.internal_forces,
-                                                             fallback=True))
+                                                             fallback=True, qp_solver="clarabel"))
     return {"scenario": scenario.name, "lambda": choice, **quality.to_dict()}
 
 

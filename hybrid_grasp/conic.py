@@ -34,8 +34,8 @@ _CONES = {
 }
 
 
-#: Clarabel's statuses of a converged solve (to full or to its reduced accuracy).
-_CONVERGED = ("Solved", "AlmostSolved")
+#: Clarabel's statuses of a solve that neither converged nor proved infeasibility.
+_FAILED = ("NumericalError", "InsufficientProgress", "MaxIterations", "MaxTime")
 
 
 @dataclass(frozen=True)
@@ -149,7 +149,7 @@ class ConicProgram:
     in place, as the iterations and the sweeps over directions of :mod:`hybrid_grasp.quality`
     do. Clarabel restarts its interior-point iterations at every :meth:`solve` (it has no warm
     start), but it keeps the equilibration (row and column scaling) of the data it was set up
-    with; where that fails on updated data (a status other than ``Solved`` or ``AlmostSolved``,
+    with; where that fails on updated data (neither a solution nor a proof of infeasibility:
     seen as a ``NumericalError`` at a feasible but not optimal point), the solver is set up again
     on the current data and the solve repeated, so a solution is then the one-shot solve's.
 
@@ -216,7 +216,7 @@ class ConicProgram:
         start = time.perf_counter()
         result = self._solver.solve()
         status = str(result.status)
-        if self._updated and status not in _CONVERGED:  # (the first data's scaling failed)
+        if self._updated and status in _FAILED:  # (the first data's scaling failed)
             self._setup(self._pattern.mask)
             result = self._solver.solve()
             status = str(result.status)

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -507,6 +508,10 @@ def _frame_depth(model: pin.Model, frame_id: int) -> int:
     return depth
 
 
+#: The collision models that :func:`link_surface_distances` reads (and never modifies), by hand.
+_COLLISION_MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def collision_model(hand: HandModel) -> pin.GeometryModel:
     """The hand's URDF ``<collision>`` shapes as a Pinocchio geometry model."""
     return pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path), pin.GeometryType.COLLISION,
@@ -548,7 +553,9 @@ def link_surface_distances(hand: HandModel, q, links: Sequence[str],
     points = validation.array(points, "points", shape=(len(links), 3))
     if hand.urdf_path is None:
         return [None] * len(links)
-    model = collision_model(hand)
+    model = _COLLISION_MODELS.get(hand)
+    if model is None:  # (built once per hand: a dataset's rows share their hand)
+        model = _COLLISION_MODELS[hand] = collision_model(hand)
     data = model.createData()
     pin.updateGeometryPlacements(hand.model, hand.model.createData(), model, data,
                                  hand.configuration(q))

@@ -55,6 +55,8 @@ from .qp import QPSolution, QPSolver
 
 CRITERIA = ("force", "torque", "margin")
 CONE_MODELS = ("pyramid", "exact")
+#: The solvers of the pyramid criterion.
+QP_SOLVERS = ("proxqp", "clarabel")
 #: Most facets accepted for an inscribed friction pyramid (64 already approximates the cone to
 #: 0.1 %).
 MAX_FACETS = 1024
@@ -178,6 +180,10 @@ class InternalForceSettings:
         cones: ``"pyramid"`` (linear rows, ProxQP) or ``"exact"`` (second-order cones, Clarabel).
         fallback: return the maximum-margin solution (with a warning) instead of raising when no
             internal force satisfies the cones.
+        qp_solver: the solver of the pyramid criterion: ``"proxqp"`` (persistent and
+            warm-started: a control loop's) or ``"clarabel"`` (interior point: one-off designs,
+            such as a dataset's rows, where a cold ProxQP takes 1 ms when it succeeds and 10-35 ms
+            to give up on an infeasible problem, and Clarabel about 0.8 ms either way).
     """
 
     criterion: str = "force"
@@ -187,10 +193,12 @@ class InternalForceSettings:
     facets: int = 8
     cones: str = "pyramid"
     fallback: bool = False
+    qp_solver: str = "proxqp"
 
     def __post_init__(self):
         validation.choice(self.criterion, "criterion", CRITERIA)
         validation.choice(self.cones, "cones", CONE_MODELS)
+        validation.choice(self.qp_solver, "qp_solver", QP_SOLVERS)
         fields = {
             "safety": validation.real(self.safety, "safety", low=0.0, high=1.0, low_open=True),
             "min_normal_force": validation.real(self.min_normal_force, "min_normal_force",
@@ -330,6 +338,8 @@ class InternalForceOptimizer:
             A, rhs, blocks = _socp_rows(cones, F, f0, margin_column=False)
             return solve_conic(g, A, rhs, blocks, P=H)
         C, lower = cones.C @ F, cones.l - cones.C @ f0
+        if self.settings.qp_solver == "clarabel":
+            return solve_conic(g, -C, -lower, [Cone("nonnegative", C.shape[0])], P=H)
         qp = self._qp
         if qp is None or (qp.n, qp.n_in) != C.shape[::-1]:
             qp = self._qp = QPSolver(C.shape[1], 0, C.shape[0])

@@ -451,15 +451,16 @@ class RestDesign:
 def rest_design(grasp: Grasp, q, pose, lambda_choice: str,
                 optimizer: InternalForceOptimizer | None) -> RestDesign:
     """The controller's design that holds the object at rest at (q, pose) (the optimiser: its
-    defaults with the fallback when ``None``; the particular solution f0 when it finds no
-    design at all, as when even the maximum-margin problem fails)."""
+    defaults with the fallback and Clarabel, a one-off design's solver, when ``None``; the
+    particular solution f0 when it finds no design at all, as when even the maximum-margin
+    problem fails)."""
     M, D = grasp.M, grasp.D
     state = evaluate_state(grasp, q, np.zeros(M), pose, np.zeros(D), lambda_choice=lambda_choice)
     w_O = state.required_wrench(np.zeros(state.E_P2.shape[0]))
     force_map = internal_force_map(state.dec, state.Lambda, w_O, least_norm=True)
     f = force_map.f0
     if force_map.F.shape[1]:
-        optimizer = optimizer or InternalForceOptimizer(fallback=True)
+        optimizer = optimizer or InternalForceOptimizer(fallback=True, qp_solver="clarabel")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # (an infeasible design is what mu* is about)
             try:

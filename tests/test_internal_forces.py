@@ -321,7 +321,7 @@ def test_cone_constraints_reject_bad_settings(kwargs, message):
     ("kwargs"),
     [{"criterion": "energy"}, {"min_normal_force": -1.0},
      {"min_normal_force": 5.0, "max_normal_force": 5.0}, {"safety": 0.0}, {"safety": 1.2},
-     {"facets": 2}, {"facets": 4.5}],
+     {"facets": 2}, {"facets": 4.5}, {"qp_solver": "osqp"}],
 )
 def test_optimizer_rejects_bad_settings(kwargs):
     with pytest.raises(ConfigurationError):
@@ -349,9 +349,11 @@ def test_split_forces_and_margins_known_values():
 @pytest.mark.parametrize("d", [2, 3])
 @pytest.mark.parametrize("criterion", ["force", "torque"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_optimizer_matches_slsqp(d, criterion, seed):
+@pytest.mark.parametrize("qp_solver", ["proxqp", "clarabel"])
+def test_optimizer_matches_slsqp(d, criterion, seed, qp_solver):
     kin, mu, force_map, x_star, torque_offset = _random_problem(d, seed)
-    opt = InternalForceOptimizer(criterion=criterion, safety=0.8, min_normal_force=0.5)
+    opt = InternalForceOptimizer(criterion=criterion, safety=0.8, min_normal_force=0.5,
+                                 qp_solver=qp_solver)
     sol = opt.solve(kin, mu, force_map, torque_offset=torque_offset)
     C, l = _reference_rows(kin, 0.8 * mu, 0.5, opt.settings.facets)
     F, f0, Lam = force_map.F, force_map.f0, force_map.Lambda
