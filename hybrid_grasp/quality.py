@@ -233,15 +233,20 @@ def epsilon_linf(wrenches: np.ndarray, l1_planes: np.ndarray | None) -> float:
     values = np.maximum(np.einsum("lmd,fd->flm", wrenches, starts).max(axis=2), 0.0).sum(axis=1)
     W = wrenches.reshape(-1, D)
     owner = np.repeat(np.arange(L), wrenches.shape[1])
-    constraints = [  # x = (u, t): t_i >= w_ij . u, t_i >= 0, |u| = 1
-        {"type": "ineq", "fun": lambda x: x[D:][owner] - W @ x[:D]},
-        {"type": "ineq", "fun": lambda x: x[D:]},
-        {"type": "eq", "fun": lambda x: x[:D] @ x[:D] - 1.0}]
+    rows_t = np.hstack([-W, np.eye(L)[owner]])  # the first rows' (constant) Jacobian
+    eye_t = np.hstack([np.zeros((L, D)), np.eye(L)])
+    constraints = [  # x = (u, t): t_i >= w_ij . u, t_i >= 0, |u| = 1 (with their Jacobians)
+        {"type": "ineq", "fun": lambda x: x[D:][owner] - W @ x[:D], "jac": lambda x: rows_t},
+        {"type": "ineq", "fun": lambda x: x[D:], "jac": lambda x: eye_t},
+        {"type": "eq", "fun": lambda x: x[:D] @ x[:D] - 1.0,
+         "jac": lambda x: np.concatenate([2.0 * x[:D], np.zeros(L)])[None, :]}]
+    gradient = np.concatenate([np.zeros(D), np.ones(L)])
     best = float(values.min())
     for start in starts[np.argsort(values)[:LINF_REFINED]]:
         t0 = np.maximum((wrenches @ start).max(axis=1), 0.0)
         result = minimize(lambda x: x[D:].sum(), np.concatenate([start, t0]), method="SLSQP",
-                          constraints=constraints, options={"ftol": 1e-13, "maxiter": 300})
+                          jac=lambda x: gradient, constraints=constraints,
+                          options={"ftol": 1e-13, "maxiter": 300})
         u = result.x[:D] / np.linalg.norm(result.x[:D])
         best = min(best, float(np.maximum((wrenches @ u).max(axis=1), 0.0).sum()))
     return max(0.0, best)
@@ -276,15 +281,25 @@ def epsilon_exact_cones(state: GraspState, mu: np.ndarray, maps: np.ndarray, mod
     b_rows = np.einsum("ldk,ltk->ltd", maps, state.tangents)  # b_i(u) = b_rows[i] @ u
     values = np.max(normals @ a_rows.T + mu * np.linalg.norm(
         np.einsum("ltd,fd->flt", b_rows, normals), axis=2), axis=1)  # h at every facet normal
+    def support_rows_jacobian(x: np.ndarray) -> np.ndarray:
+        """d/dx of s - (a_i . u + mu_i |b_i u|) (L, D + 1)."""
+        bu = b_rows @ x[:-1]  # (L, 2)
+        norms = np.linalg.norm(bu, axis=1)
+        unit = bu / np.where(norms > 0.0, norms, 1.0)[:, None]  # (0 where |b_i u| = 0)
+        du = a_rows + mu[:, None] * np.einsum("lt,ltd->ld", unit, b_rows)
+        return np.hstack([-du, np.ones((du.shape[0], 1))])
+
     constraints = [  # s >= a_i(u) + mu_i |b_i(u)| for every contact, |u| = 1
         {"type": "ineq", "fun": lambda x: x[-1] - (a_rows @ x[:-1] + mu * np.linalg.norm(
-            b_rows @ x[:-1], axis=1))},
-        {"type": "eq", "fun": lambda x: x[:-1] @ x[:-1] - 1.0}]
+            b_rows @ x[:-1], axis=1)), "jac": support_rows_jacobian},
+        {"type": "eq", "fun": lambda x: x[:-1] @ x[:-1] - 1.0,
+         "jac": lambda x: np.append(2.0 * x[:-1], 0.0)[None, :]}]
+    gradient = np.eye(1, maps.shape[1] + 1, maps.shape[1])[0]
     best = float(values.min())
     for start in normals[np.argsort(values)[:EXACT_REFINED]]:
         x0 = np.concatenate([start, [support_exact(start, maps, state, mu)]])
-        result = minimize(lambda x: x[-1], x0, method="SLSQP", constraints=constraints,
-                          options={"ftol": 1e-13, "maxiter": 300})
+        result = minimize(lambda x: x[-1], x0, method="SLSQP", jac=lambda x: gradient,
+                          constraints=constraints, options={"ftol": 1e-13, "maxiter": 300})
         u = result.x[:-1] / np.linalg.norm(result.x[:-1])
         best = min(best, support_exact(u, maps, state, mu))  # (any unit u bounds the minimum)
     return max(0.0, best)
