@@ -40,7 +40,8 @@ def _design(name: str):
         warnings.simplefilter("ignore")
         scenario, grasp = parse_scenario_grasp(_row(name)["scenario"], hands={})
         design = rest_design(grasp, grasp.q0, grasp.object_pose0, "ext",
-                             InternalForceOptimizer(scenario.internal_forces, fallback=True))
+                             InternalForceOptimizer(scenario.internal_forces, fallback=True,
+                                                    qp_solver="clarabel"))  # (as a batch row)
     return grasp, design
 
 

@@ -34,8 +34,10 @@ _CONES = {
 }
 
 
-#: Clarabel's statuses of a solve that neither converged nor proved infeasibility.
-_FAILED = ("NumericalError", "InsufficientProgress", "MaxIterations", "MaxTime")
+#: Clarabel's statuses after which a solve on updated data is repeated on a fresh set-up: no
+#: convergence, or a proof of infeasibility only to its reduced accuracy.
+_FAILED = ("NumericalError", "InsufficientProgress", "MaxIterations", "AlmostPrimalInfeasible",
+           "AlmostDualInfeasible")
 
 
 @dataclass(frozen=True)
@@ -57,7 +59,7 @@ class ConicSolution:
         iterations: interior-point iterations.
         constraint_violation: largest cone residual of s = b - A x.
         objective: the objective value at x.
-        solve_time: wall time of setup and solve [s].
+        solve_time: wall time of the solve (and of the set-up it repeated, if any) [s].
     """
 
     x: np.ndarray
@@ -149,9 +151,10 @@ class ConicProgram:
     in place, as the iterations and the sweeps over directions of :mod:`hybrid_grasp.quality`
     do. Clarabel restarts its interior-point iterations at every :meth:`solve` (it has no warm
     start), but it keeps the equilibration (row and column scaling) of the data it was set up
-    with; where that fails on updated data (neither a solution nor a proof of infeasibility:
-    seen as a ``NumericalError`` at a feasible but not optimal point), the solver is set up again
-    on the current data and the solve repeated, so a solution is then the one-shot solve's.
+    with; where that fails on updated data (neither a solution nor a full proof of
+    infeasibility: seen as a ``NumericalError`` at a feasible but not optimal point), the solver
+    is set up again on the current data and the solve repeated, so a solution is then the
+    one-shot solve's.
 
     Args:
         q: (n,) linear cost.
@@ -159,8 +162,8 @@ class ConicProgram:
         b: (m,) their right-hand side.
         cones: the blocks of K, in the order of A's rows.
         P: (n, n) symmetric positive semi-definite quadratic cost, or None (a linear cost).
-        pattern: (m, n) bool, the entries of A that updates may change (default: A's nonzeros);
-            an update with a nonzero outside it sets the solver up again.
+        pattern: (m, n) bool, the entries of A that updates may change (always with A's
+            nonzeros); an update with a nonzero outside it sets the solver up again.
         tolerance: Clarabel's feasibility and duality-gap tolerances.
         feasibility_tol: cone residual above which a solution is rejected.
         max_iter: interior-point iterations.
@@ -173,7 +176,7 @@ class ConicProgram:
                  tolerance: float = 1e-10, feasibility_tol: float = 1e-7, max_iter: int = 200):
         self.q, self.A, self.b = _checked(q, A, b, cones, P)
         self.cones = tuple(cones)
-        self.P = None if P is None else np.asarray(P, float)
+        self.P = None if P is None else np.array(P, float)
         self.feasibility_tol = float(feasibility_tol)
         self._runs = _runs(self.cones)
         settings = clarabel.DefaultSettings()
@@ -231,10 +234,11 @@ class ConicProgram:
 
 
 def _checked(q, A, b, cones: Sequence[Cone], P) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """q, A, b as float arrays, their shapes and values checked against the cones and P."""
-    q = np.asarray(q, float)
-    A = np.asarray(A, float)
-    b = np.asarray(b, float)
+    """q, A, b as float arrays (copies: the program's own), their shapes and values checked
+    against the cones and P."""
+    q = np.array(q, float)
+    A = np.array(A, float)
+    b = np.array(b, float)
     n, m = q.size, sum(c.dim for c in cones)
     if A.shape != (m, n) or b.shape != (m,) or (P is not None and np.shape(P) != (n, n)):
         raise SolverError(f"conic data have inconsistent shapes: q {q.shape}, A {A.shape}, "

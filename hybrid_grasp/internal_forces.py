@@ -177,7 +177,8 @@ class InternalForceSettings:
         max_normal_force: bound on normal forces for the ``"margin"`` criterion and the fallback
             [N] (raised to 1.5 x the largest normal force of the load alone if that is larger).
         facets: faces of the inscribed friction pyramid in 3-D (``cones = "pyramid"``).
-        cones: ``"pyramid"`` (linear rows, ProxQP) or ``"exact"`` (second-order cones, Clarabel).
+        cones: ``"pyramid"`` (linear rows: ProxQP or Clarabel, ``qp_solver``) or ``"exact"``
+            (second-order cones, Clarabel).
         fallback: return the maximum-margin solution (with a warning) instead of raising when no
             internal force satisfies the cones.
         qp_solver: the solver of the pyramid criterion: ``"proxqp"`` (persistent and
@@ -244,8 +245,9 @@ class InternalForceSolution:
 class InternalForceOptimizer:
     """The choice of desired internal forces f~_d, eq. (51), under friction cones.
 
-    Keeps one persistent ProxQP problem per problem size, so a sequence of designs along a run
-    (one per control step, or along the desired trajectory) is warm-started.
+    With ``qp_solver="proxqp"`` (the default) it keeps one persistent ProxQP problem per problem
+    size, so a sequence of designs along a run (one per control step, or along the desired
+    trajectory) is warm-started.
 
     Args:
         settings: the :class:`InternalForceSettings` (default: force criterion, safety 0.8,
@@ -327,25 +329,25 @@ class InternalForceOptimizer:
         return H, g
 
     def _criterion(self, cones, force_map: InternalForceMap, torque_offset):
-        """min criterion(f~) subject to the cones: ProxQP (pyramid: persistent and warm-started)
-        or Clarabel (exact). A pyramid QP that ProxQP does not solve goes to Clarabel too: with
-        the criterion's tiny regularisation it is nearly a linear program, on which ProxQP can
-        stop at its iteration cap on a feasible problem (seen on closed Allegro grasps), while an
-        interior-point method solves it or proves it infeasible in a few tens of iterations."""
+        """min criterion(f~) subject to the cones: exact cones with Clarabel; pyramids with
+        ProxQP (``qp_solver="proxqp"``: persistent and warm-started) or Clarabel. A pyramid QP
+        that ProxQP does not solve goes to Clarabel too: with the criterion's tiny
+        regularisation it is nearly a linear program, on which ProxQP can stop at its iteration
+        cap on a feasible problem (seen on closed Allegro grasps), while an interior-point method
+        solves it or proves it infeasible in a few tens of iterations."""
         H, g = self._objective(force_map, torque_offset)
         F, f0 = force_map.F, force_map.f0
         if isinstance(cones, SecondOrderCones):
             A, rhs, blocks = _socp_rows(cones, F, f0, margin_column=False)
             return solve_conic(g, A, rhs, blocks, P=H)
         C, lower = cones.C @ F, cones.l - cones.C @ f0
-        if self.settings.qp_solver == "clarabel":
-            return solve_conic(g, -C, -lower, [Cone("nonnegative", C.shape[0])], P=H)
-        qp = self._qp
-        if qp is None or (qp.n, qp.n_in) != C.shape[::-1]:
-            qp = self._qp = QPSolver(C.shape[1], 0, C.shape[0])
-        sol = qp.solve(H, g, C=C, l=lower)
-        if sol.found:
-            return sol
+        if self.settings.qp_solver == "proxqp":
+            qp = self._qp
+            if qp is None or (qp.n, qp.n_in) != C.shape[::-1]:
+                qp = self._qp = QPSolver(C.shape[1], 0, C.shape[0])
+            sol = qp.solve(H, g, C=C, l=lower)
+            if sol.found:
+                return sol
         return solve_conic(g, -C, -lower, [Cone("nonnegative", C.shape[0])], P=H)
 
     def _max_margin(self, cones, force_map: InternalForceMap) -> ConicSolution:

@@ -231,15 +231,7 @@ def epsilon_linf(wrenches: np.ndarray, l1_planes: np.ndarray | None) -> float:
     random = rng.normal(size=(LINF_STARTS, D))
     starts = np.vstack([l1_planes[:, :-1], random / np.linalg.norm(random, axis=1)[:, None]])
     values = np.maximum(np.einsum("lmd,fd->flm", wrenches, starts).max(axis=2), 0.0).sum(axis=1)
-    W = wrenches.reshape(-1, D)
-    owner = np.repeat(np.arange(L), wrenches.shape[1])
-    rows_t = np.hstack([-W, np.eye(L)[owner]])  # the first rows' (constant) Jacobian
-    eye_t = np.hstack([np.zeros((L, D)), np.eye(L)])
-    constraints = [  # x = (u, t): t_i >= w_ij . u, t_i >= 0, |u| = 1 (with their Jacobians)
-        {"type": "ineq", "fun": lambda x: x[D:][owner] - W @ x[:D], "jac": lambda x: rows_t},
-        {"type": "ineq", "fun": lambda x: x[D:], "jac": lambda x: eye_t},
-        {"type": "eq", "fun": lambda x: x[:D] @ x[:D] - 1.0,
-         "jac": lambda x: np.concatenate([2.0 * x[:D], np.zeros(L)])[None, :]}]
+    constraints = linf_constraints(wrenches)
     gradient = np.concatenate([np.zeros(D), np.ones(L)])
     best = float(values.min())
     for start in starts[np.argsort(values)[:LINF_REFINED]]:
@@ -250,6 +242,39 @@ def epsilon_linf(wrenches: np.ndarray, l1_planes: np.ndarray | None) -> float:
         u = result.x[:D] / np.linalg.norm(result.x[:D])
         best = min(best, float(np.maximum((wrenches @ u).max(axis=1), 0.0).sum()))
     return max(0.0, best)
+
+
+def linf_constraints(wrenches: np.ndarray) -> list[dict]:
+    """SLSQP's constraints (with their Jacobians) of the L-inf search over x = (u (D,), t (L,)):
+    t_i >= w_ij . u and t_i >= 0 for the edge wrenches (L, m, D), and |u| = 1; minimising
+    sum_i t_i then gives the support function sum_i max(0, max_j u . w_ij)."""
+    L, m, D = wrenches.shape
+    W = wrenches.reshape(-1, D)
+    owner = np.repeat(np.arange(L), m)
+    rows_t = np.hstack([-W, np.eye(L)[owner]])  # the first rows' (constant) Jacobian
+    eye_t = np.hstack([np.zeros((L, D)), np.eye(L)])
+    return [{"type": "ineq", "fun": lambda x: x[D:][owner] - W @ x[:D], "jac": lambda x: rows_t},
+            {"type": "ineq", "fun": lambda x: x[D:], "jac": lambda x: eye_t},
+            {"type": "eq", "fun": lambda x: x[:D] @ x[:D] - 1.0,
+             "jac": lambda x: np.concatenate([2.0 * x[:D], np.zeros(L)])[None, :]}]
+
+
+def exact_constraints(a_rows: np.ndarray, b_rows: np.ndarray, mu: np.ndarray) -> list[dict]:
+    """SLSQP's constraints (with their Jacobians) of the exact-cone search over x = (u (D,), s):
+    s >= a_i . u + mu_i |b_i u| for every contact, with a_rows (L, D) = G_i n_i and b_rows
+    (L, d - 1, D) = G_i t_ik, mu (L,), and |u| = 1; minimising s then gives h(u)."""
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        bu = b_rows @ x[:-1]  # (L, d - 1)
+        norms = np.linalg.norm(bu, axis=1)
+        unit = bu / np.where(norms > 0.0, norms, 1.0)[:, None]  # (0 where |b_i u| = 0)
+        du = a_rows + mu[:, None] * np.einsum("lt,ltd->ld", unit, b_rows)
+        return np.hstack([-du, np.ones((du.shape[0], 1))])
+
+    return [{"type": "ineq", "fun": lambda x: x[-1] - (a_rows @ x[:-1] + mu * np.linalg.norm(
+                b_rows @ x[:-1], axis=1)), "jac": jacobian},
+            {"type": "eq", "fun": lambda x: x[:-1] @ x[:-1] - 1.0,
+             "jac": lambda x: np.append(2.0 * x[:-1], 0.0)[None, :]}]
 
 
 def support_exact(u: np.ndarray, maps: np.ndarray, state: GraspState, mu: np.ndarray) -> float:
@@ -275,34 +300,36 @@ def epsilon_exact_cones(state: GraspState, mu: np.ndarray, maps: np.ndarray, mod
     epsilon, _, planes = hull_epsilon(wrenches.reshape(-1, maps.shape[1]))
     if planes is None or epsilon <= 0.0:
         return 0.0
-    normals = np.unique(np.round(planes[:, :-1], 12), axis=0)  # (qhull splits flat facets)
-    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    normals = planes[:, :-1] / np.linalg.norm(planes[:, :-1], axis=1)[:, None]
     a_rows = np.einsum("ldk,lk->ld", maps, state.normals)  # a_i(u) = a_rows[i] . u
     b_rows = np.einsum("ldk,ltk->ltd", maps, state.tangents)  # b_i(u) = b_rows[i] @ u
     values = np.max(normals @ a_rows.T + mu * np.linalg.norm(
         np.einsum("ltd,fd->flt", b_rows, normals), axis=2), axis=1)  # h at every facet normal
-    def support_rows_jacobian(x: np.ndarray) -> np.ndarray:
-        """d/dx of s - (a_i . u + mu_i |b_i u|) (L, D + 1)."""
-        bu = b_rows @ x[:-1]  # (L, 2)
-        norms = np.linalg.norm(bu, axis=1)
-        unit = bu / np.where(norms > 0.0, norms, 1.0)[:, None]  # (0 where |b_i u| = 0)
-        du = a_rows + mu[:, None] * np.einsum("lt,ltd->ld", unit, b_rows)
-        return np.hstack([-du, np.ones((du.shape[0], 1))])
 
-    constraints = [  # s >= a_i(u) + mu_i |b_i(u)| for every contact, |u| = 1
-        {"type": "ineq", "fun": lambda x: x[-1] - (a_rows @ x[:-1] + mu * np.linalg.norm(
-            b_rows @ x[:-1], axis=1)), "jac": support_rows_jacobian},
-        {"type": "eq", "fun": lambda x: x[:-1] @ x[:-1] - 1.0,
-         "jac": lambda x: np.append(2.0 * x[:-1], 0.0)[None, :]}]
+    constraints = exact_constraints(a_rows, b_rows, np.asarray(mu, float))
     gradient = np.eye(1, maps.shape[1] + 1, maps.shape[1])[0]
     best = float(values.min())
-    for start in normals[np.argsort(values)[:EXACT_REFINED]]:
+    for start in _distinct_lowest(normals, values, EXACT_REFINED):
         x0 = np.concatenate([start, [support_exact(start, maps, state, mu)]])
         result = minimize(lambda x: x[-1], x0, method="SLSQP", jac=lambda x: gradient,
                           constraints=constraints, options={"ftol": 1e-13, "maxiter": 300})
         u = result.x[:-1] / np.linalg.norm(result.x[:-1])
         best = min(best, support_exact(u, maps, state, mu))  # (any unit u bounds the minimum)
     return max(0.0, best)
+
+
+def _distinct_lowest(directions: np.ndarray, values: np.ndarray, count: int,
+                     separation: float = 1e-6) -> np.ndarray:
+    """The ``count`` unit directions (F, D) of lowest value (F,) that lie at least
+    ``separation`` apart (qhull splits a flat facet into several, more so without pre-merging:
+    its copies would take the places of other starts)."""
+    chosen: list[np.ndarray] = []
+    for k in np.argsort(values, kind="stable"):
+        if all(np.linalg.norm(directions[k] - c) > separation for c in chosen):
+            chosen.append(directions[k])
+            if len(chosen) == count:
+                break
+    return np.array(chosen)
 
 
 # ---------------------------------------------------------------------- the measures
@@ -361,7 +388,7 @@ class GraspQuality:
 @dataclass(frozen=True)
 class WrenchSpace:
     """The L1 grasp wrench space of a state and the grasp matrix it is made of (see the module
-    docstring; torques divided by ``length``).
+    docstring; torques divided by ``length``; every array read-only).
 
     Attributes:
         length: the characteristic length [m].
@@ -401,8 +428,9 @@ def wrench_space(grasp: Grasp, kin: GraspState, pose, rtol: float,
     sigma = np.zeros(D)  # (D,): a rank-deficient G_O has zeros (fewer than D force rows too)
     values = np.linalg.svd(G_scaled, compute_uv=False)
     sigma[:values.size] = np.where(values > rtol * max(values[0], 1e-300), values, 0.0)
-    return WrenchSpace(length, maps, wrenches, epsilon_l1, volume, planes, _readonly(sigma),
-                       float(sigma[-1] / sigma[0]) if sigma.size else 0.0)
+    return WrenchSpace(length, _readonly(maps), _readonly(wrenches), epsilon_l1, volume,
+                       None if planes is None else _readonly(planes), _readonly(sigma),
+                       float(sigma[-1] / sigma[0]))
 
 
 def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str = "ext",
@@ -410,8 +438,8 @@ def grasp_quality(grasp: Grasp, q=None, object_pose=None, *, lambda_choice: str 
                   settings: QualitySettings | None = None,
                   design: RestDesign | None = None) -> GraspQuality:
     """Every measure of a grasp at a state (default its initial one), held at rest with the
-    controller's design (``lambda_choice``, the internal-force ``optimizer``: default settings;
-    or a ``design`` of :func:`rest_design` already made at that state).
+    controller's design (``lambda_choice``, the internal-force ``optimizer``: by default
+    :func:`rest_design`'s; or a ``design`` of :func:`rest_design` already made at that state).
     """
     s = settings or QualitySettings()
     q = grasp.q0 if q is None else q
@@ -639,38 +667,44 @@ def active_margin(kin: GraspState, design: RestDesign, mu: np.ndarray,
 def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray,
             settings: QualitySettings, lower: float = 0.0) -> float:
     """The smallest mu, the same at every contact, for which forces inside the cones balance w_O
-    (D,): any contact forces (``force_map`` None: G_O f = w_O) or the commandable ones
-    (f = f0 + F f~); bisection to MU_RTOL relative or MU_ATOL absolute, inf above ``mu_max``.
-    ``lower``: a known lower bound (the statics' mu* for the commandable one), tried first.
+    (D,), with normal forces up to a bound: any contact forces (``force_map`` None:
+    G_O f = w_O) or the commandable ones (f = f0 + F f~); bisection to MU_RTOL relative or
+    MU_ATOL absolute, inf when even ``mu_max`` does not suffice. The bound is
+    ``settings.max_normal_force``, raised to 1.5 x the largest normal force of the least-norm
+    force G_O^+ w_O when that is larger (as the optimiser's maximum-margin design does): the
+    same for both sets, so the statics' value is never above the commanded one. ``lower``: a
+    known lower bound (the statics' mu* for the commandable one), tried first.
 
     Each trial is a conic feasibility problem in the cones of its mu; the point the solver returns
     is moved onto the balance equations (which it meets only to its tolerance) and counts only if
-    that force, pushing at every contact, needs at most mu (:func:`friction_ratio`, to MU_RTOL):
-    the upper end is then lowered to what it needs, so the result is always attained by a force
-    that balances w_O: exact where the first force found is optimal (a determinate grasp), 0 to
-    round-off where none is needed (tried second, after mu_max). One program serves every trial:
-    mu scales its normal rows.
+    that force balances w_O (to RESOLVED_RTOL), pushes at every contact, keeps to the bound and
+    needs at most mu (:func:`friction_ratio`, to MU_RTOL): the upper end is then lowered to what
+    it needs, so the result is always attained by a force that balances w_O: exact where the
+    first force found is optimal (a determinate grasp), 0 to round-off where none is needed
+    (tried second, after mu_max). One program serves every trial: mu scales its normal rows.
     """
     L, Ld = kin.normals.shape[0], kin.J.shape[0]
     R1, cones, _ = _cone_rows(kin, np.ones(L))  # the cones of mu = 1; of mu: normal rows * mu
     normal_rows = np.arange(L) * (Ld // L)
     w_O = np.asarray(w_O, float)
+    G_pinv = np.linalg.pinv(kin.G_O)
+    bound = max(settings.max_normal_force,
+                1.5 * float(np.max((R1 @ (G_pinv @ w_O))[normal_rows], initial=0.0)))
     if force_map is None:  # f = x with G_O f = w_O
         F, f0 = np.eye(Ld), np.zeros(Ld)
         A_eq, b_eq, blocks = kin.G_O, w_O, [Cone("zero", kin.G_O.shape[0])]
-        correction = np.linalg.pinv(kin.G_O)
     else:  # f = f0 + F x
         F = force_map.F if force_map.F.shape[1] else np.zeros((Ld, 1))
         f0 = force_map.f0
-        A_eq, b_eq, blocks, correction = np.zeros((0, F.shape[1])), np.zeros(0), [], None
+        A_eq, b_eq, blocks = np.zeros((0, F.shape[1])), np.zeros(0), []
     S, s0 = R1 @ F, R1 @ f0  # per contact (n_i . f, T_i f) = s0 + S x
-    # n_i . f <= max_normal_force
-    bound_A, bound_b = S[normal_rows], settings.max_normal_force - s0[normal_rows]
+    bound_A, bound_b = S[normal_rows], bound - s0[normal_rows]  # n_i . f <= bound
     blocks = blocks + cones + [Cone("nonnegative", L)]
     scaled = A_eq.shape[0] + normal_rows  # the rows of the program that mu scales
     pattern = np.zeros((A_eq.shape[0] + Ld + L, F.shape[1]), dtype=bool)
     pattern[scaled] = True
     program = None
+    balance_tol = RESOLVED_RTOL * max(1.0, float(np.linalg.norm(w_O)))
 
     def attained(mu: float) -> float | None:
         """The friction (<= mu to MU_RTOL) a force found inside the cones of mu needs, or
@@ -688,13 +722,16 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
         sol = program.solve()
         if "Infeasible" in sol.status or not np.all(np.isfinite(sol.x)):
             return None
-        x = sol.x if correction is None else sol.x - correction @ (A_eq @ sol.x - b_eq)
-        rows = (s0 + S @ x).reshape(L, -1)
+        f = f0 + F @ sol.x
+        if force_map is None:  # onto G_O f = w_O, which the solver meets to its tolerance
+            f = f - G_pinv @ (kin.G_O @ f - w_O)
+        rows = (R1 @ f).reshape(L, -1)
         scale = max(1.0, float(np.abs(rows).max()))
-        if rows[:, 0].min() < -FEASIBILITY_TOL * scale or \
-                rows[:, 0].max() > settings.max_normal_force * (1.0 + FEASIBILITY_TOL):
-            return None  # a contact pulls, or pushes harder than the bound
-        needed = friction_ratio(rows, mu)
+        if np.linalg.norm(kin.G_O @ f - w_O) > balance_tol \
+                or rows[:, 0].min() < -FEASIBILITY_TOL * scale \
+                or rows[:, 0].max() > bound * (1.0 + FEASIBILITY_TOL):
+            return None  # no balance, a contact pulls, or one pushes harder than the bound
+        needed = friction_ratio(rows, math.inf)  # (inf: a sideways push without normal force)
         return needed if needed <= mu * (1.0 + MU_RTOL) + MU_ATOL else None
 
     if not math.isfinite(lower):
@@ -720,7 +757,7 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
         else:
             best = min(best, found)
             high = min(middle, best)
-    return best
+    return best if best <= settings.mu_max else math.inf
 
 
 def friction_ratio(rows: np.ndarray, mu: float) -> float:

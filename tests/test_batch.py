@@ -149,9 +149,12 @@ def test_the_command_line_samples_and_analyses(tmp_path, capsys):
     from hybrid_grasp.batch import MEASURES
     from hybrid_grasp.cli import build_parser
 
-    action = next(a for a in build_parser()._subparsers._group_actions[0].choices["batch"]
-                  ._actions if a.dest == "measures")
-    assert tuple(action.choices) == MEASURES
+    for measures in MEASURES:  # the command line offers every measure set (and only those)
+        args = build_parser().parse_args(["batch", "d.jsonl", "--out", "r", "--measures",
+                                          measures])
+        assert args.measures == measures
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["batch", "d.jsonl", "--out", "r", "--measures", "all"])
     shutil.rmtree(tmp_path / "res")
 
 

@@ -179,39 +179,82 @@ def test_decomposition_of_the_poor_grasp():
     assert (dims["M"], dims["a_tilde"], dims["p"], dims["b"], dims["b_ext"]) == (6, 2, 1, 2, 3)
 
 
+def _random_socp(rng, n: int = 4, k: int = 3):
+    """(q, A, b, cones) of a bounded, strictly feasible program: a box and k 3-D cones."""
+    G = rng.normal(size=(3 * k, n))
+    G[rng.random(G.shape) < 0.3] = 0.0
+    x0 = rng.normal(size=n)  # the cones hold at x0 with a margin
+    h = G @ x0 + np.tile([3.0 + np.abs(G @ x0).max() * 3, 0.0, 0.0], k)
+    A = np.vstack([np.eye(n), -np.eye(n), G])
+    b = np.concatenate([np.full(2 * n, 5.0), h])
+    return rng.normal(size=n), A, b, [Cone("nonnegative", 2 * n)] + [Cone("second_order", 3)] * k
+
+
+def _same_optimum(ours, fresh, A, b, cones):
+    """Both found, the same objective to 1e-8, and our point feasible to 1e-8 (the optimum's x
+    is determined only to about sqrt of the gap tolerance on a curved cone's boundary)."""
+    assert ours.found and fresh.found
+    assert ours.objective == pytest.approx(fresh.objective, rel=1e-8, abs=1e-8)
+    assert cone_violation(b - A @ ours.x, cones) <= 1e-8
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_a_program_updated_in_place_solves_like_a_new_one(seed):
-    """ConicProgram.update (inside the pattern, and outside it: set up again) gives the one-shot
-    solve's solution to 1e-7 on random second-order-cone programs, and its CSC matrix is scipy's."""
+    """ConicProgram.update inside its pattern changes Clarabel's data in place (the solver is
+    not set up again), outside it sets the solver up again: either way the optimum is the
+    one-shot solve's; its CSC matrix is scipy's."""
     from scipy import sparse
 
     from hybrid_grasp.conic import ConicProgram, _Pattern
 
     rng = np.random.default_rng(seed)
-    n, k = 4, 3  # variables, second-order cones of dimension 3
-    cones = [Cone("nonnegative", 2 * n)] + [Cone("second_order", 3)] * k
-
-    def data():
-        G = rng.normal(size=(3 * k, n))
-        G[rng.random(G.shape) < 0.3] = 0.0
-        x0 = rng.normal(size=n)  # feasible: the cones hold at x0 with a margin
-        h = G @ x0 + np.tile([3.0 + np.abs(G @ x0).max() * 3, 0.0, 0.0], k)
-        A = np.vstack([np.eye(n), -np.eye(n), G])  # a box keeps it bounded
-        return rng.normal(size=n), A, np.concatenate([np.full(2 * n, 5.0), h])
-
-    q, A, b = data()
-    program = ConicProgram(q, A, b, cones, pattern=A != 0.0)
-    np.testing.assert_allclose(program.solve().x, solve_conic(q, A, b, cones).x, atol=1e-7)
-    for _ in range(3):
-        q2, A2, b2 = data()  # new zeros and nonzeros: some outside the first pattern
+    q, A, b, cones = _random_socp(rng)
+    program = ConicProgram(q, A, b, cones, pattern=np.ones(A.shape, dtype=bool))
+    _same_optimum(program.solve(), solve_conic(q, A, b, cones), A, b, cones)
+    solver = program._solver
+    for _ in range(3):  # in place
+        q2, A2, b2, _ = _random_socp(rng)
         program.update(q=q2, A=A2, b=b2)
-        ours, fresh = program.solve(), solve_conic(q2, A2, b2, cones)
-        assert ours.found and fresh.found
-        np.testing.assert_allclose(ours.x, fresh.x, atol=1e-7)
-    csc = _Pattern(A2 != 0.0).matrix(A2)
-    reference = sparse.csc_matrix(A2)
+        assert program._solver is solver and program._updated
+        _same_optimum(program.solve(), solve_conic(q2, A2, b2, cones), A2, b2, cones)
+    sparse_program = ConicProgram(q, A, b, cones)  # pattern: A's nonzeros
+    q3, A3, b3, _ = _random_socp(rng)
+    A3[A == 0.0] = 0.5  # nonzeros outside the pattern: a new set-up
+    sparse_program.update(q=q3, A=A3, b=b3)
+    assert not sparse_program._updated
+    _same_optimum(sparse_program.solve(), solve_conic(q3, A3, b3, cones), A3, b3, cones)
+    csc = _Pattern(A3 != 0.0).matrix(A3)
+    reference = sparse.csc_matrix(A3)
     reference.sort_indices()
     for name in ("indptr", "indices", "data"):
         np.testing.assert_array_equal(getattr(csc, name), getattr(reference, name))
     with pytest.raises(SolverError, match="non-finite"):
         program.update(b=np.full(b.size, np.nan))
+    A2[0, 0] = 7.0  # the program keeps copies: the caller's arrays may change
+    assert program.A[0, 0] != 7.0
+
+
+def test_a_failed_solve_on_updated_data_is_repeated_on_a_fresh_set_up(monkeypatch):
+    """A NumericalError after an update (Clarabel keeps the first data's scaling) sets the solver
+    up again on the current data; a program whose data Clarabel's presolve reduced (a row with
+    an infinite bound) is set up again at every update."""
+    from types import SimpleNamespace
+
+    from hybrid_grasp.conic import ConicProgram
+
+    rng = np.random.default_rng(7)
+    q, A, b, cones = _random_socp(rng)
+    program = ConicProgram(q, A, b, cones, pattern=np.ones(A.shape, dtype=bool))
+    q2, A2, b2, _ = _random_socp(rng)
+    program.update(q=q2, A=A2, b=b2)
+    failing = SimpleNamespace(status="NumericalError", x=[np.nan] * q.size, iterations=3)
+    monkeypatch.setattr(program, "_solver", SimpleNamespace(solve=lambda: failing))
+    _same_optimum(program.solve(), solve_conic(q2, A2, b2, cones), A2, b2, cones)
+    b_inf = b.copy()
+    b_inf[0] = 1e21  # (presolve drops the row: Clarabel then refuses data updates)
+    reduced = ConicProgram(q, A, b_inf, cones, pattern=np.ones(A.shape, dtype=bool))
+    assert not reduced._updatable
+    b2_inf = b2.copy()
+    b2_inf[0] = 1e21
+    reduced.update(q=q2, A=A2, b=b2_inf)
+    _same_optimum(reduced.solve(), solve_conic(q2, A2, b2_inf, cones), A2, b2_inf, cones)

@@ -28,8 +28,10 @@ from hybrid_grasp.quality import (
     edge_forces,
     epsilon_exact_cones,
     epsilon_linf,
+    exact_constraints,
     grasp_quality,
     hull_epsilon,
+    linf_constraints,
     minkowski_hull,
     mu_star,
     object_stiffness,
@@ -97,6 +99,25 @@ def test_the_hull_without_premerging_agrees_with_qhulls_default():
         assert epsilon == pytest.approx(max(0.0, float((-reference.equations[:, -1]).min())),
                                         rel=1e-12)
         assert volume == pytest.approx(reference.volume, rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_epsilon_searches_jacobians_are_the_derivatives(seed):
+    """The analytic Jacobians given to SLSQP (L-inf and exact-cone searches) against central
+    differences (step 1e-6) at random points, on random contact data: to 1e-7 relative."""
+    rng = np.random.default_rng(seed)
+    L, D = 4, 6
+    wrenches = rng.normal(size=(L, 8, D))
+    a_rows, b_rows, mu = rng.normal(size=(L, D)), rng.normal(size=(L, 2, D)), rng.uniform(
+        0.2, 1.0, L)
+    for constraints, n in ((linf_constraints(wrenches), D + L),
+                           (exact_constraints(a_rows, b_rows, mu), D + 1)):
+        x = rng.normal(size=n)
+        for constraint in constraints:
+            jacobian = np.atleast_2d(constraint["jac"](x))
+            numeric = np.array([(constraint["fun"](x + 1e-6 * e) - constraint["fun"](x - 1e-6 * e))
+                                / 2e-6 for e in np.eye(n)]).T
+            np.testing.assert_allclose(jacobian, np.atleast_2d(numeric), rtol=1e-7, atol=1e-7)
 
 
 def test_the_l1_epsilon_agrees_with_an_lp_of_ball_containment():
@@ -290,14 +311,16 @@ def _statics(points, normals, mode: str):
 
 @pytest.mark.parametrize("mode", ["planar", "spatial"])
 @pytest.mark.parametrize("theta", [0.1, 0.4, 0.9])
-def test_mu_star_of_a_block_on_an_incline_is_the_tangent(mode, theta):
+@pytest.mark.parametrize("weight", [2.0, 200.0])
+def test_mu_star_of_a_block_on_an_incline_is_the_tangent(mode, theta, weight):
     """One contact below G with its normal tilted by theta from the vertical holds the weight
     only with the force straight up: mu* = tan(theta) (derived by hand), to 1e-9 relative (the
     bisection's MU_RTOL is 1e-6; the force it finds is the only one, so the result is exact); the
-    commanded mu* with no internal forces is the particular solution's ratio."""
+    commanded mu* with no internal forces is the particular solution's ratio. A weight of 200 N
+    needs more than max_normal_force (50 N): the bound rises to what the load needs."""
     normal = [[math.sin(theta), math.cos(theta), 0.0]]
     kin = _statics([[0.0, -0.02, 0.0]], normal, mode)
-    w = np.array([0.0, 2.0, 0.0] if mode == "planar" else [0.0, 2.0, 0.0, 0.0, 0.0, 0.0])
+    w = np.array([0.0, weight, 0.0] if mode == "planar" else [0.0, weight, 0.0, 0.0, 0.0, 0.0])
     settings = QualitySettings()
     assert mu_star(kin, None, w, settings) == pytest.approx(math.tan(theta), rel=1e-9)
     f0 = np.linalg.lstsq(kin.G_O, w, rcond=None)[0]
