@@ -16,6 +16,7 @@ def test_there_are_notebooks():
     assert [p.name for p in NOTEBOOKS] == [
         "01_paper_reproduction.ipynb",
         "02_allegro_hybrid_closure.ipynb",
+        "03_grasp_quality_and_batches.ipynb",
     ]
 
 
@@ -27,7 +28,7 @@ def test_notebook_executes(path, tmp_path):
     assert not any(cell.get("outputs") for cell in nb.cells if cell.cell_type == "code"), \
         "notebooks are committed without outputs"
     assert nb.cells[0].cell_type == "markdown" and "strategy" in nb.cells[0].source.lower()
-    # A cell that runs longer than 90 s fails the test (both notebooks take well under a minute).
+    # A cell that runs longer than 90 s fails the test (every notebook takes well under a minute).
     NotebookClient(nb, timeout=90, kernel_name="python3",
                    resources={"metadata": {"path": str(tmp_path)}}).execute()
     errors = [out for cell in nb.cells if cell.cell_type == "code"
