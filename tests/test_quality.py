@@ -10,6 +10,8 @@ from types import SimpleNamespace
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from hybrid_grasp import load_scenario
@@ -420,6 +422,53 @@ def test_mu_star_is_bracketed_by_pyramid_lps(row):
         assert _pyramids_hold(kin, F, f0, A_eq, b_eq, mu * (1 + 1e-4), facets, bound), key
         outer = mu * (1 - 1e-4) / (math.cos(math.pi / facets) if grasp.d == 3 else 1.0)
         assert not _pyramids_hold(kin, F, f0, A_eq, b_eq, outer, facets, bound), key
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**31 - 1), count=st.integers(2, 6),
+       mode=st.sampled_from(["planar", "spatial"]))
+def test_mu_star_of_random_contacts_is_bracketed_by_pyramid_lps(seed, count, mode):
+    """Random contacts around a ball (inward normals tilted up to 50 deg, random points), a
+    random wrench (gravity plus up to 20 N and 0.5 N m): the statics mu* is bracketed to 1e-4 by
+    HiGHS on the inscribed and circumscribed 512-facet pyramids with the same normal-force bound
+    as mu*'s; an infinite mu* means even mu_max's circumscribed pyramids cannot hold it."""
+    rng = np.random.default_rng(seed)
+    d = 2 if mode == "planar" else 3
+    directions = rng.normal(size=(count, 3))
+    if mode == "planar":
+        directions[:, 2] = 0.0
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    tilt = rng.normal(size=(count, 3))
+    if mode == "planar":
+        tilt[:, 2] = 0.0
+    tilt -= np.sum(tilt * directions, axis=1)[:, None] * directions
+    tilt *= np.tan(rng.uniform(0.0, np.radians(50.0), count))[:, None] / np.maximum(
+        np.linalg.norm(tilt, axis=1), 1e-12)[:, None]
+    normals = -(directions + tilt)
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    kin = _statics(0.04 * directions, normals, mode)
+    D = kin.G_O.shape[0]
+    w = np.zeros(D)
+    w[1] = 2.0  # (weight along -y: the contacts push up)
+    w[:d] += rng.uniform(-20.0, 20.0, d) * rng.uniform()
+    w[d:] += rng.uniform(-0.5, 0.5, D - d) * rng.uniform()
+    quality_settings = QualitySettings()
+    mu = mu_star(kin, None, w, quality_settings)
+    Ld = count * d
+    bound = max(quality_settings.max_normal_force, 1.5 * float(np.max(
+        [n[:d] @ f for n, f in zip(kin.normals, (np.linalg.pinv(kin.G_O) @ w).reshape(count, d),
+                                   strict=True)], initial=0.0)))
+    args = (kin, np.eye(Ld), np.zeros(Ld), kin.G_O, w)
+    outer = 1.0 / math.cos(math.pi / 512) if d == 3 else 1.0
+    if not math.isfinite(mu):
+        assert not _pyramids_hold(*args, quality_settings.mu_max * (1 - 1e-4) * outer, 512,
+                                  bound)
+        return
+    if mu < 1e-6:
+        assert _pyramids_hold(*args, 1e-6, 512, bound)
+        return
+    assert _pyramids_hold(*args, mu * (1 + 1e-4), 512, bound)
+    assert not _pyramids_hold(*args, mu * (1 - 1e-4) * outer, 512, bound)
 
 
 def test_passive_capacity_agrees_with_an_lp():
