@@ -519,8 +519,9 @@ def rest_measures(design: RestDesign, mu: np.ndarray, settings: QualitySettings)
     docstring)."""
     kin = design.grasp_state
     capacity, worst = passive_capacity(kin, design.dec, mu, design.f, settings)
-    statics = mu_star(kin, None, design.w_O, settings)
-    commanded = mu_star(kin, design.force_map, design.w_O, settings, lower=statics)
+    statics = mu_star(kin, None, design.w_O, settings, known=design.f)
+    commanded = mu_star(kin, design.force_map, design.w_O, settings, lower=statics,
+                        known=design.f)
     # (a commandable force balances w_O too: within the searches' tolerance it may need less)
     return {"passive_capacity": capacity, "passive_capacity_worst": worst,
             "mu_star_statics": min(statics, commanded), "mu_star_commanded": commanded}
@@ -665,7 +666,8 @@ def active_margin(kin: GraspState, design: RestDesign, mu: np.ndarray,
 
 
 def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray,
-            settings: QualitySettings, lower: float = 0.0) -> float:
+            settings: QualitySettings, lower: float = 0.0,
+            known: np.ndarray | None = None) -> float:
     """The smallest mu, the same at every contact, for which forces inside the cones balance w_O
     (D,), with normal forces up to a bound: any contact forces (``force_map`` None:
     G_O f = w_O) or the commandable ones (f = f0 + F f~); bisection to MU_RTOL relative or
@@ -673,7 +675,9 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     ``settings.max_normal_force``, raised to 1.5 x the largest normal force of the least-norm
     force G_O^+ w_O when that is larger (as the optimiser's maximum-margin design does): the
     same for both sets, so the statics' value is never above the commanded one. ``lower``: a
-    known lower bound (the statics' mu* for the commandable one), tried first.
+    known lower bound (the statics' mu* for the commandable one), tried first. ``known``: a
+    force (Ld,) of the set (the controller's design): when it balances w_O, pushes and keeps to
+    the bound, the friction it needs is the first upper end (else a trial at mu_max is).
 
     Each trial is a conic feasibility problem in the cones of its mu; the point the solver returns
     is moved onto the balance equations (which it meets only to its tolerance) and counts only if
@@ -725,14 +729,19 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
         f = f0 + F @ sol.x
         if force_map is None:  # onto G_O f = w_O, which the solver meets to its tolerance
             f = f - G_pinv @ (kin.G_O @ f - w_O)
+        needed = needs(f)
+        return needed if needed <= mu * (1.0 + MU_RTOL) + MU_ATOL else None
+
+    def needs(f: np.ndarray) -> float:
+        """The friction a force f (Ld,) needs: inf unless it balances w_O, pushes at every
+        contact and keeps to the bound (a sideways push without normal force: inf too)."""
         rows = (R1 @ f).reshape(L, -1)
         scale = max(1.0, float(np.abs(rows).max()))
         if np.linalg.norm(kin.G_O @ f - w_O) > balance_tol \
                 or rows[:, 0].min() < -FEASIBILITY_TOL * scale \
                 or rows[:, 0].max() > bound * (1.0 + FEASIBILITY_TOL):
-            return None  # no balance, a contact pulls, or one pushes harder than the bound
-        needed = friction_ratio(rows, math.inf)  # (inf: a sideways push without normal force)
-        return needed if needed <= mu * (1.0 + MU_RTOL) + MU_ATOL else None
+            return math.inf
+        return friction_ratio(rows, math.inf)
 
     if not math.isfinite(lower):
         return math.inf
@@ -740,7 +749,9 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
         found = attained(lower * (1.0 + MU_RTOL))
         if found is not None:
             return found
-    best = attained(settings.mu_max)  # the least friction a force found needs
+    best = math.inf if known is None else needs(np.asarray(known, float))
+    if not best <= settings.mu_max:
+        best = attained(settings.mu_max)  # the least friction a force found needs
     if best is None:
         return math.inf
     low, high = lower, min(best, settings.mu_max)  # infeasible at low, feasible at high
