@@ -25,6 +25,7 @@ from hybrid_grasp.exceptions import (
 from hybrid_grasp.internal_forces import InternalForceOptimizer
 from hybrid_grasp.problems import load_problem
 from hybrid_grasp.quality import (
+    FEASIBILITY_TOL,
     QualitySettings,
     contact_wrench_maps,
     edge_forces,
@@ -370,8 +371,11 @@ def test_mu_star_of_the_papers_grasp():
 def _pyramids_hold(kin, F, f0, A_eq, b_eq, mu: float, facets: int, bound: float) -> bool:
     """Whether some f = f0 + F x with A_eq x = b_eq lies inside every contact's pyramid of
     ``facets`` facets inscribed in the cone of mu (planar: the two edges, the cone itself),
-    normal forces up to ``bound``: HiGHS on the LP. The pyramid lies inside the cone of mu and
-    contains the cone of mu cos(pi / facets)."""
+    normal forces in [0, ``bound``]. The pyramid lies inside the cone of mu and contains the cone
+    of mu cos(pi / facets). HiGHS maximises the smallest facet slack s (at most 1 N) on the LP,
+    and the pyramids hold when s* >= -FEASIBILITY_TOL (1e-7 N, the force tolerance of mu*): an
+    optimal value, where a plain feasibility LP near the boundary (a thin feasible set) gets
+    wrong verdicts from HiGHS."""
     L, Ld = kin.normals.shape[0], F.shape[0]
     d = Ld // L
     angles = (2.0 * np.pi * (np.arange(facets) + 0.5) / facets if d == 3
@@ -387,41 +391,62 @@ def _pyramids_hold(kin, F, f0, A_eq, b_eq, mu: float, facets: int, bound: float)
             row[d * i: d * i + d] = reach * n - u
             rows.append(row)
     C = np.array(rows)
-    res = linprog(np.zeros(F.shape[1]), A_ub=np.vstack([-C @ F, normal @ F]),
-                  b_ub=np.concatenate([C @ f0, bound - normal @ f0]),
-                  A_eq=A_eq if A_eq.size else None, b_eq=b_eq if A_eq.size else None,
-                  bounds=[(None, None)] * F.shape[1], method="highs-ipm")
-    assert res.status in (0, 2), res.message  # solved or infeasible, nothing else
-    return res.status == 0
+    n = F.shape[1]
+    cost = np.zeros(n + 1)
+    cost[-1] = -1.0  # (x, s): maximise s
+    res = linprog(cost, A_ub=np.vstack([np.hstack([-C @ F, np.ones((len(C), 1))]),
+                                        np.hstack([normal @ F, np.zeros((L, 1))]),
+                                        np.hstack([-normal @ F, np.zeros((L, 1))])]),
+                  b_ub=np.concatenate([C @ f0, bound - normal @ f0, normal @ f0]),
+                  A_eq=np.hstack([A_eq, np.zeros((A_eq.shape[0], 1))]) if A_eq.size else None,
+                  b_eq=b_eq if A_eq.size else None,
+                  bounds=[(None, None)] * n + [(None, 1.0)], method="highs")
+    assert res.status in (0, 2), res.message  # solved, or no balance within the bound at all
+    return res.status == 0 and -res.fun >= -FEASIBILITY_TOL
+
+
+def _assert_bracketed(mu: float, kin, F, f0, A_eq, b_eq, w, settings: QualitySettings,
+                      what: str) -> None:
+    """mu* against HiGHS on 512-facet pyramids, to 1e-4 relative or 1e-4 absolute (below that
+    the LPs' slacks reach HiGHS's own tolerance): the inscribed pyramids of mu* (1 + 1e-4) + 1e-4
+    hold the object, the circumscribed ones of mu* (1 - 1e-4) - 1e-4 do not; an infinite mu*:
+    not even mu_max's circumscribed pyramids do. The force bound is mu*'s, derived again here:
+    max_normal_force, or 1.5 x the normal forces of the least-norm balancing force if larger."""
+    L, facets = kin.normals.shape[0], 512
+    d = F.shape[0] // L
+    least_norm = (np.linalg.pinv(kin.G_O) @ w).reshape(L, d)
+    bound = max(settings.max_normal_force, 1.5 * max(
+        0.0, max(float(n[:d] @ f) for n, f in zip(kin.normals, least_norm, strict=True))))
+    circumscribed = 1.0 / math.cos(math.pi / facets) if d == 3 else 1.0
+    args = (kin, F, f0, A_eq, b_eq)
+    if not math.isfinite(mu):
+        assert not _pyramids_hold(*args, settings.mu_max * (1 - 1e-4) * circumscribed, facets,
+                                  bound), what
+        return
+    assert 0.0 <= mu <= settings.mu_max, what
+    assert _pyramids_hold(*args, mu * (1 + 1e-4) + 1e-4, facets, bound), what
+    below = (mu * (1 - 1e-4) - 1e-4) * circumscribed
+    if below > 0.0:
+        assert not _pyramids_hold(*args, below, facets, bound), what
 
 
 @pytest.mark.parametrize("row", [0, 1, 3, 105, 166, 190, 248])
 def test_mu_star_is_bracketed_by_pyramid_lps(row):
     """Sampled grasps (seed 0; 166 and 190 once reported a commanded mu* of 1e-11 that no force
-    attains, 105 and 1 one that needed a squeeze without bound): the inscribed 512-facet pyramids
-    of mu* (1 + 1e-4) hold the object and the circumscribed ones of mu* (1 - 1e-4) do not, as
-    HiGHS decides on the LPs (the pyramids lie within 2e-5 of the cones). So mu* is right to
-    1e-4 relative, statics and commanded, with normal forces up to max_normal_force. Planar
-    (row 3, the paper): the cones are exact."""
+    attains, 105 and 1 one that needed a squeeze without bound): mu* is right to 1e-4 against
+    pyramid LPs (:func:`_assert_bracketed`), statics and commanded. Planar (row 3, the paper):
+    the cones are exact."""
     scenario, grasp = parse_scenario_grasp(sample_row(row), source=f"row {row}", hands={})
     design = rest_design(grasp, grasp.q0, grasp.object_pose0, "ext",
                          InternalForceOptimizer(scenario.internal_forces, fallback=True))
     settings = QualitySettings(directions=0)
     measures = rest_measures(design, np.array(grasp.mu), settings)
     kin, fm, Ld = design.grasp_state, design.force_map, grasp.Ld
-    facets = 512
     cases = {"mu_star_statics": (np.eye(Ld), np.zeros(Ld), kin.G_O, design.w_O),
              "mu_star_commanded": (fm.F, fm.f0, np.zeros((0, fm.F.shape[1])), np.zeros(0))}
     for key, (F, f0, A_eq, b_eq) in cases.items():
-        mu = measures[key]
-        assert 0.0 <= mu < settings.mu_max
-        bound = settings.max_normal_force
-        if mu < 1e-6:  # (no friction needed: held at mu = 1e-6 already)
-            assert _pyramids_hold(kin, F, f0, A_eq, b_eq, 1e-6, facets, bound), key
-            continue
-        assert _pyramids_hold(kin, F, f0, A_eq, b_eq, mu * (1 + 1e-4), facets, bound), key
-        outer = mu * (1 - 1e-4) / (math.cos(math.pi / facets) if grasp.d == 3 else 1.0)
-        assert not _pyramids_hold(kin, F, f0, A_eq, b_eq, outer, facets, bound), key
+        assert math.isfinite(measures[key])
+        _assert_bracketed(measures[key], kin, F, f0, A_eq, b_eq, design.w_O, settings, key)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -429,9 +454,8 @@ def test_mu_star_is_bracketed_by_pyramid_lps(row):
        mode=st.sampled_from(["planar", "spatial"]))
 def test_mu_star_of_random_contacts_is_bracketed_by_pyramid_lps(seed, count, mode):
     """Random contacts around a ball (inward normals tilted up to 50 deg, random points), a
-    random wrench (gravity plus up to 20 N and 0.5 N m): the statics mu* is bracketed to 1e-4 by
-    HiGHS on the inscribed and circumscribed 512-facet pyramids with the same normal-force bound
-    as mu*'s; an infinite mu* means even mu_max's circumscribed pyramids cannot hold it."""
+    random wrench (gravity plus up to 20 N and 0.5 N m): the statics mu* is right to 1e-4
+    against pyramid LPs (:func:`_assert_bracketed`), infinite values included."""
     rng = np.random.default_rng(seed)
     d = 2 if mode == "planar" else 3
     directions = rng.normal(size=(count, 3))
@@ -453,22 +477,9 @@ def test_mu_star_of_random_contacts_is_bracketed_by_pyramid_lps(seed, count, mod
     w[:d] += rng.uniform(-20.0, 20.0, d) * rng.uniform()
     w[d:] += rng.uniform(-0.5, 0.5, D - d) * rng.uniform()
     quality_settings = QualitySettings()
-    mu = mu_star(kin, None, w, quality_settings)
     Ld = count * d
-    bound = max(quality_settings.max_normal_force, 1.5 * float(np.max(
-        [n[:d] @ f for n, f in zip(kin.normals, (np.linalg.pinv(kin.G_O) @ w).reshape(count, d),
-                                   strict=True)], initial=0.0)))
-    args = (kin, np.eye(Ld), np.zeros(Ld), kin.G_O, w)
-    outer = 1.0 / math.cos(math.pi / 512) if d == 3 else 1.0
-    if not math.isfinite(mu):
-        assert not _pyramids_hold(*args, quality_settings.mu_max * (1 - 1e-4) * outer, 512,
-                                  bound)
-        return
-    if mu < 1e-6:
-        assert _pyramids_hold(*args, 1e-6, 512, bound)
-        return
-    assert _pyramids_hold(*args, mu * (1 + 1e-4), 512, bound)
-    assert not _pyramids_hold(*args, mu * (1 - 1e-4) * outer, 512, bound)
+    _assert_bracketed(mu_star(kin, None, w, quality_settings), kin, np.eye(Ld), np.zeros(Ld),
+                      kin.G_O, w, w, quality_settings, f"{mode}, {count} contacts")
 
 
 def test_passive_capacity_agrees_with_an_lp():
