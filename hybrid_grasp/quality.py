@@ -702,23 +702,23 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
         f0 = force_map.f0
         A_eq, b_eq, blocks = np.zeros((0, F.shape[1])), np.zeros(0), []
     S, s0 = R1 @ F, R1 @ f0  # per contact (n_i . f, T_i f) = s0 + S x
-    bound_A, bound_b = S[normal_rows], bound - s0[normal_rows]  # n_i . f <= bound
-    blocks = blocks + cones + [Cone("nonnegative", L)]
-    scaled = A_eq.shape[0] + normal_rows  # the rows of the program that mu scales
-    pattern = np.zeros((A_eq.shape[0] + Ld + L, F.shape[1]), dtype=bool)
+    # the program at mu = 1: balance, cones, n_i . f <= bound
+    A_one = np.vstack([A_eq, -S, S[normal_rows]])
+    b_one = np.concatenate([b_eq, s0, bound - s0[normal_rows]])
+    scaled = A_eq.shape[0] + normal_rows  # the rows that mu scales
+    pattern = np.zeros(A_one.shape, dtype=bool)
     pattern[scaled] = True
-    program = None
+    blocks = blocks + cones + [Cone("nonnegative", L)]
+    program: ConicProgram | None = None  # (set up at the first trial's mu)
     balance_tol = RESOLVED_RTOL * max(1.0, float(np.linalg.norm(w_O)))
 
     def attained(mu: float) -> float | None:
         """The friction (<= mu to MU_RTOL) a force found inside the cones of mu needs, or
         None."""
         nonlocal program
-        S_mu, s0_mu = S.copy(), s0.copy()
-        S_mu[normal_rows] *= mu
-        s0_mu[normal_rows] *= mu
-        A = np.vstack([A_eq, -S_mu, bound_A])
-        b = np.concatenate([b_eq, s0_mu, bound_b])
+        A, b = A_one.copy(), b_one.copy()
+        A[scaled] *= mu
+        b[scaled] *= mu
         if program is None:
             program = ConicProgram(np.zeros(F.shape[1]), A, b, blocks, pattern=pattern)
         else:
