@@ -412,9 +412,13 @@ class WrenchSpace:
 
 def wrench_space(grasp: Grasp, kin: GraspState, pose, rtol: float,
                  settings: QualitySettings) -> WrenchSpace:
-    """The L1 wrench space of a grasp at the state ``kin`` with the object at ``pose`` (its
-    centre of gravity the torques' reference point), singular values below ``rtol`` times the
-    largest counted as 0."""
+    """The L1 wrench space of a grasp at the state ``kin`` (a :class:`GraspState`, world axes)
+    with the object at ``pose`` (a ``pin.SE3``, world frame; its centre of gravity is the
+    torques' reference point), singular values below ``rtol`` times the largest counted as 0.
+
+    Raises:
+        ShapeError: every contact at the centre of gravity and no ``settings.length``.
+    """
     mode, mu = grasp.mode, np.array(grasp.mu, float)
     centre = pose.act(np.array(grasp.object.com))
     length = settings.length or float(np.max(np.linalg.norm(kin.points - centre, axis=1)))
@@ -749,7 +753,7 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
         found = attained(lower * (1.0 + MU_RTOL))
         if found is not None:
             return found
-    best = math.inf if known is None else needs(np.asarray(known, float))
+    best = math.inf if known is None else needs(validation.vector(known, "known", Ld))
     if not best <= settings.mu_max:
         best = attained(settings.mu_max)  # the least friction a force found needs
     if best is None:
