@@ -57,6 +57,13 @@ CRITERIA = ("force", "torque", "margin")
 CONE_MODELS = ("pyramid", "exact")
 #: The solvers of the pyramid criterion.
 QP_SOLVERS = ("proxqp", "clarabel")
+
+
+def normal_force_bound(max_normal_force: float, load_normal_forces: np.ndarray) -> float:
+    """The bound on normal forces [N] of a bounded design (the maximum margin, mu*): the given
+    one, raised to 1.5 x the largest normal force (L,) [N] of the load alone if that is larger
+    (a bound exists only to keep a squeeze finite, never to forbid holding the load)."""
+    return max(float(max_normal_force), 1.5 * float(np.max(load_normal_forces, initial=0.0)))
 #: Most facets accepted for an inscribed friction pyramid (64 already approximates the cone to
 #: 0.1 %).
 MAX_FACETS = 1024
@@ -359,7 +366,7 @@ class InternalForceOptimizer:
                        else cones.C[cones.is_normal_bound])
         n0 = normal_rows @ f0  # normal forces of the load alone (f~ = 0)
         # the bound only keeps the program bounded: never below what the load alone needs
-        bound = max(self.settings.max_normal_force, 1.5 * float(np.max(n0, initial=0.0)))
+        bound = normal_force_bound(self.settings.max_normal_force, n0)
         upper_A = np.hstack([normal_rows @ F, np.zeros((normal_rows.shape[0], 1))])
         upper_b = bound - n0
         if isinstance(cones, SecondOrderCones):

@@ -83,7 +83,12 @@ from .exceptions import DecompositionError, InfeasibleInternalForces, ShapeError
 from .files import json_ready
 from .friction import second_order_cones
 from .grasp import Grasp, GraspState
-from .internal_forces import InternalForceMap, InternalForceOptimizer, internal_force_map
+from .internal_forces import (
+    InternalForceMap,
+    InternalForceOptimizer,
+    internal_force_map,
+    normal_force_bound,
+)
 from .spatial import skew
 
 #: Relative and absolute tolerances of the bisections on mu.
@@ -696,8 +701,7 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     normal_rows = np.arange(L) * (Ld // L)
     w_O = np.asarray(w_O, float)
     G_pinv = np.linalg.pinv(kin.G_O)
-    bound = max(settings.max_normal_force,
-                1.5 * float(np.max((R1 @ (G_pinv @ w_O))[normal_rows], initial=0.0)))
+    bound = normal_force_bound(settings.max_normal_force, (R1 @ (G_pinv @ w_O))[normal_rows])
     if force_map is None:  # f = x with G_O f = w_O
         F, f0 = np.eye(Ld), np.zeros(Ld)
         A_eq, b_eq, blocks = kin.G_O, w_O, [Cone("zero", kin.G_O.shape[0])]
