@@ -7,7 +7,10 @@ hand with 4, 8 and 12 contacts, a synthetic 30-joint / 40-contact hand), time
 * ``unit``: one ``pinocchio.constraintDynamics`` call on the paper's closed chain (hand + planar
   object, three point constraints), the unit every other figure is reported in;
 * ``contact-layer``: ``grasp.state(q, object_pose)`` (J, G_O, contact frames; eqs. (2)-(4));
-* ``decompose``: ``decompose(J, G_O)`` (the subspaces of Sec. IV-VI);
+* ``decompose``: ``decompose(J, G_O)`` (the subspaces of Sec. IV-VI), on the readable reference
+  and on the compiled core (``backend="compiled"``), and the core's own call
+  (``_core.decompose``: what a compiled control step pays, without the Python API's checks and
+  the conversion into a ``ClosureDecomposition``);
 * ``internal-force-qp``: ``optimizer.solve`` on a prepared force map (eq. (51));
 * ``control-step``: ``controller.step`` (kinematics, assembly, decomposition, law (36), online QP;
   hyperstatic grasps use the controller's least-norm choice of contact forces);
@@ -33,7 +36,7 @@ import pytest
 from scenes import SCENES, setup, unit_constraint_dynamics
 from timing import pedantic
 
-from hybrid_grasp import decompose, load_scenario
+from hybrid_grasp import _core, decompose, load_scenario
 from hybrid_grasp.contact_detection import ContactDetector
 from hybrid_grasp.experiment import run_scenario
 from hybrid_grasp.scenario import load_closing_problem
@@ -73,6 +76,26 @@ def test_decompose(benchmark, key):
     J, G_O = kin.J, kin.G_O
     dec = pedantic(benchmark, lambda: decompose(J, G_O), **FAST, **s.sizes())
     assert dec.dims["a_tilde"] == s.sizes()["a_tilde"]
+
+
+@pytest.mark.benchmark(group="decompose")
+@pytest.mark.parametrize("key", KEYS)
+def test_decompose_compiled(benchmark, key):
+    s = setup(key)
+    kin = s.grasp.state(s.q, s.object_pose)
+    J, G_O = kin.J, kin.G_O
+    dec = pedantic(benchmark, lambda: decompose(J, G_O, backend="compiled"), **FAST, **s.sizes())
+    assert dec.dims["a_tilde"] == s.sizes()["a_tilde"]
+
+
+@pytest.mark.benchmark(group="decompose")
+@pytest.mark.parametrize("key", KEYS)
+def test_decompose_kernel(benchmark, key):
+    s = setup(key)
+    kin = s.grasp.state(s.q, s.object_pose)
+    J, G_O = kin.J, kin.G_O
+    out = pedantic(benchmark, lambda: _core.decompose(J, G_O, 1e-9, True), **FAST, **s.sizes())
+    assert out["E_P2_tilde"].shape[0] == s.sizes()["a_tilde"]
 
 
 @pytest.mark.benchmark(group="internal-force-qp")

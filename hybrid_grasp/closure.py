@@ -31,12 +31,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import validation
+from . import _core, validation
 from .exceptions import ConditioningWarning, DecompositionError, RankWarning, ShapeError
 from .subspaces import RankDecision, canonical_signs, intersect_with_null, svd_subspaces
 
 #: Default relative tolerance of every rank decision (relative to the norm of J, G_O or G_OJ).
 DEFAULT_RTOL = 1e-9
+#: Where :func:`decompose` computes: ``"python"``, the readable reference (numpy and LAPACK), or
+#: ``"compiled"``, the same rules in C++ (``cpp/closure_decomposition.cpp``, Eigen's SVD).
+BACKENDS = ("python", "compiled")
 
 
 #: J's and G_O's largest entries must lie within [1 / MAX_ENTRY, MAX_ENTRY] (or the matrix be 0):
@@ -105,6 +108,7 @@ class ClosureDecomposition:
     Built by :func:`decompose`. The SVDs of J and of G_O ker J^T are made at construction; every
     other subspace is computed on first access and then kept (the object is immutable), so a
     controller that needs only the SAFC, Lambda_ext and the force map pays for nothing else.
+    Built from the compiled core instead (:meth:`from_core`), every subspace is already there.
     """
 
     def __init__(self, J: np.ndarray, G_O: np.ndarray, rtol: float, canonical: bool):
@@ -134,6 +138,23 @@ class ClosureDecomposition:
             _norm_GOJ=_frobenius(G_OJ),  # the scale of G_OJ's rank decisions
         )
 
+    @classmethod
+    def from_core(cls, J: np.ndarray, G_O: np.ndarray, rtol: float, canonical: bool,
+                  core: dict) -> ClosureDecomposition:
+        """The decomposition whose subspaces the compiled core computed (the dict of
+        ``_core.decompose`` of the same J, G_O, rtol and canonical): the core's arrays fill what
+        the reference computes, on first access or at construction, so every derived quantity
+        and report is the reference's own code."""
+        self = cls.__new__(cls)
+        arrays = dict(core)
+        decisions = tuple(RankDecision(*r) for r in arrays.pop("rank_decisions"))
+        self._set(J=_readonly(J), G_O=_readonly(G_O), rtol=rtol, D=G_O.shape[0],
+                  _sign=canonical_signs if canonical else _identity,
+                  dim_hyperstatic=arrays["hyperstatic_forces"].shape[1],
+                  rank_decisions=decisions, _K_rank=decisions[-1].rank,
+                  _spectra=arrays.pop("spectra"), **arrays)
+        return self
+
     def _set(self, **values) -> None:
         self.__dict__.update(values)
 
@@ -155,6 +176,17 @@ class ClosureDecomposition:
         Lambda_ext = V_J ker(K V_J) and K^+ = V_J (K V_J)^+ from one decomposition."""
         return svd_subspaces(self.E_P1_tilde @ self._V_J, "E~_P2 G_OJ (Im J^T)", self.rtol,
                              self._norm_GOJ)
+
+    @functools.cached_property
+    def _K_rank(self) -> int:
+        """rank E~_P2 G_OJ."""
+        return self._K_on_image.rank
+
+    @functools.cached_property
+    def _spectra(self) -> dict[str, np.ndarray]:
+        """The kept singular values of J, G_O and E~_P2 G_OJ (descending)."""
+        return {"J": self._J_singular_values, "G_O": self._G_O_subspaces.singular_values,
+                "E~_P2 G_OJ": self._K_on_image.singular_values}
 
     @functools.cached_property
     def _Lambda_ext_pair(self):
@@ -230,8 +262,8 @@ class ClosureDecomposition:
         """The paper's full-rank assumptions that this grasp violates, in words."""
         failed = []
         a_tilde = self.E_P2_tilde.shape[0]
-        rank_K = self._K_on_image.rank
-        dim_indeterminate = self._G_O_subspaces.left_null.shape[1]
+        rank_K = self._K_rank
+        dim_indeterminate = self.ker_G_O_T.shape[1]
         if rank_K < a_tilde:
             failed.append(
                 f"E~_P2 G_OJ has rank {rank_K} < a~ = {a_tilde} (eq. (39) assumes full row rank): "
@@ -257,7 +289,7 @@ class ClosureDecomposition:
             "D": self.G_O.shape[0],
             "rank_J": ranks["J"],
             "rank_G_O": ranks["G_O"],
-            "a": self.E_P.shape[0],
+            "a": self.E_P11.shape[0] + self.E_P2_tilde.shape[0],  # (E_P's rows: eq. (18))
             "a_tilde": self.E_P2_tilde.shape[0],
             "p": self.Xi.shape[1],
             "b": self.Lambda.shape[1],
@@ -282,10 +314,8 @@ class ClosureDecomposition:
         """sigma_max / sigma_min over the kept singular values of J (on its range), G_O and
         E~_P2 G_OJ (the map from torques to SAFC wrenches): how much a torque or force error is
         amplified. ``None`` for a zero matrix (rank 0)."""
-        spectra = {"J": self._J_singular_values,
-                   "G_O": self._G_O_subspaces.singular_values,
-                   "E~_P2 G_OJ": self._K_on_image.singular_values}
-        return {name: float(s[0] / s[-1]) if s.size else None for name, s in spectra.items()}
+        return {name: float(s[0] / s[-1]) if s.size else None
+                for name, s in self._spectra.items()}
 
     def warn_if_ill_conditioned(self, stacklevel: int = 2) -> None:
         """A :class:`~hybrid_grasp.exceptions.ConditioningWarning` for each condition number
@@ -302,7 +332,7 @@ class ClosureDecomposition:
     def safc_fully_driven(self) -> bool:
         """Whether E~_P2 G_OJ has full row rank a~ (eq. (39)): every SAFC direction is driven by
         some joint torque. False exactly for indeterminate grasps."""
-        return self._K_on_image.rank == self.E_P2_tilde.shape[0]
+        return self._K_rank == self.E_P2_tilde.shape[0]
 
     @property
     def E_P2_G_OJ(self) -> np.ndarray:
@@ -444,10 +474,10 @@ def _check_inputs(J, G_O) -> tuple[np.ndarray, np.ndarray]:
     if J.shape[1] == 0:
         raise ShapeError("J has no columns: the hand has no joints")
     for name, A in (("J", J), ("G_O", G_O)):
-        if not np.all(np.isfinite(A)):
+        largest = float(np.abs(A).max())  # (nan or inf when an entry is)
+        if not math.isfinite(largest):
             bad = np.argwhere(~np.isfinite(A))[0]
             raise ShapeError(f"{name} has a non-finite entry at {tuple(int(i) for i in bad)}")
-        largest = float(np.abs(A).max())
         if largest > MAX_ENTRY or 0.0 < largest < 1.0 / MAX_ENTRY:
             raise ShapeError(f"{name}'s largest entry is {largest:.3e}: outside "
                              f"[{1 / MAX_ENTRY:g}, {MAX_ENTRY:g}] the decomposition's products "
@@ -456,7 +486,8 @@ def _check_inputs(J, G_O) -> tuple[np.ndarray, np.ndarray]:
 
 
 def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
-              canonical: bool = True, checked: bool = False) -> ClosureDecomposition:
+              canonical: bool = True, checked: bool = False,
+              backend: str = "python") -> ClosureDecomposition:
     """Canonical decomposition of a grasp from its matrices alone (planar or spatial).
 
     Args:
@@ -471,6 +502,10 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
             a controller that aligns bases to the previous step's skips it.
         checked: J and G_O come from a :class:`~hybrid_grasp.grasp.GraspState` (finite float
             arrays of consistent shapes, read-only), so their checks and copies are skipped.
+        backend: ``"python"`` (the readable reference) or ``"compiled"`` (the same rules in
+            C++: every subspace at once, in a tenth of the time; the bases of spaces of
+            dimension > 1 may differ from the reference's by a rotation within the space, as
+            two SVD implementations' do).
 
     Returns:
         An immutable :class:`ClosureDecomposition` (with ``warn=False`` its secondary subspaces are
@@ -479,7 +514,11 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
     if not checked:
         J, G_O = _check_inputs(J, G_O)
         rtol = validation.real(rtol, "rtol", low=0.0, high=1.0, low_open=True, high_open=True)
-    dec = ClosureDecomposition(J, G_O, rtol, canonical)
+    if validation.choice(backend, "backend", BACKENDS) == "compiled":
+        dec = ClosureDecomposition.from_core(J, G_O, rtol, canonical,
+                                             _core.decompose(J, G_O, rtol, canonical))
+    else:
+        dec = ClosureDecomposition(J, G_O, rtol, canonical)
     if warn:
         dec.warn_if_ill_conditioned(stacklevel=2)
         for r in dec.rank_decisions:

@@ -160,13 +160,15 @@ class ControlState:
 
 
 def evaluate_state(grasp: Grasp, q, v, object_pose: pin.SE3, v_O, *, lambda_choice: str = "ext",
-                   previous: ControlState | None = None,
-                   rtol: float = DEFAULT_RTOL) -> ControlState:
+                   previous: ControlState | None = None, rtol: float = DEFAULT_RTOL,
+                   backend: str = "compiled") -> ControlState:
     """The grasp's state, its decomposition, the reduced dynamics and the bases (aligned to
-    ``previous``) at one state: one update of the grasp's data, one decomposition."""
+    ``previous``) at one state: one update of the grasp's data, one decomposition (by the
+    compiled core, or by the readable reference with ``backend="python"``; see
+    :func:`~hybrid_grasp.closure.decompose`)."""
     s = grasp.state(q, object_pose, v, v_O)
     dec = decompose(s.J, s.G_O, rtol=rtol, warn=previous is None, canonical=previous is None,
-                    checked=True)
+                    checked=True, backend=backend)
     E2 = dec.E_P2_tilde
     Lambda = dec.lambda_basis(lambda_choice)
     E11 = dec.E_P11
