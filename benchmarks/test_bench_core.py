@@ -37,6 +37,7 @@ from scenes import SCENES, setup, unit_constraint_dynamics
 from timing import pedantic
 
 from hybrid_grasp import _core, decompose, load_scenario
+from hybrid_grasp.closure import DEFAULT_RTOL
 from hybrid_grasp.contact_detection import ContactDetector
 from hybrid_grasp.experiment import run_scenario
 from hybrid_grasp.scenario import load_closing_problem
@@ -68,34 +69,24 @@ def test_contact_layer(benchmark, key):
     assert kin.J.shape == (grasp.Ld, grasp.M)
 
 
-@pytest.mark.benchmark(group="decompose")
-@pytest.mark.parametrize("key", KEYS)
-def test_decompose(benchmark, key):
-    s = setup(key)
-    kin = s.grasp.state(s.q, s.object_pose)
-    J, G_O = kin.J, kin.G_O
-    dec = pedantic(benchmark, lambda: decompose(J, G_O), **FAST, **s.sizes())
-    assert dec.dims["a_tilde"] == s.sizes()["a_tilde"]
+#: The ways to decompose, each returning E~_P2 (a~, D): the reference, the compiled core through
+#: the Python API, and the core's own call.
+DECOMPOSE = {
+    "python": lambda J, G_O: decompose(J, G_O).E_P2_tilde,
+    "compiled": lambda J, G_O: decompose(J, G_O, backend="compiled").E_P2_tilde,
+    "core": lambda J, G_O: _core.decompose(J, G_O, DEFAULT_RTOL, True)["E_P2_tilde"],
+}
 
 
 @pytest.mark.benchmark(group="decompose")
 @pytest.mark.parametrize("key", KEYS)
-def test_decompose_compiled(benchmark, key):
+@pytest.mark.parametrize("how", list(DECOMPOSE))
+def test_decompose(benchmark, how, key):
     s = setup(key)
     kin = s.grasp.state(s.q, s.object_pose)
-    J, G_O = kin.J, kin.G_O
-    dec = pedantic(benchmark, lambda: decompose(J, G_O, backend="compiled"), **FAST, **s.sizes())
-    assert dec.dims["a_tilde"] == s.sizes()["a_tilde"]
-
-
-@pytest.mark.benchmark(group="decompose")
-@pytest.mark.parametrize("key", KEYS)
-def test_decompose_kernel(benchmark, key):
-    s = setup(key)
-    kin = s.grasp.state(s.q, s.object_pose)
-    J, G_O = kin.J, kin.G_O
-    out = pedantic(benchmark, lambda: _core.decompose(J, G_O, 1e-9, True), **FAST, **s.sizes())
-    assert out["E_P2_tilde"].shape[0] == s.sizes()["a_tilde"]
+    J, G_O, call = kin.J, kin.G_O, DECOMPOSE[how]
+    E_P2 = pedantic(benchmark, lambda: call(J, G_O), **FAST, **s.sizes())
+    assert E_P2.shape == (s.sizes()["a_tilde"], s.grasp.D)
 
 
 @pytest.mark.benchmark(group="internal-force-qp")
