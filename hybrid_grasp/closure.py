@@ -503,9 +503,9 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
         checked: J and G_O come from a :class:`~hybrid_grasp.grasp.GraspState` (finite float
             arrays of consistent shapes, read-only), so their checks and copies are skipped.
         backend: ``"python"`` (the readable reference) or ``"compiled"`` (the same rules in
-            C++: every subspace at once, in a tenth of the time; the bases of spaces of
-            dimension > 1 may differ from the reference's by a rotation within the space, as
-            two SVD implementations' do).
+            C++: every subspace at once, in about half the reference's time on a hand of a few
+            dozen contact rows; the bases of spaces of dimension > 1 may differ from the
+            reference's by a rotation within the space, as two SVD implementations' do).
 
     Returns:
         An immutable :class:`ClosureDecomposition` (with ``warn=False`` its secondary subspaces are
