@@ -135,8 +135,9 @@ std::tuple<Vector, Vector> BilateralDynamics::euler_step(const Vector & q, const
   return {std::move(q_next), std::move(v_next)};
 }
 
-// BilateralDynamics.project of the reference: Gauss-Newton on the point coincidence and the mass-metric velocity
-// projection, both through the KKT factorisation constraintDynamics left in data.
+// BilateralDynamics.project of the reference: Gauss-Newton on the point coincidence and the
+// mass-metric velocity projection, both through the KKT factorisation constraintDynamics left in
+// data.
 std::tuple<Vector, Vector, Vector, Vector> BilateralDynamics::project(const Vector & q0,
                                                                       const Vector & v0,
                                                                       const Vector & tau) {

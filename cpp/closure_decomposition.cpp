@@ -67,8 +67,7 @@ Decomposition decompose(const Matrix & J, const Matrix & G_O, double rtol, bool 
   const Subspaces J_sub = svd_subspaces(J, "J", rtol);
   const Matrix & V_J = J_sub.corange;  // Im J^T (M, r)
   const Matrix & N_JT = J_sub.left_null;  // ker J^T (Ld, Ld - r)
-  d.J_T_pinv = (J_sub.range * J_sub.singular_values.cwiseInverse().asDiagonal()) *
-               V_J.transpose();
+  d.J_T_pinv = J_sub.pinv().transpose();  // (J^T)^+ = (J^+)^T = U S^-1 V^T
   d.G_OJ = G_O * d.J_T_pinv;
   const Subspaces passive = svd_subspaces(G_O * N_JT, "G_O (ker J^T)", rtol, G_O.norm());
   d.E_P2_tilde = sign(passive.left_null).transpose();

@@ -58,12 +58,6 @@ CONE_MODELS = ("pyramid", "exact")
 #: The solvers of the pyramid criterion.
 QP_SOLVERS = ("proxqp", "clarabel")
 
-
-def normal_force_bound(max_normal_force: float, load_normal_forces: np.ndarray) -> float:
-    """The bound on normal forces [N] of a bounded design (the maximum margin, mu*): the given
-    one, raised to 1.5 x the largest normal force (L,) [N] of the load alone if that is larger
-    (a bound exists only to keep a squeeze finite, never to forbid holding the load)."""
-    return max(float(max_normal_force), 1.5 * float(np.max(load_normal_forces, initial=0.0)))
 #: Most facets accepted for an inscribed friction pyramid (64 already approximates the cone to
 #: 0.1 %).
 MAX_FACETS = 1024
@@ -73,6 +67,13 @@ _REGULARISATION = 1e-10
 #: Regularisation of the maximum-margin problem: picks the least-norm point of its optimal face,
 #: small against newton-scale margins.
 _MARGIN_REGULARISATION = 1e-7
+
+
+def normal_force_bound(max_normal_force: float, load_normal_forces: np.ndarray) -> float:
+    """The bound on normal forces [N] of a bounded design (the maximum margin, mu*): the given
+    one, raised to 1.5 x the largest normal force (L,) [N] of the load alone if that is larger
+    (a bound exists only to keep a squeeze finite, never to forbid holding the load)."""
+    return max(float(max_normal_force), 1.5 * float(np.max(load_normal_forces, initial=0.0)))
 #: Relative consistency tolerance of J^T f = tau_c, G_O f = w_O.
 _CONSISTENCY_RTOL = 1e-8
 #: A design margin above -FEASIBILITY_TOL [N] counts as inside the (safety-scaled) cone.

@@ -33,21 +33,12 @@ from hybrid_grasp.exceptions import ConfigurationError, ShapeError
 from hybrid_grasp.problems import PROBLEMS, load_problem
 from hybrid_grasp.subspaces import projector
 from tests.random_grasps import KINDS, RANK_RTOL, random_grasps
+from tests.test_compiled import RTOL, close
 
-RTOL = 1e-12
 COLUMN_BASES = ("Xi", "ker_J_T", "hyperstatic_forces", "ker_G_O", "ker_G_O_T", "Lambda",
                 "Lambda_ext", "Phi")
 ROW_BASES = ("E_P11", "E_P2_tilde")
 MAPS = ("G_OJ", "J_T_pinv", "passive_force_map", "motion_torque_map", "balance_pinv")
-
-
-def _close(value: np.ndarray, reference: np.ndarray, rtol: float = RTOL,
-           floor: float = 1e-300) -> bool:
-    """|value - reference|_inf <= rtol * max(|reference|_inf, floor)."""
-    value, reference = np.asarray(value), np.asarray(reference)
-    assert value.shape == reference.shape
-    scale = max(float(np.abs(reference).max(initial=0.0)), floor)
-    return float(np.abs(value - reference).max(initial=0.0)) <= rtol * scale
 
 
 def assert_same_decomposition(J: np.ndarray, G_O: np.ndarray, rtol: float) -> None:
@@ -70,24 +61,25 @@ def assert_same_decomposition(J: np.ndarray, G_O: np.ndarray, rtol: float) -> No
     for name in COLUMN_BASES:
         c, r = getattr(compiled, name), getattr(reference, name)
         assert c.shape == r.shape, name
-        assert _close(projector(c), projector(r)), name
+        assert close(projector(c), projector(r)), name
         if r.shape[1] == 1:  # canonical signs make a basis of a line unique
-            assert _close(c, r), name
+            assert close(c, r), name
     for name in ROW_BASES:
         c, r = getattr(compiled, name), getattr(reference, name)
         assert c.shape == r.shape, name
-        assert _close(projector(c.T), projector(r.T)), name
+        assert close(projector(c.T), projector(r.T)), name
         if r.shape[0] == 1:
-            assert _close(c, r), name
+            assert close(c, r), name
     for name in MAPS:
-        assert _close(getattr(compiled, name), getattr(reference, name)), name
-    assert _close(compiled.E_P2_tilde.T @ compiled.E_P1_tilde,  # (round-off where the SAFC
+        assert close(getattr(compiled, name), getattr(reference, name)), name
+    assert close(compiled.E_P2_tilde.T @ compiled.E_P1_tilde,  # (round-off where the SAFC
                   reference.E_P2_tilde.T @ reference.E_P1_tilde,  # has undriven directions)
                   floor=float(np.abs(reference.G_OJ).max(initial=0.0)))
     assert compiled.orthogonality_residual <= 1e-13
     for name in COLUMN_BASES:  # the compiled bases are orthonormal in their own right
         basis = getattr(compiled, name)
-        assert _close(basis.T @ basis, np.eye(basis.shape[1]), 1e-13) if basis.size else True
+        if basis.size:
+            assert close(basis.T @ basis, np.eye(basis.shape[1]), 1e-13), name
     assert not compiled.Xi.flags.writeable  # (immutable, as the reference's)
 
 
@@ -110,7 +102,7 @@ def test_without_canonical_signs_the_subspaces_are_the_same():
     reference = decompose(kin.J, kin.G_O, canonical=False, warn=False)
     compiled = decompose(kin.J, kin.G_O, canonical=False, warn=False, backend="compiled")
     for name in COLUMN_BASES:
-        assert _close(projector(getattr(compiled, name)), projector(getattr(reference, name)))
+        assert close(projector(getattr(compiled, name)), projector(getattr(reference, name)))
 
 
 def test_the_controllers_state_is_the_same_with_either_decomposition():
@@ -124,9 +116,9 @@ def test_the_controllers_state_is_the_same_with_either_decomposition():
     states = {backend: evaluate_state(grasp, q, v, pose, v_O, backend=backend)
               for backend in ("python", "compiled")}
     c, r = states["compiled"], states["python"]
-    assert _close(c.M_W @ c.E_P2, r.M_W @ r.E_P2)
-    assert _close(c.Q, r.Q)
-    assert _close(projector(c.Lambda), projector(r.Lambda))
+    assert close(c.M_W @ c.E_P2, r.M_W @ r.E_P2)
+    assert close(c.Q, r.Q)
+    assert close(projector(c.Lambda), projector(r.Lambda))
 
 
 def test_bad_input_is_named_before_the_core_sees_it():
