@@ -141,10 +141,12 @@ class ClosureDecomposition:
     @classmethod
     def from_core(cls, J: np.ndarray, G_O: np.ndarray, rtol: float, canonical: bool,
                   core: dict) -> ClosureDecomposition:
-        """The decomposition whose subspaces the compiled core computed (the dict of
-        ``_core.decompose`` of the same J, G_O, rtol and canonical): the core's arrays fill what
-        the reference computes, on first access or at construction, so every derived quantity
-        and report is the reference's own code."""
+        """The decomposition whose subspaces the compiled core computed: ``core`` is the dict of
+        ``_core.decompose(J, G_O, rtol, canonical)`` for the same J (Ld, M) and G_O (D, Ld)
+        (world-aligned, as :func:`decompose` takes them). The core's arrays fill what the
+        reference computes, on first access or at construction, so every derived quantity and
+        report is the reference's own code. Use :func:`decompose` with ``backend="compiled"``,
+        which checks the inputs first."""
         self = cls.__new__(cls)
         arrays = dict(core)
         decisions = tuple(RankDecision(*r) for r in arrays.pop("rank_decisions"))
