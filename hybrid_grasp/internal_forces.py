@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -378,15 +378,23 @@ class InternalForceOptimizer:
             blocks = [Cone("nonnegative", A.shape[0])]
         q = np.zeros(b + 1)
         q[-1] = -1.0
+        rhs = np.concatenate([rhs, upper_b])
+        # Solved in units of the forces' size, (f~, s) = scale (y, t) (scale 1 N up to
+        # max_normal_force): Clarabel, whose tolerances are absolute, otherwise calls a lost
+        # grasp's problem (loads of 1e7 N) infeasible, which it never is (f~ = 0 with a low
+        # enough s is feasible).
+        scale = max(1.0, float(np.abs(rhs).max()) / self.settings.max_normal_force)
         # The maximum margin is often attained on a whole face (directions of f~ that do not
         # change the limiting contact): a small quadratic term picks its least-norm point
-        # instead of the face's analytic centre that an interior-point method returns.
-        sol = solve_conic(q, np.vstack([A, upper_A]), np.concatenate([rhs, upper_b]),
+        # instead of the face's analytic centre that an interior-point method returns (small in
+        # the scaled units: against the margins whatever the loads).
+        sol = solve_conic(q, np.vstack([A, upper_A]), rhs / scale,
                           [*blocks, Cone("nonnegative", upper_A.shape[0])],
                           P=_MARGIN_REGULARISATION * np.eye(b + 1))
         if not sol.found:
             raise SolverError(f"the maximum-margin problem was not solved ({sol.status})")
-        return sol
+        return replace(sol, x=sol.x * scale, objective=sol.objective * scale,
+                       constraint_violation=sol.constraint_violation * scale)
 
     # ------------------------------------------------------------------ results
     def _infeasible(self, state, mu, cones, force_map, best: ConicSolution, time, names):

@@ -448,6 +448,26 @@ def test_fallback_returns_the_maximum_margin_solution():
     assert sol.design_margins[[0, 2]].min() > 0.0
 
 
+@pytest.mark.parametrize("load", [1e4, 1e7])
+def test_a_lost_grasps_huge_loads_still_get_the_maximum_margin_solution(load):
+    """The infeasible problem with its fixed forces times ``load`` (forces of a grasp the
+    contacts have left, as a frictional run meets them): the maximum-margin program is feasible
+    by construction, and its solution is HiGHS's (relative 1e-9), not a SolverError."""
+    kin, mu, force_map = _infeasible_problem()
+    force_map = InternalForceMap(load * force_map.f0, force_map.F, force_map.tau_c0,
+                                 force_map.Lambda)
+    opt = InternalForceOptimizer(criterion="force", safety=0.8, min_normal_force=0.5,
+                                 fallback=True)
+    with pytest.warns(FrictionFallbackWarning):
+        sol = opt.solve(kin, mu, force_map)
+    C, l = _reference_rows(kin, 0.8 * mu, 0.5, opt.settings.facets)
+    normal_rows = np.vstack([np.kron(np.eye(3)[i], kin.normals[i, :2]) for i in range(3)])
+    bound = 1.5 * float((normal_rows @ force_map.f0).max())  # (the load's, above 50 N)
+    s_star, _ = _max_margin_lp(C, l, force_map, normal_rows, bound)
+    assert s_star < 0.0
+    assert sol.design_margins.min() == pytest.approx(s_star, rel=1e-9)
+
+
 def test_no_internal_forces_returns_the_fixed_forces():
     """b = 0: nothing to optimise, the forces are f0 (here inside every cone)."""
     kin, mu, _ = _infeasible_problem()
