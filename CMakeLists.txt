@@ -29,7 +29,8 @@ find_package(coal CONFIG REQUIRED)
 include("${CMEEL_PREFIX}/lib/cmake/pinocchio/pinocchioTargets.cmake")
 
 nanobind_add_module(_core NOMINSIZE cpp/module.cpp cpp/bilateral_dynamics.cpp
-                    cpp/closure_decomposition.cpp)
+                    cpp/closure_decomposition.cpp cpp/grasp_state.cpp cpp/qp_solver.cpp
+                    cpp/control_step.cpp)
 target_link_libraries(_core PRIVATE pinocchio::pinocchio_default)
 target_compile_options(_core PRIVATE -O3 -Wall)
 target_compile_definitions(_core PRIVATE PINOCCHIO_DISABLE_UNSUPPORTED_WARNINGS)

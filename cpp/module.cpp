@@ -1,18 +1,28 @@
 // hybrid_grasp._core: the compiled kernels, bound with nanobind. Arrays cross the boundary (numpy
 // in, numpy out); the Pinocchio model crosses it once, as its serialised text.
+#include <type_traits>
+
 #include <nanobind/nanobind.h>
 #include <nanobind/eigen/dense.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
+#include <nanobind/stl/unique_ptr.h>
 #include <nanobind/stl/vector.h>
 
 #include "bilateral_dynamics.hpp"
 #include "closure_decomposition.hpp"
+#include "control_step.hpp"
+#include "grasp_state.hpp"
 
 namespace nb = nanobind;
 using hybrid_grasp::BilateralDynamics;
+using hybrid_grasp::ControlKernel;
 using hybrid_grasp::Decomposition;
+using hybrid_grasp::GraspModel;
+using hybrid_grasp::Outcome;
+using hybrid_grasp::StepRecord;
 
 namespace {
 
@@ -28,9 +38,7 @@ nb::object readonly_array(const Eigen::MatrixXd & m, bool vector = false) {
   return nb::cast(nb::ndarray<nb::numpy, const double>(data, vector ? 1 : 2, shape, owner));
 }
 
-nb::dict decomposition_dict(const hybrid_grasp::Matrix & J, const hybrid_grasp::Matrix & G_O,
-                            double rtol, bool canonical) {
-  const Decomposition d = hybrid_grasp::decompose(J, G_O, rtol, canonical);
+nb::dict decomposition_dict(const Decomposition & d) {
   nb::dict out;
   out["E_P11"] = readonly_array(d.E_P11);
   out["E_P2_tilde"] = readonly_array(d.E_P2_tilde);
@@ -59,16 +67,165 @@ nb::dict decomposition_dict(const hybrid_grasp::Matrix & J, const hybrid_grasp::
   return out;
 }
 
+// A read-only numpy view of m (column-major; a vector when vector is true), kept alive by owner
+// (a matrix or a vector of the record itself: never a temporary).
+template <typename Plain>
+nb::object view(const Plain & m, nb::handle owner, bool vector) {
+  static_assert(std::is_same_v<Plain, Eigen::MatrixXd> || std::is_same_v<Plain, Eigen::VectorXd>,
+                "a view of the record's own storage");
+  const std::size_t shape[2] = {static_cast<std::size_t>(vector ? m.size() : m.rows()),
+                                static_cast<std::size_t>(m.cols())};
+  const int64_t strides[2] = {1, static_cast<int64_t>(m.rows())};
+  return nb::cast(nb::ndarray<nb::numpy, const double>(m.data(), vector ? 1 : 2, shape, owner,
+                                                       strides));
+}
+
+const char * outcome_name(Outcome outcome) {
+  switch (outcome) {
+    case Outcome::done: return "done";
+    case Outcome::design_needed: return "design_needed";
+    case Outcome::dimension_change: return "dimension_change";
+    case Outcome::hyperstatic: return "hyperstatic";
+    case Outcome::inconsistent: return "inconsistent";
+  }
+  return "unknown";
+}
+
+Eigen::Matrix3d rotation(const hybrid_grasp::Homogeneous & pose) {
+  return pose.topLeftCorner<3, 3>();
+}
+
+Eigen::Vector3d translation(const hybrid_grasp::Homogeneous & pose) {
+  return pose.topRightCorner<3, 1>();
+}
+
 }  // namespace
 
 NB_MODULE(_core, m) {
   m.doc() = "Compiled kernels of hybrid_grasp (see hybrid_grasp.simulation.compiled and "
             "hybrid_grasp.closure).";
-  m.def("decompose", &decomposition_dict, nb::arg("J"), nb::arg("G_O"), nb::arg("rtol"),
+  m.def("decompose",
+        [](const hybrid_grasp::Matrix & J, const hybrid_grasp::Matrix & G_O, double rtol,
+           bool canonical) {
+          return decomposition_dict(hybrid_grasp::decompose(J, G_O, rtol, canonical));
+        }, nb::arg("J"), nb::arg("G_O"), nb::arg("rtol"),
         nb::arg("canonical"),
         "hybrid_grasp::decompose as a dict: every subspace (read-only arrays), "
         "'rank_decisions' (tuples: name, rank, threshold, smallest kept, largest dropped) and "
         "'spectra' (the kept singular values of J, G_O and E~_P2 G_OJ).");
+  nb::class_<GraspModel>(m, "GraspModel")
+    .def("__init__",
+         [](GraspModel * self, const std::string & model_text, int M, bool planar,
+            const std::vector<int> & frame_ids, const hybrid_grasp::Matrix & normals_local,
+            const hybrid_grasp::Matrix & tangents_local, const std::vector<bool> & on_object,
+            double mass, const Eigen::Vector3d & com, const Eigen::Matrix3d & inertia,
+            const Eigen::Vector3d & gravity) {
+           hybrid_grasp::ObjectInertia object;
+           object.mass = mass;
+           object.com = com;
+           object.inertia = inertia;
+           new (self) GraspModel(model_text, M, planar, frame_ids, normals_local,
+                                 tangents_local, on_object, object, gravity);
+         },
+         nb::arg("model_text"), nb::arg("M"), nb::arg("planar"), nb::arg("frame_ids"),
+         nb::arg("normals_local"), nb::arg("tangents_local"), nb::arg("normal_on_object"),
+         nb::arg("mass"), nb::arg("com"), nb::arg("inertia"), nb::arg("gravity"));
+  nb::class_<StepRecord>(m, "StepRecord")
+    .def_prop_ro("outcome", [](const StepRecord & r) { return outcome_name(r.outcome); })
+// every array a read-only view into the record (which the view keeps alive)
+#define HG_VIEW(name, expr, vector) \
+    .def_prop_ro(name, [](const StepRecord & r) { return view(expr, nb::find(&r), vector); })
+#define HG_MATRIX(name) HG_VIEW(#name, r.name, false)
+#define HG_VECTOR(name) HG_VIEW(#name, r.name, true)
+#define HG_VALUE(name) .def_ro(#name, &StepRecord::name)
+    HG_VIEW("J", r.terms.J, false) HG_VIEW("G_O", r.terms.G_O, false)
+    HG_VIEW("points", r.terms.points, false) HG_VIEW("normals", r.terms.normals, false)
+    HG_VIEW("tangents", r.terms.tangents, false) HG_VIEW("c", r.terms.c, true)
+    HG_VIEW("M_q", r.terms.M_q, false) HG_VIEW("h_q", r.terms.h_q, true)
+    HG_VIEW("M_Or", r.terms.M_Or, false) HG_VIEW("h_Or", r.terms.h_Or, true)
+    HG_MATRIX(E_P2) HG_MATRIX(E_P1) HG_MATRIX(E_P11) HG_MATRIX(Lambda)
+    HG_VECTOR(Jdot_qdot) HG_VECTOR(qdd_p) HG_VECTOR(vdot_p) HG_VECTOR(h_tilde_q)
+    HG_VECTOR(h_tilde_Or) HG_VECTOR(zeta) HG_VECTOR(zeta_d) HG_VECTOR(zeta_dot)
+    HG_VECTOR(zeta_dot_d) HG_VECTOR(u_p) HG_VECTOR(d_zeta_d) HG_VECTOR(tau_motion)
+    HG_VECTOR(outside_safc) HG_VECTOR(w_O) HG_VECTOR(f_tilde_design) HG_VECTOR(f_design)
+    HG_VECTOR(margins) HG_VECTOR(design_margins) HG_VECTOR(f_tilde_measured)
+    HG_VECTOR(f_tilde_d) HG_VECTOR(u_I) HG_VECTOR(tau) HG_VECTOR(f_predicted)
+    HG_VIEW("prediction_f0", r.prediction.f0, true) HG_VIEW("prediction_F", r.prediction.F, false)
+    HG_VIEW("prediction_tau_c0", r.prediction.tau_c0, true)
+    HG_VIEW("planned_f0", r.planned.f0, true) HG_VIEW("planned_F", r.planned.F, false)
+    HG_VIEW("planned_tau_c0", r.planned.tau_c0, true)
+    HG_VALUE(canonical) HG_VALUE(compatibility_residual) HG_VALUE(designed) HG_VALUE(has_qp)
+    HG_VALUE(previous_a_tilde) HG_VALUE(previous_b) HG_VALUE(dim_hyperstatic)
+    HG_VALUE(inconsistency)
+#undef HG_VALUE
+#undef HG_VECTOR
+#undef HG_MATRIX
+#undef HG_VIEW
+    .def_prop_ro("qp", [](const StepRecord & r) {
+      const auto & s = r.qp;
+      return nb::make_tuple(s.x, s.found, s.status, s.iterations, s.constraint_violation,
+                            s.solve_time, s.warm, s.exact);
+    }, "(x, found, status, iterations, constraint_violation, solve_time, warm, exact)")
+    .def("decomposition", [](const StepRecord & r) { return decomposition_dict(r.dec); });
+  nb::class_<ControlKernel>(m, "ControlKernel")
+    .def("__init__",
+         [](ControlKernel * self, std::shared_ptr<GraspModel> grasp,
+            const hybrid_grasp::Matrix & K_P, const hybrid_grasp::Matrix & K_V,
+            const hybrid_grasp::Matrix & K_I, double period, bool lambda_ext, bool least_norm,
+            double rtol, const hybrid_grasp::Vector & external_wrench, double posture_stiffness,
+            double posture_damping, const hybrid_grasp::Vector & q0, bool torque_criterion,
+            double safety, double min_normal_force, int facets, const hybrid_grasp::Vector & mu,
+            double regularisation, double feasibility_tol, double eps_abs, int max_iter,
+            int max_iter_in, double qp_feasibility_tol) {
+           hybrid_grasp::ControlSettings control;
+           control.K_P = K_P;
+           control.K_V = K_V;
+           control.K_I = K_I;
+           control.period = period;
+           control.lambda_ext = lambda_ext;
+           control.least_norm = least_norm;
+           control.rtol = rtol;
+           control.external_wrench = external_wrench;
+           control.posture_stiffness = posture_stiffness;
+           control.posture_damping = posture_damping;
+           control.q0 = q0;
+           hybrid_grasp::DesignSettings design;
+           design.torque_criterion = torque_criterion;
+           design.safety = safety;
+           design.min_normal_force = min_normal_force;
+           design.facets = facets;
+           design.mu = mu;
+           design.regularisation = regularisation;
+           design.feasibility_tol = feasibility_tol;
+           design.eps_abs = eps_abs;
+           design.max_iter = max_iter;
+           design.max_iter_in = max_iter_in;
+           design.qp_feasibility_tol = qp_feasibility_tol;
+           new (self) ControlKernel(std::move(grasp), control, design);
+         },
+         nb::arg("grasp"), nb::arg("K_P"), nb::arg("K_V"), nb::arg("K_I"), nb::arg("period"),
+         nb::arg("lambda_ext"), nb::arg("least_norm"), nb::arg("rtol"),
+         nb::arg("external_wrench"), nb::arg("posture_stiffness"), nb::arg("posture_damping"),
+         nb::arg("q0"), nb::arg("torque_criterion"), nb::arg("safety"),
+         nb::arg("min_normal_force"), nb::arg("facets"), nb::arg("mu"),
+         nb::arg("regularisation"), nb::arg("feasibility_tol"), nb::arg("eps_abs"),
+         nb::arg("max_iter"), nb::arg("max_iter_in"), nb::arg("qp_feasibility_tol"))
+    .def("reset", &ControlKernel::reset)
+    .def("step",
+         [](ControlKernel & k, const hybrid_grasp::Vector & q, const hybrid_grasp::Vector & v,
+            const hybrid_grasp::Homogeneous & pose, const hybrid_grasp::Vector & v_O,
+            const hybrid_grasp::Homogeneous & desired_pose,
+            const hybrid_grasp::Vector & twist_d, const hybrid_grasp::Vector & acceleration_d,
+            const hybrid_grasp::Vector & f_measured,
+            const hybrid_grasp::Vector & internal_torque) {
+           return k.step(q, v, rotation(pose), translation(pose), v_O, rotation(desired_pose),
+                         translation(desired_pose), twist_d, acceleration_d, f_measured,
+                         internal_torque);
+         },
+         nb::arg("q"), nb::arg("v"), nb::arg("pose"), nb::arg("v_O"), nb::arg("desired_pose"),
+         nb::arg("twist_d"), nb::arg("acceleration_d"), nb::arg("f_measured"),
+         nb::arg("internal_torque"))
+    .def("finish", &ControlKernel::finish, nb::arg("record"), nb::arg("f_tilde_d"));
   nb::class_<BilateralDynamics>(m, "BilateralDynamics")
     .def(nb::init<const std::string &, const std::vector<int> &,
                   const std::vector<hybrid_grasp::Homogeneous> &, int,

@@ -330,6 +330,21 @@ class ClosureDecomposition:
                     "factor (a grasp near a singular configuration)",
                     ConditioningWarning, stacklevel=stacklevel + 1)
 
+    def warn_if_doubtful(self, stacklevel: int = 2) -> None:
+        """:meth:`warn_if_ill_conditioned`, and a :class:`~hybrid_grasp.exceptions.RankWarning`
+        for each rank decision that is not clear-cut (what :func:`decompose` does with
+        ``warn=True``)."""
+        self.warn_if_ill_conditioned(stacklevel=stacklevel + 1)
+        for r in self.rank_decisions:
+            if not r.clear_cut:
+                warnings.warn(
+                    f"rank decision for {r.name} is not clear-cut: rank {r.rank}, smallest kept "
+                    f"{r.smallest_kept:.3e}, largest dropped {r.largest_dropped:.3e}, threshold "
+                    f"{r.threshold:.3e}",
+                    RankWarning,
+                    stacklevel=stacklevel + 1,
+                )
+
     @property
     def safc_fully_driven(self) -> bool:
         """Whether E~_P2 G_OJ has full row rank a~ (eq. (39)): every SAFC direction is driven by
@@ -522,14 +537,5 @@ def decompose(J, G_O, *, rtol: float = DEFAULT_RTOL, warn: bool = True,
     else:
         dec = ClosureDecomposition(J, G_O, rtol, canonical)
     if warn:
-        dec.warn_if_ill_conditioned(stacklevel=2)
-        for r in dec.rank_decisions:
-            if not r.clear_cut:
-                warnings.warn(
-                    f"rank decision for {r.name} is not clear-cut: rank {r.rank}, smallest kept "
-                    f"{r.smallest_kept:.3e}, largest dropped {r.largest_dropped:.3e}, threshold "
-                    f"{r.threshold:.3e}",
-                    RankWarning,
-                    stacklevel=2,
-                )
+        dec.warn_if_doubtful(stacklevel=2)
     return dec

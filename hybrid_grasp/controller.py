@@ -33,14 +33,16 @@ proportional to the rate of f~_d.
 
 from __future__ import annotations
 
+import functools
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
-from . import validation
-from .closure import DEFAULT_RTOL, ClosureDecomposition, decompose
+from . import compiled_control, validation
+from .closure import BACKENDS, DEFAULT_RTOL, ClosureDecomposition, decompose
 from .dynamics import ReducedDynamics, reduced_dynamics
 from .exceptions import (
     ConfigurationError,
@@ -187,16 +189,17 @@ def evaluate_state(grasp: Grasp, q, v, object_pose: pin.SE3, v_O, *, lambda_choi
 class ControlStep:
     """What one control step computed (all at the sampling instant t).
 
-    t [s]; state: the control state the law used; zeta, zeta_d [rad or m], zeta_dot, zeta_dot_d
-    (a~,); u_p (a~,) [rad/s^2 or m/s^2]; f_tilde_measured (the sensor reading at t, before the new
-    torque), f_tilde_d, u_I (b,) [N m]; d_zeta_d (dim ker J,); tau (M,) [N m]; f_predicted (Ld,)
-    the contact forces the new torque produces if the model is exact [N]; design: the optimiser's
-    solution (online mode); motion_outside_safc: the desired twist's and acceleration's largest
-    component outside the SAFC at this state, relative to max(1, |vector|).
+    t [s]; zeta, zeta_d [rad or m], zeta_dot, zeta_dot_d (a~,); u_p (a~,) [rad/s^2 or m/s^2];
+    f_tilde_measured (the sensor reading at t, before the new torque), f_tilde_d, u_I (b,) [N m];
+    d_zeta_d (dim ker J,); tau (M,) [N m]; f_predicted (Ld,) the contact forces the new torque
+    produces if the model is exact [N]; design: the optimiser's solution (online mode);
+    motion_outside_safc: the desired twist's and acceleration's largest component outside the
+    SAFC at this state, relative to max(1, |vector|); state: the control state the law used
+    (built from ``state_source`` on first access: the compiled step assembles it only when asked).
     """
 
     t: float
-    state: ControlState
+    state_source: Callable[[], ControlState] = field(repr=False, compare=False)
     zeta: np.ndarray
     zeta_d: np.ndarray
     zeta_dot: np.ndarray
@@ -210,6 +213,11 @@ class ControlStep:
     f_predicted: np.ndarray
     design: InternalForceSolution | None = field(default=None)
     motion_outside_safc: float = 0.0
+
+    @functools.cached_property
+    def state(self) -> ControlState:
+        """The control state the law used."""
+        return self.state_source()
 
 
 @dataclass(frozen=True)
@@ -277,6 +285,10 @@ class HybridClosureController:
         settings: the :class:`ControllerSettings` (gains, period, Lambda, design mode, ...).
         optimizer: the internal-force optimiser (default: contact-force norm, safety 0.8,
             minimum normal force 0.5 N).
+        backend: ``"compiled"`` (the default): each step runs in the compiled core
+            (:mod:`hybrid_grasp.compiled_control`) when it has the optimiser's kind of design
+            (friction pyramids, ProxQP, the force or torque criterion), else in the reference;
+            ``"python"``: the readable reference. :attr:`compiled` tells which runs.
         **options: fields of :class:`ControllerSettings` overriding ``settings``
             (``K_P=..., period=...``).
 
@@ -286,7 +298,8 @@ class HybridClosureController:
     """
 
     def __init__(self, grasp: Grasp, motion: Motion, settings: ControllerSettings | None = None,
-                 *, optimizer: InternalForceOptimizer | None = None, **options):
+                 *, optimizer: InternalForceOptimizer | None = None, backend: str = "compiled",
+                 **options):
         if not isinstance(grasp, Grasp):
             raise ConfigurationError("grasp", grasp, "a Grasp")
         base = ControllerSettings() if settings is None else settings
@@ -302,6 +315,12 @@ class HybridClosureController:
         self.grasp = grasp
         self.motion = motion
         self.optimizer = optimizer or InternalForceOptimizer()
+        self.backend = validation.choice(backend, "backend", BACKENDS)
+        #: whether the steps run in the compiled core (see ``backend``)
+        self.compiled = (self.backend == "compiled"
+                         and compiled_control.supports(self.optimizer.settings))
+        self._core_model = compiled_control.grasp_model(grasp) if self.compiled else None
+        self._core: compiled_control.CompiledControlStep | None = None
         self.external_wrench = np.zeros(grasp.D) if wrench is None else np.array(wrench)
         self.offline: OfflineDesign | None = None
         self.last: ControlStep | None = None
@@ -360,6 +379,10 @@ class HybridClosureController:
                                           lambda_choice=st.lambda_choice,
                                           external_wrench=self.external_wrench,
                                           least_norm=st.least_norm)
+        if self.compiled:
+            self._core = compiled_control.CompiledControlStep(
+                grasp, self._core_model, st, (self.K_P, self.K_V, self.K_I),
+                self.external_wrench, self.optimizer.settings)
 
     def __call__(self, t: float, state, f_measured: np.ndarray) -> np.ndarray:
         step = self.step(t, state.hand_q, state.hand_v, state.object_pose, state.object_twist,
@@ -379,15 +402,22 @@ class HybridClosureController:
         """
         if self.K_P is None:
             self.reset()
+        f_measured = validation.vector(f_measured, "f_measured", self.grasp.Ld)
+        if self.compiled:
+            self.last = self._compiled_step(t, q, v, object_pose, v_O, f_measured)
+        else:
+            self.last = self._reference_step(t, q, v, object_pose, v_O, f_measured)
+        return self.last
+
+    def _reference_step(self, t, q, v, object_pose, v_O, f_measured) -> ControlStep:
         st, grasp, mode = self.settings, self.grasp, self.grasp.mode
-        f_measured = validation.vector(f_measured, "f_measured", grasp.Ld)
         s = evaluate_state(grasp, q, v, object_pose, v_O, lambda_choice=st.lambda_choice,
                            previous=self._previous, rtol=st.rtol)
         gs = s.grasp_state
         E2, Lam = s.E_P2, s.Lambda
         desired = self.motion.at(t)
         e_pose = pose_error(desired.pose, gs.object_pose, mode)
-        outside = self._check_reachable(E2, desired, t)
+        outside = self._warn_if_unreachable(_outside_safc(E2, desired), t)
         e_p = E2 @ e_pose
         zeta_dot = E2 @ gs.object_twist
         zeta_dot_d = E2 @ desired.twist
@@ -421,9 +451,52 @@ class HybridClosureController:
         f_predicted = prediction.forces(u_I)
         zeta = E2 @ pose_coordinates(gs.object_pose, mode)
         self._previous = s
-        self.last = ControlStep(t, s, zeta, zeta + e_p, zeta_dot, zeta_dot_d, u_p, f_tilde,
-                                f_tilde_d, u_I, d_zeta_d, tau, f_predicted, design, outside)
-        return self.last
+        return ControlStep(t, lambda: s, zeta, zeta + e_p, zeta_dot, zeta_dot_d, u_p, f_tilde,
+                           f_tilde_d, u_I, d_zeta_d, tau, f_predicted, design, outside)
+
+    def _compiled_step(self, t, q, v, object_pose, v_O, f_measured) -> ControlStep:
+        """The step of :meth:`_reference_step` in the core (:mod:`~hybrid_grasp.compiled_control`),
+        with the reference's checks, errors and warnings."""
+        st, grasp = self.settings, self.grasp
+        q, pose, v, v_O = grasp.checked_state(q, object_pose, v, v_O)
+        desired = self.motion.at(t)
+        offline = None if st.design_mode == "online" else self.offline.internal_torque(t)
+        record = self._core.step(q, v, pose, v_O, desired, f_measured, offline)
+        outcome = record.outcome
+        if outcome == "dimension_change":
+            raise GraspDimensionChange((record.previous_a_tilde, record.previous_b),
+                                       (record.E_P2.shape[0], record.Lambda.shape[1]))
+        if outcome == "hyperstatic":
+            raise HyperstaticGraspError(record.dim_hyperstatic)
+        if outcome == "inconsistent":
+            raise DecompositionError(
+                f"no contact forces give these torques and this wrench (residual "
+                f"{record.inconsistency:.3e}): tau_c must lie in Im J^T and w_O - G_OJ tau_c in "
+                "Im Xi")
+
+        @functools.cache
+        def state() -> ControlState:
+            gs, dec, dyn = compiled_control.state_parts(record, grasp, st.rtol, q, v,
+                                                        object_pose, v_O)
+            return ControlState(gs, dec, dyn, record.E_P2, record.E_P1, record.E_P11,
+                                record.Lambda)
+
+        if record.canonical:  # the first step: the reference's decomposition warnings
+            state().dec.warn_if_doubtful(stacklevel=3)
+        design = None
+        if outcome == "design_needed":  # the reference optimiser, with its fallbacks and errors
+            design = self.optimizer.solve(
+                compiled_control.ContactFrames.of(record, grasp), grasp.mu,
+                compiled_control.force_map(record), time=t, torque_offset=record.tau_motion,
+                names=grasp.names)
+            self._core.finish(record, design.f_tilde)
+        elif st.design_mode == "online":
+            design = compiled_control.design_solution(record, self.optimizer.settings.criterion)
+        outside = self._warn_if_unreachable(record.outside_safc, t)
+        return ControlStep(t, state, record.zeta, record.zeta_d, record.zeta_dot,
+                           record.zeta_dot_d, record.u_p, record.f_tilde_measured,
+                           record.f_tilde_d, record.u_I, record.d_zeta_d, record.tau,
+                           record.f_predicted, design, outside)
 
     def report(self) -> dict[str, np.ndarray]:
         """The latest step's zeta~, zeta~_d, u_p, f~, f~_d, u_I (for the simulator's records)."""
@@ -474,15 +547,10 @@ class HybridClosureController:
             self._warned_unreachable = True
         return worst
 
-    def _check_reachable(self, E2: np.ndarray, desired, t: float) -> float:
-        """The desired twist's and acceleration's relative component outside the SAFC now;
-        warns (once per run) when it exceeds UNREACHABLE_TOL."""
-        vectors = np.column_stack([desired.twist, desired.acceleration])  # (D, 2)
-        # E2's rows are orthonormal: |v - E2^T E2 v|^2 = |v|^2 - |E2 v|^2
-        length2 = (vectors * vectors).sum(axis=0)
-        inside = E2 @ vectors
-        outside2 = np.maximum(length2 - (inside * inside).sum(axis=0), 0.0)
-        relative = np.sqrt(outside2 / np.maximum(1.0, length2))
+    def _warn_if_unreachable(self, relative: np.ndarray, t: float) -> float:
+        """The largest of the desired twist's and acceleration's relative parts outside the SAFC
+        now (``relative`` (2,), :func:`_outside_safc`); warns (once per run) when it exceeds
+        UNREACHABLE_TOL."""
         worst = float(relative.max())
         if worst > UNREACHABLE_TOL and not self._warned_unreachable:
             label = "velocity" if relative[0] >= relative[1] else "acceleration"
@@ -490,10 +558,21 @@ class HybridClosureController:
                 f"at t = {t:.4f} s the desired {label} has a relative component {worst:.3e} "
                 "outside the SAFC; it is not achievable and is ignored",
                 UnreachableMotionWarning,
-                stacklevel=3,
+                stacklevel=4,
             )
             self._warned_unreachable = True
         return worst
+
+
+def _outside_safc(E2: np.ndarray, desired) -> np.ndarray:
+    """The desired twist's and acceleration's parts outside the SAFC (2,), each relative to
+    max(1, |vector|)."""
+    vectors = np.column_stack([desired.twist, desired.acceleration])  # (D, 2)
+    # E2's rows are orthonormal: |v - E2^T E2 v|^2 = |v|^2 - |E2 v|^2
+    length2 = (vectors * vectors).sum(axis=0)
+    inside = E2 @ vectors
+    outside2 = np.maximum(length2 - (inside * inside).sum(axis=0), 0.0)
+    return np.sqrt(outside2 / np.maximum(1.0, length2))
 
 
 def _outside(E2: np.ndarray, vector: np.ndarray) -> float:

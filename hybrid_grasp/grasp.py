@@ -328,22 +328,12 @@ class Grasp:
             v: (M,) joint velocities, and object_twist: v_O (D,) world-aligned; give both for the
                 dynamics terms (M_q, h_q, M_Or, h_Or, J' q', c), or neither for kinematics only.
         """
-        q = self.hand.configuration(q)
-        if not isinstance(object_pose, pin.SE3):
-            raise ShapeError(f"object_pose must be a pin.SE3 (the pose of Sigma_O), got "
-                             f"{type(object_pose).__name__}")
-        pose = object_pose.homogeneous  # one conversion, then views
-        if not math.isfinite(float(pose.sum())):
-            raise ShapeError("object_pose holds non-finite values")
+        q, pose, v, object_twist = self.checked_state(q, object_pose, v, object_twist)
         R_O, p_O = pose[:3, :3], pose[:3, 3]
-        if (v is None) != (object_twist is None):
-            raise ShapeError("give both v and object_twist (dynamics) or neither (kinematics)")
         model, data, d, M, L, mode = self.model, self.data, self.d, self.M, self.L, self.mode
         q_full = np.concatenate([q, joint_configuration(object_pose, mode)])
         dynamics = v is not None
         if dynamics:
-            v = validation.vector(v, "v", M)
-            object_twist = validation.vector(object_twist, "object_twist", self.D)
             v_full = np.concatenate([v, body_velocity(R_O, object_twist, mode)])
             pin.computeAllTerms(model, data, q_full, v_full)
         else:
@@ -381,6 +371,24 @@ class Grasp:
         q.setflags(write=False)
         return GraspState(q=q, v=v, object_pose=object_pose.copy(), object_twist=object_twist,
                           **arrays)
+
+    def checked_state(self, q, object_pose: pin.SE3, v=None, object_twist=None
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """The state's arguments of :meth:`state`, checked: (q (nq_hand,), the pose's
+        homogeneous matrix (4, 4), v (M,) or None, object_twist (D,) or None)."""
+        q = self.hand.configuration(q)
+        if not isinstance(object_pose, pin.SE3):
+            raise ShapeError(f"object_pose must be a pin.SE3 (the pose of Sigma_O), got "
+                             f"{type(object_pose).__name__}")
+        pose = object_pose.homogeneous  # one conversion, then views
+        if not math.isfinite(float(pose.sum())):
+            raise ShapeError("object_pose holds non-finite values")
+        if (v is None) != (object_twist is None):
+            raise ShapeError("give both v and object_twist (dynamics) or neither (kinematics)")
+        if v is not None:
+            v = validation.vector(v, "v", self.M)
+            object_twist = validation.vector(object_twist, "object_twist", self.D)
+        return q, pose, v, object_twist
 
     def _object_point_centripetal(self, r: np.ndarray, v_O: np.ndarray) -> np.ndarray:
         """(G_O^T)' v_O (Ld,): centripetal accelerations of the object's material points at the

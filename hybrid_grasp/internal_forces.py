@@ -63,7 +63,7 @@ QP_SOLVERS = ("proxqp", "clarabel")
 MAX_FACETS = 1024
 
 #: Regularisation added to the criterion's Hessian so every QP is strictly convex.
-_REGULARISATION = 1e-10
+CRITERION_REGULARISATION = 1e-10
 #: Regularisation of the maximum-margin problem: picks the least-norm point of its optimal face,
 #: small against newton-scale margins.
 _MARGIN_REGULARISATION = 1e-7
@@ -333,7 +333,7 @@ class InternalForceOptimizer:
             offset = force_map.tau_c0 if torque_offset is None else np.asarray(torque_offset,
                                                                               float)
             H, g = Lam.T @ Lam, Lam.T @ offset
-        H.flat[:: b + 1] += _REGULARISATION  # + regularisation * I
+        H.flat[:: b + 1] += CRITERION_REGULARISATION  # + regularisation * I
         return H, g
 
     def _criterion(self, cones, force_map: InternalForceMap, torque_offset):

@@ -47,6 +47,11 @@ _MAX_ITERATIONS = 10**6
 #: A multiplier counts as non-zero (its row active) above this [units of the rows' duals]; in the
 #: KKT check, a multiplier of the wrong sign below this relative size is round-off.
 _ACTIVE_TOL = 1e-9
+#: The defaults of :class:`QPSolver` (see its arguments).
+EPS_ABS = 1e-8
+MAX_ITER = 200
+MAX_ITER_IN = 50
+FEASIBILITY_TOL = 1e-7
 
 
 @dataclass(frozen=True)
@@ -91,8 +96,9 @@ class QPSolver:
         feasibility_tol: constraint violation above which a solution is rejected.
     """
 
-    def __init__(self, n: int, n_eq: int = 0, n_in: int = 0, *, eps_abs: float = 1e-8,
-                 max_iter: int = 200, max_iter_in: int = 50, feasibility_tol: float = 1e-7):
+    def __init__(self, n: int, n_eq: int = 0, n_in: int = 0, *, eps_abs: float = EPS_ABS,
+                 max_iter: int = MAX_ITER, max_iter_in: int = MAX_ITER_IN,
+                 feasibility_tol: float = FEASIBILITY_TOL):
         self.n = validation.integer(n, "n", minimum=1, maximum=_MAX_SIZE)
         self.n_eq = validation.integer(n_eq, "n_eq", minimum=0, maximum=_MAX_SIZE)
         self.n_in = validation.integer(n_in, "n_in", minimum=0, maximum=_MAX_SIZE)

@@ -1,0 +1,311 @@
+#include "control_step.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <Eigen/SVD>
+
+#include "pinocchio/algorithm/joint-configuration.hpp"
+#include "pinocchio/spatial/explog.hpp"
+
+namespace hybrid_grasp {
+
+namespace {
+
+// Pose error (D,) world-aligned: (p_d - p, log3(R_d R^T)) (planar: (dx, dy, dtheta)).
+Vector pose_error(const Eigen::Matrix3d & R_d, const Eigen::Vector3d & p_d,
+                  const Eigen::Matrix3d & R, const Eigen::Vector3d & p, bool planar) {
+  const Eigen::Vector3d dp = p_d - p;
+  const Eigen::Matrix3d relative = R_d * R.transpose();
+  if (planar) return Eigen::Vector3d(dp(0), dp(1), std::atan2(relative(1, 0), relative(0, 0)));
+  Vector e(6);
+  e << dp, pinocchio::log3(relative);
+  return e;
+}
+
+// Pose coordinates (D,): (x, y, theta) planar, (p, log3(R)) spatial.
+Vector pose_coordinates(const Eigen::Matrix3d & R, const Eigen::Vector3d & p, bool planar) {
+  if (planar) return Eigen::Vector3d(p(0), p(1), std::atan2(R(1, 0), R(0, 0)));
+  Vector x(6);
+  x << p, pinocchio::log3(R);
+  return x;
+}
+
+// hybrid_grasp.subspaces.align_basis: basis (n, k) rotated within its span to be closest to
+// reference (orthogonal Procrustes).
+Matrix align_basis(const Matrix & basis, const Matrix & reference) {
+  if (basis.cols() == 0) return basis;
+  if (basis.cols() == 1) return basis.col(0).dot(reference.col(0)) >= 0.0 ? basis : Matrix(-basis);
+  Eigen::JacobiSVD<Matrix> svd(basis.transpose() * reference,
+                               Eigen::ComputeFullU | Eigen::ComputeFullV);
+  return basis * (svd.matrixU() * svd.matrixV().transpose());
+}
+
+// The relative size of a twist-like vector's part outside the SAFC (rows of E2 orthonormal):
+// sqrt(max(|x|^2 - |E2 x|^2, 0) / max(1, |x|^2)).
+double outside(const Matrix & E2, const Vector & x) {
+  const double length2 = x.squaredNorm();
+  const double outside2 = std::max(length2 - (E2 * x).squaredNorm(), 0.0);
+  return std::sqrt(outside2 / std::max(1.0, length2));
+}
+
+}  // namespace
+
+ControlKernel::ControlKernel(std::shared_ptr<GraspModel> grasp, ControlSettings control,
+                             DesignSettings design)
+: grasp_(std::move(grasp)), control_(std::move(control)), design_(std::move(design)) {
+  if (control_.external_wrench.size() != grasp_->D())
+    throw std::invalid_argument("external_wrench must have D entries");
+  if (design_.mu.size() != grasp_->L())
+    throw std::invalid_argument("mu must have one entry per contact");
+  reset();
+}
+
+void ControlKernel::reset() {
+  has_previous_ = false;
+  has_held_ = false;
+  integral_torque_ = Vector::Zero(grasp_->M());
+}
+
+std::unique_ptr<StepRecord> ControlKernel::step(
+    const Vector & q, const Vector & v, const Eigen::Matrix3d & R_O, const Eigen::Vector3d & p_O,
+    const Vector & v_O, const Eigen::Matrix3d & R_d, const Eigen::Vector3d & p_d,
+    const Vector & twist_d, const Vector & acceleration_d, const Vector & f_measured,
+    const Vector & internal_torque) {
+  GraspModel & grasp = *grasp_;
+  const int D = grasp.D(), M = grasp.M();
+  auto out = std::make_unique<StepRecord>();
+  StepRecord & r = *out;
+  // the state, its decomposition and the aligned bases (controller.evaluate_state)
+  const GraspTerms & t = grasp.evaluate(q, v, R_O, p_O, v_O);
+  r.terms = t;
+  r.Jdot_qdot = t.c;
+  {
+    const int d = grasp.d();
+    for (int i = 0; i < grasp.L(); ++i) {  // c = J' q' - (G_O^T)' v_O, so J' q' = c + centripetal
+      const Eigen::Vector3d rr = t.points.row(i).transpose() - p_O;
+      const Eigen::Vector3d omega = grasp.planar() ? Eigen::Vector3d(0.0, 0.0, v_O(2))
+                                                   : Eigen::Vector3d(v_O.tail<3>());
+      const Eigen::Vector3d centripetal = grasp.planar()
+                                              ? Eigen::Vector3d(-(v_O(2) * v_O(2)) * rr)
+                                              : Eigen::Vector3d(omega.cross(omega.cross(rr)));
+      r.Jdot_qdot.segment(i * d, d) += centripetal.head(d);
+    }
+  }
+  r.canonical = !has_previous_;
+  r.dec = decompose(t.J, t.G_O, control_.rtol, r.canonical);
+  const Decomposition & dec = r.dec;
+  Matrix E2 = dec.E_P2_tilde;
+  Matrix Lambda = control_.lambda_ext ? dec.Lambda_ext : dec.Lambda;
+  if (has_previous_) {
+    if (E2.rows() != previous_E_P2_.rows() || Lambda.cols() != previous_Lambda_.cols()) {
+      r.outcome = Outcome::dimension_change;
+      r.previous_a_tilde = static_cast<int>(previous_E_P2_.rows());
+      r.previous_b = static_cast<int>(previous_Lambda_.cols());
+      r.E_P2 = E2;
+      r.Lambda = Lambda;
+      return out;
+    }
+    E2 = align_basis(E2.transpose(), previous_E_P2_.transpose()).transpose();
+    Lambda = align_basis(Lambda, previous_Lambda_);
+  }
+  r.E_P2 = E2;
+  r.E_P1 = E2 * dec.G_OJ;
+  r.E_P11 = dec.E_P11;
+  r.Lambda = Lambda;
+  // the reduced dynamics (dynamics.reduced_dynamics)
+  r.vdot_p = dec.passive_force_map.transpose() * t.c;
+  const Vector rhs = t.G_O.transpose() * r.vdot_p - t.c;
+  r.compatibility_residual = dec.ker_J_T.size() ? (dec.ker_J_T.transpose() * rhs).norm() : 0.0;
+  r.qdd_p = dec.J_T_pinv.transpose() * rhs;
+  r.h_tilde_q = t.h_q + t.M_q * r.qdd_p;
+  r.h_tilde_Or = t.h_Or + t.M_Or * r.vdot_p;
+  // the law's motion part (HybridClosureController.step)
+  const Vector e_pose = pose_error(R_d, p_d, R_O, p_O, grasp.planar());
+  r.outside_safc = Eigen::Vector2d(outside(E2, twist_d), outside(E2, acceleration_d));
+  const Vector e_p = E2 * e_pose;
+  r.zeta = E2 * pose_coordinates(R_O, p_O, grasp.planar());
+  r.zeta_d = r.zeta + e_p;
+  r.zeta_dot = E2 * v_O;
+  r.zeta_dot_d = E2 * twist_d;
+  r.u_p = E2 * acceleration_d + control_.K_V * (r.zeta_dot_d - r.zeta_dot) + control_.K_P * e_p;
+  r.w_O = t.M_Or * (E2.transpose() * r.u_p) + r.h_tilde_Or;
+  const Eigen::Index k = dec.E_P11.rows();
+  if (k == 0 || (control_.posture_stiffness == 0.0 && control_.posture_damping == 0.0)) {
+    r.d_zeta_d = Vector::Zero(k);
+  } else {
+    const Vector q_full = grasp.configuration(q, R_O, p_O);
+    Vector q0_full = q_full;
+    q0_full.head(control_.q0.size()) = control_.q0;
+    const Vector error = pinocchio::difference(grasp.model(), q_full, q0_full).head(M);
+    r.d_zeta_d = dec.E_P11 * (control_.posture_stiffness * error - control_.posture_damping * v);
+  }
+  const Matrix M_W = t.M_q * r.E_P1.transpose() +
+                     dec.motion_torque_map * (t.M_Or * E2.transpose());
+  const Vector Q = r.h_tilde_q + dec.motion_torque_map * r.h_tilde_Or;
+  r.tau_motion = M_W * r.u_p + Q + t.M_q * (dec.E_P11.transpose() * r.d_zeta_d);
+  // the force maps f = f0 + F f~ (internal_forces.internal_force_map)
+  r.dim_hyperstatic = static_cast<int>(dec.hyperstatic_forces.cols());
+  if (r.dim_hyperstatic && !control_.least_norm) {
+    r.outcome = Outcome::hyperstatic;
+    return out;
+  }
+  Matrix balance(dec.J_T_pinv.rows(), M + D);  // B^+ = [(J^T)^+ - N_P G_OJ, N_P]
+  balance.leftCols(M) = dec.J_T_pinv - dec.passive_force_map * dec.G_OJ;
+  balance.rightCols(D) = dec.passive_force_map;
+  r.prediction = force_map(r, balance, r.w_O);
+  if (r.outcome != Outcome::done) return out;
+  if (control_.external_wrench.any()) {
+    r.planned = force_map(r, balance, r.w_O - control_.external_wrench);
+    if (r.outcome != Outcome::done) return out;
+  } else {
+    r.planned = r.prediction;
+  }
+  measured_ = f_measured;
+  if (internal_torque.size()) {  // offline design: Lambda f~_d came in
+    finish(r, Lambda.transpose() * internal_torque);
+    return out;
+  }
+  design(r);
+  if (r.designed) {
+    finish(r, r.f_tilde_design);
+  } else {
+    r.outcome = Outcome::design_needed;
+  }
+  return out;
+}
+
+ForceMap ControlKernel::force_map(StepRecord & r, const Matrix & balance,
+                                  const Vector & w_O) const {
+  const Decomposition & dec = r.dec;
+  const int M = grasp_->M(), D = grasp_->D();
+  ForceMap map;
+  map.tau_c0 = dec.motion_torque_map * w_O;
+  Vector rhs(M + D);
+  rhs << map.tau_c0, w_O;
+  map.f0 = balance * rhs;
+  const bool fully_driven = dec.rank_decisions.back().rank == dec.E_P2_tilde.rows();
+  if (!fully_driven) {  // contact_forces' consistency check
+    Vector achieved(M + D);
+    achieved << r.terms.J.transpose() * map.f0, r.terms.G_O * map.f0;
+    const double residual = (achieved - rhs).norm();
+    if (residual > 1e-8 * std::max(1.0, rhs.norm())) {
+      r.outcome = Outcome::inconsistent;
+      r.inconsistency = residual;
+    }
+  }
+  map.F = balance.leftCols(M) * r.Lambda;
+  return map;
+}
+
+void ControlKernel::pyramids(const StepRecord & r) {
+  // friction.pyramid_constraints: per contact its k faces (bound 0), then n . f_i >= f_min
+  const GraspModel & grasp = *grasp_;
+  const int L = grasp.L(), d = grasp.d();
+  const int k = d == 2 ? 2 : design_.facets;
+  const int rows = k + 1;
+  cones_C_ = Matrix::Zero(L * rows, L * d);
+  cones_l_ = Vector::Zero(L * rows);
+  for (int i = 0; i < L; ++i) {
+    const Eigen::VectorXd n = r.terms.normals.row(i).head(d).transpose();
+    auto block = cones_C_.block(i * rows, i * d, rows, d);
+    if (d == 2) {
+      const Eigen::VectorXd tangent = r.terms.tangents.row(i).head(2).transpose();
+      const Eigen::VectorXd slope = (design_.safety * design_.mu(i)) * n;
+      block.row(0) = (slope - tangent).transpose();
+      block.row(1) = (slope + tangent).transpose();
+    } else {
+      const Eigen::Vector3d t0 = r.terms.tangents.row(2 * i).transpose();
+      const Eigen::Vector3d t1 = r.terms.tangents.row(2 * i + 1).transpose();
+      const double slope = design_.safety * design_.mu(i) * std::cos(M_PI / design_.facets);
+      for (int j = 0; j < k; ++j) {
+        const double angle = 2.0 * M_PI * j / design_.facets;
+        const Eigen::Vector3d direction = std::cos(angle) * t0 + std::sin(angle) * t1;
+        block.row(j) = (slope * n - direction).transpose();
+      }
+    }
+    block.row(k) = n.transpose();
+    cones_l_(i * rows + k) = design_.min_normal_force;
+  }
+}
+
+void ControlKernel::design(StepRecord & r) {
+  const GraspModel & grasp = *grasp_;
+  const int L = grasp.L(), d = grasp.d();
+  const ForceMap & map = r.planned;
+  const Eigen::Index b = map.F.cols();
+  pyramids(r);
+  const int rows = static_cast<int>(cones_C_.rows()) / L;
+  const auto per_contact_min = [&](const Vector & f) {
+    const Vector slack = cones_C_ * f - cones_l_;
+    Vector out(L);
+    for (int i = 0; i < L; ++i) out(i) = slack.segment(i * rows, rows).minCoeff();
+    return out;
+  };
+  Vector f_tilde = Vector::Zero(b);
+  if (b == 0) {
+    if (per_contact_min(map.f0).minCoeff() < -design_.feasibility_tol) return;
+  } else {
+    Matrix H;
+    Vector g;
+    if (design_.torque_criterion) {
+      H = r.Lambda.transpose() * r.Lambda;
+      g = r.Lambda.transpose() * r.tau_motion;
+    } else {
+      H = map.F.transpose() * map.F;
+      g = map.F.transpose() * map.f0;
+    }
+    H.diagonal().array() += design_.regularisation;
+    const Matrix C = cones_C_ * map.F;
+    const Vector lower = cones_l_ - cones_C_ * map.f0;
+    if (!qp_ || qp_->n() != b || qp_->n_in() != C.rows())
+      qp_ = std::make_unique<QPSolver>(static_cast<int>(b), static_cast<int>(C.rows()),
+                                       design_.eps_abs, design_.max_iter, design_.max_iter_in,
+                                       design_.qp_feasibility_tol);
+    r.qp = qp_->solve(H, g, C, lower);
+    r.has_qp = true;
+    if (!r.qp.found) return;
+    f_tilde = r.qp.x;
+  }
+  // InternalForceOptimizer._finish: the forces, their margins with the real mu, design margins
+  r.designed = true;
+  r.f_tilde_design = f_tilde;
+  r.f_design = map.f0 + map.F * f_tilde;
+  r.margins.resize(L);
+  for (int i = 0; i < L; ++i) {
+    const auto f_i = r.f_design.segment(i * d, d);
+    const double normal = r.terms.normals.row(i).head(d).dot(f_i.transpose());
+    double tangential2 = 0.0;
+    for (int j = 0; j < d - 1; ++j) {
+      const double t_ij = r.terms.tangents.row(i * (d - 1) + j).head(d).dot(f_i.transpose());
+      tangential2 += t_ij * t_ij;
+    }
+    r.margins(i) = design_.mu(i) * normal - std::sqrt(tangential2);
+  }
+  r.design_margins = per_contact_min(r.f_design);
+}
+
+void ControlKernel::finish(StepRecord & r, const Vector & f_tilde_d) {
+  const Matrix & Lambda = r.Lambda;
+  if (f_tilde_d.size() != Lambda.cols())
+    throw std::invalid_argument("f_tilde_d must have b entries");
+  r.f_tilde_d = f_tilde_d;
+  r.f_tilde_measured = Lambda.transpose() * (r.terms.J.transpose() * measured_);
+  // the left Riemann sum of (46): the period that just ended, f~_d(t_k-1) - f~(t_k)
+  Vector integral = Lambda.transpose() * integral_torque_;
+  if (has_held_)
+    integral += (Lambda.transpose() * held_internal_torque_ - r.f_tilde_measured) *
+                control_.period;
+  integral_torque_ = Lambda * integral;
+  held_internal_torque_ = Lambda * f_tilde_d;
+  has_held_ = true;
+  r.u_I = f_tilde_d + control_.K_I * integral;
+  r.tau = r.tau_motion + Lambda * r.u_I;
+  r.f_predicted = r.prediction.f0 + r.prediction.F * r.u_I;
+  r.outcome = Outcome::done;
+  has_previous_ = true;
+  previous_E_P2_ = r.E_P2;
+  previous_Lambda_ = Lambda;
+}
+
+}  // namespace hybrid_grasp

@@ -1,0 +1,132 @@
+// One step of the hybrid closure controller in compiled code: the law (36) with the servos (45)
+// and (46), the reduced dynamics (29), (34) and the internal-force design (51) on friction
+// pyramids, by the operations of the readable reference (hybrid_grasp/controller.py,
+// hybrid_grasp/dynamics.py, hybrid_grasp/internal_forces.py, hybrid_grasp/friction.py, whose
+// docstrings give the equations): one grasp state, one decomposition, bases aligned to the
+// previous step's, one persistent QP.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "closure_decomposition.hpp"
+#include "grasp_state.hpp"
+#include "qp_solver.hpp"
+
+namespace hybrid_grasp {
+
+// The controller's settings (hybrid_grasp.controller.ControllerSettings, gains sized); every
+// value comes from the Python settings.
+struct ControlSettings {
+  Matrix K_P, K_V;  // (a~, a~) [1/s^2], [1/s]
+  Matrix K_I;       // (b, b) [1/s]
+  double period = 0.0;      // [s]
+  bool lambda_ext = true;   // Lambda_ext, else the paper's Lambda of eq. (33)
+  bool least_norm = false;
+  double rtol = 0.0;        // of every rank decision
+  Vector external_wrench;  // (D,) [N, N m]
+  double posture_stiffness = 0.0, posture_damping = 0.0;
+  Vector q0;  // (nq_hand,) the posture task's configuration
+};
+
+// The internal-force design's settings (InternalForceSettings with pyramids and ProxQP).
+struct DesignSettings {
+  bool torque_criterion = false;  // ||tau||^2, else ||f||^2
+  double safety = 0.0, min_normal_force = 0.0;
+  int facets = 0;
+  Vector mu;  // (L,) the real friction coefficients
+  double regularisation = 0.0;   // added to the criterion's Hessian
+  double feasibility_tol = 0.0;  // design margin [N] counted as inside the cone
+  double eps_abs = 0.0, qp_feasibility_tol = 0.0;  // the QP's (hybrid_grasp.qp.QPSolver)
+  int max_iter = 0, max_iter_in = 0;
+};
+
+// How a step ended.
+enum class Outcome {
+  done,              // tau and every record computed
+  design_needed,     // the QP found no design (or b = 0 outside the cones): call finish(f~_d)
+  dimension_change,  // a~ or b changed since the previous step (nothing committed)
+  hyperstatic,       // hyperstatic grasp without least_norm
+  inconsistent,      // no contact forces balance the law's torques and wrench
+};
+
+// Contact forces as f = f0 + F f~ (hybrid_grasp.internal_forces.InternalForceMap).
+struct ForceMap {
+  Vector f0;   // (Ld,) [N]
+  Matrix F;    // (Ld, b)
+  Vector tau_c0;  // (M,) [N m]
+};
+
+// What one step computed, at the sampling instant (the reference's ControlStep and ControlState).
+struct StepRecord {
+  Outcome outcome = Outcome::done;
+  // the state
+  GraspTerms terms;
+  Vector Jdot_qdot;                    // (Ld,) [m/s^2]
+  Decomposition dec;
+  bool canonical = false;              // dec's bases in canonical signs (the first step)
+  Matrix E_P2, E_P1, E_P11, Lambda;    // aligned: (a~, D), (a~, M), (., M), (M, b)
+  Vector qdd_p, vdot_p, h_tilde_q, h_tilde_Or;
+  double compatibility_residual = 0.0;
+  // the law
+  Vector zeta, zeta_d, zeta_dot, zeta_dot_d, u_p, d_zeta_d, tau_motion;
+  Vector outside_safc;                 // (2,) the desired twist's, acceleration's relative part
+  Vector w_O;                          // (D,) the law's required wrench
+  ForceMap prediction, planned;        // for w_O, and for w_O minus the expected external wrench
+  // the design (online mode)
+  bool designed = false;               // the compiled design was found (else f~_d came in)
+  Vector f_tilde_design, f_design, margins, design_margins;
+  QPResult qp;                         // b > 0 only
+  bool has_qp = false;
+  // the servo (after finish)
+  Vector f_tilde_measured, f_tilde_d, u_I, tau, f_predicted;
+  // the failures' facts
+  int previous_a_tilde = 0, previous_b = 0, dim_hyperstatic = 0;
+  double inconsistency = 0.0;
+};
+
+class ControlKernel {
+ public:
+  ControlKernel(std::shared_ptr<GraspModel> grasp, ControlSettings control, DesignSettings design);
+
+  // Forget the bases and the integral (ControllerSettings' reset); the QP keeps its warm start.
+  void reset();
+
+  // One control step at hand q, q', the pose of Sigma_O (R_O, p_O), its world-aligned twist v_O,
+  // the desired pose (R_d, p_d), twist and acceleration (D,), the contact forces measured at the
+  // instant (Ld, world axes) and, in offline mode, Lambda f~_d (M,) (empty: online design).
+  // Ends in finish when the design is found; else returns with outcome design_needed (call
+  // finish with the f~_d found elsewhere), or with a failure outcome.
+  std::unique_ptr<StepRecord> step(const Vector & q, const Vector & v, const Eigen::Matrix3d & R_O,
+                                   const Eigen::Vector3d & p_O, const Vector & v_O,
+                                   const Eigen::Matrix3d & R_d, const Eigen::Vector3d & p_d,
+                                   const Vector & twist_d, const Vector & acceleration_d,
+                                   const Vector & f_measured, const Vector & internal_torque);
+
+  // The servo (46) and tau of a step left at design_needed, with f~_d (b,).
+  void finish(StepRecord & r, const Vector & f_tilde_d);
+
+  const GraspModel & grasp() const { return *grasp_; }
+
+ private:
+  ForceMap force_map(StepRecord & r, const Matrix & balance, const Vector & w_O) const;
+  void design(StepRecord & r);
+  void pyramids(const StepRecord & r);
+
+  std::shared_ptr<GraspModel> grasp_;
+  ControlSettings control_;
+  DesignSettings design_;
+  std::unique_ptr<QPSolver> qp_;
+  Matrix cones_C_;   // (L (k + 1), Ld) the pyramid rows of the latest step
+  Vector cones_l_;   // their bounds [N]
+  Vector measured_;  // the latest step's f_measured, for finish
+  bool has_previous_ = false;  // the previous step's bases (committed by finish)
+  Matrix previous_E_P2_, previous_Lambda_;
+  Vector integral_torque_;  // Lambda int (f~_d - f~) dt, as joint torques
+  bool has_held_ = false;
+  Vector held_internal_torque_;  // Lambda f~_d of the period that is ending
+};
+
+}  // namespace hybrid_grasp
