@@ -1,0 +1,278 @@
+"""The compiled control step against the readable reference, step for step along closed-loop runs.
+
+``HybridClosureController(backend="compiled")`` (``hybrid_grasp.compiled_control``, C++) and
+``backend="python"`` take the same inputs at every sampling instant: a shadow controller steps
+both at the states of one simulated run (the reference's torque drives it) and the test compares
+everything each step computed. Compared are the basis-free forms (the torques, the predicted and
+designed contact forces and margins, E~_P2^T u_p, Lambda u_I, ...: what any orthonormal bases of
+the same subspaces give), and the subspaces through their projectors, so that the check does not
+depend on how two SVD codes pick bases within a space.
+
+Tolerance: RTOL = 1e-12 relative (to the reference's largest entry, or 1), or eps cond(F)^2 where
+that is larger, F the force map's internal-force columns: the design is a least-squares problem
+in f~ with Hessian F^T F, and no two implementations of its solve agree more closely (cond(F) is
+about 900 on the hyperstatic Allegro grasps with 8 and 12 contacts, below 10 on the others).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from hybrid_grasp import decompose, load_scenario
+from hybrid_grasp.controller import ControlStep, HybridClosureController
+from hybrid_grasp.exceptions import (
+    ConfigurationError,
+    FrictionFallbackWarning,
+    InfeasibleInternalForces,
+)
+from hybrid_grasp.experiment import build_controller
+from hybrid_grasp.internal_forces import InternalForceOptimizer
+from hybrid_grasp.problems import load_problem
+from hybrid_grasp.simulation import Simulator
+from hybrid_grasp.subspaces import projector
+from hybrid_grasp.trajectory import DesiredMotion, MotionSettings
+from tests.test_compiled import RTOL, close
+
+EPS = float(np.finfo(float).eps)
+#: Registry grasps the controller can step (a~ > 0, E~_P2 G_OJ of full row rank: not the
+#: single joint, whose grasp is indeterminate, nor the locked 30 x 40 hand, a~ = 0).
+CONTROLLED = ("paper", "allegro-envelope", "allegro-4", "allegro-8", "allegro-12",
+              "allegro-hybrid", "allegro-active", "mixed-joint", "continuous-planar",
+              "three-link-planar")
+#: The run: this many control periods of 1 ms.
+STEPS = 12
+
+
+class Shadow:
+    """Steps the compiled and the reference controller at the same states; the run follows the
+    reference's torque. ``pairs`` holds (compiled step, reference step) per sampling instant."""
+
+    def __init__(self, compiled: HybridClosureController, reference: HybridClosureController):
+        assert compiled.compiled and not reference.compiled
+        self.compiled, self.reference = compiled, reference
+        self.period = reference.period
+        self.pairs: list[tuple[ControlStep, ControlStep]] = []
+
+    def reset(self, state) -> None:
+        self.compiled.reset(state)
+        self.reference.reset(state)
+        self.pairs = []
+
+    def __call__(self, t, state, f_measured):
+        tau_c = self.compiled(t, state, f_measured)
+        tau_r = self.reference(t, state, f_measured)
+        self.pairs.append((self.compiled.last, self.reference.last))
+        assert tau_c.shape == tau_r.shape
+        return tau_r
+
+    def report(self):
+        return {}
+
+
+def _pair(grasp, motion, settings=None, design=None, **options) -> Shadow:
+    """The compiled and the reference controller, each with its own optimiser (``design``: the
+    optimiser's InternalForceSettings, or a dict of its fields)."""
+    def optimizer():
+        if isinstance(design, dict):
+            return InternalForceOptimizer(**design)
+        return InternalForceOptimizer(design)
+
+    return Shadow(*(HybridClosureController(grasp, motion, settings, optimizer=optimizer(),
+                                            backend=backend, **options)
+                    for backend in ("compiled", "python")))
+
+
+def _hold_still(key: str, design=None, **options) -> tuple[Shadow, Simulator]:
+    """A registry grasp held at its initial pose, least-norm forces where it is hyperstatic
+    (default design: the default optimiser with the maximum-margin fallback, as some of these
+    grasps cannot hold their object inside the cones)."""
+    design = {"fallback": True} if design is None else design
+    grasp = load_problem(key)
+    motion = DesiredMotion(grasp.object_pose0, MotionSettings(), grasp.mode)
+    kin = grasp.initial_state()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        hyperstatic = decompose(kin.J, kin.G_O).classes.hyperstatic
+    return (_pair(grasp, motion, design=design, least_norm=hyperstatic, **options),
+            Simulator(grasp))
+
+
+def _paper(**options) -> tuple[Shadow, Simulator]:
+    scenario = load_scenario()
+    grasp = load_problem("paper")
+    base = build_controller(scenario, grasp)
+    return (_pair(grasp, base.motion, base.settings, design=scenario.internal_forces, **options),
+            Simulator(grasp))
+
+
+def _rtol(step: ControlStep) -> float:
+    """RTOL, or eps cond(F)^2 where that is larger (the module docstring)."""
+    s = step.state
+    F = s.dec.balance_pinv[:, :s.grasp_state.J.shape[1]] @ s.Lambda
+    if F.shape[1] == 0:
+        return RTOL
+    return max(RTOL, EPS * np.linalg.cond(F) ** 2)
+
+
+def _basis_free(step: ControlStep) -> dict[str, np.ndarray]:
+    s = step.state
+    E2, Lam = s.E_P2, s.Lambda
+    out = {
+        "tau": step.tau,
+        "f_predicted": step.f_predicted,
+        "E2^T u_p": E2.T @ step.u_p,
+        "E2^T zeta": E2.T @ step.zeta,
+        "E2^T zeta_d": E2.T @ step.zeta_d,
+        "E2^T zeta_dot": E2.T @ step.zeta_dot,
+        "E2^T zeta_dot_d": E2.T @ step.zeta_dot_d,
+        "Lambda u_I": Lam @ step.u_I,
+        "Lambda f~_d": Lam @ step.f_tilde_d,
+        "Lambda f~": Lam @ step.f_tilde_measured,
+        "E_P11^T d_zeta_d": s.E_P11.T @ step.d_zeta_d,
+        "P(E_P2)": projector(E2.T),
+        "P(Lambda)": projector(Lam),
+        "M_W E2": s.M_W @ E2,
+        "Q": s.Q,
+        "motion outside the SAFC": np.array([step.motion_outside_safc]),
+    }
+    if step.design is not None:
+        out |= {"design f": step.design.f, "design margins": step.design.margins,
+                "design's cone margins": step.design.design_margins}
+    return out
+
+
+def _assert_same_run(shadow: Shadow) -> None:
+    assert len(shadow.pairs) >= 2
+    for i, (c, r) in enumerate(shadow.pairs):
+        rtol = _rtol(r)
+        expected, got = _basis_free(r), _basis_free(c)
+        assert got.keys() == expected.keys()
+        for name in expected:
+            assert close(got[name], expected[name], rtol, floor=1.0), (i, name)
+        assert (c.design is None) == (r.design is None)
+        if c.design is not None:
+            assert (c.design.criterion, c.design.fallback) == (r.design.criterion,
+                                                               r.design.fallback)
+
+
+def _run(shadow: Shadow, sim: Simulator, steps: int = STEPS):
+    twist = np.zeros(sim.grasp.D)
+    twist[-1] = 0.3  # a rotation about z, projected onto what the grasp allows
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # projected initial twists, fallbacks, rank warnings
+        state0 = sim.initial_state(object_twist=twist)
+        result = sim.run(shadow, steps * shadow.period, state0)
+    return result
+
+
+@pytest.mark.parametrize("key", CONTROLLED)
+def test_the_compiled_step_equals_the_reference_along_a_run(key):
+    shadow, sim = _paper() if key == "paper" else _hold_still(key)
+    _run(shadow, sim)
+    _assert_same_run(shadow)
+
+
+@pytest.mark.parametrize("options", [
+    {"lambda_choice": "paper"},
+    {"design_mode": "offline"},
+    {"external_wrench": (0.3, -0.2, 0.01)},
+    {"K_P": (2e4,), "K_V": (50.0,), "K_I": 30.0},
+], ids=("lambda-paper", "offline", "external-wrench", "gains"))
+def test_every_controller_option_is_the_same(options):
+    shadow, sim = _paper(**options)
+    _run(shadow, sim)
+    _assert_same_run(shadow)
+
+
+def test_the_torque_criterion_and_the_posture_task_are_the_same():
+    shadow, sim = _hold_still("allegro-4", design={"criterion": "torque"},
+                              posture_stiffness=40.0, posture_damping=3.0, K_I=50.0)
+    _run(shadow, sim)
+    _assert_same_run(shadow)
+    assert any(np.abs(c.d_zeta_d).max() > 1e-6 for c, _ in shadow.pairs)
+
+
+def test_where_the_core_finds_no_design_the_reference_optimiser_decides():
+    """Nearly frictionless cones (safety 0.02) and an external pull along x on the paper's
+    grasp: no internal force holds it, so the core's QP fails and the reference optimiser falls
+    back to the maximum-margin solution with its warning (fallback=True), or raises its error
+    (fallback=False), in both backends alike."""
+    grasp = load_problem("paper")
+    motion = DesiredMotion(grasp.object_pose0, MotionSettings(), grasp.mode)
+    wrench = (40.0, 0.0, 0.0)
+    state = Simulator(grasp).initial_state()
+    args = (state.hand_q, state.hand_v, state.object_pose, state.object_twist,
+            np.zeros(grasp.Ld))
+    shadow = _pair(grasp, motion, design={"fallback": True, "safety": 0.02},
+                   external_wrench=wrench)
+    shadow.reset(state)
+    for controller in (shadow.compiled, shadow.reference):
+        with pytest.warns(FrictionFallbackWarning, match="internal forces infeasible"):
+            controller.step(0.0, *args)
+    c, r = shadow.compiled.last, shadow.reference.last
+    assert c.design.fallback and r.design.fallback and c.design.criterion == "margin"
+    for name, value in _basis_free(r).items():
+        assert close(_basis_free(c)[name], value, _rtol(r), floor=1.0), name
+    errors = []
+    for backend in ("compiled", "python"):
+        controller = HybridClosureController(
+            grasp, motion, external_wrench=wrench,
+            optimizer=InternalForceOptimizer(safety=0.02), backend=backend)
+        with pytest.raises(InfeasibleInternalForces) as info:
+            controller.step(0.0, *args)
+        errors.append(str(info.value))
+    assert errors[0] == errors[1]
+
+
+def test_a_design_the_core_does_not_have_runs_in_the_reference():
+    grasp = load_problem("paper")
+    motion = DesiredMotion(grasp.object_pose0, MotionSettings(), grasp.mode)
+    for settings in ({"cones": "exact"}, {"criterion": "margin"}, {"qp_solver": "clarabel"}):
+        controller = HybridClosureController(grasp, motion,
+                                             optimizer=InternalForceOptimizer(**settings))
+        assert not controller.compiled, settings
+    assert HybridClosureController(grasp, motion).compiled
+    assert not HybridClosureController(grasp, motion, backend="python").compiled
+    with pytest.raises(ConfigurationError, match="backend"):
+        HybridClosureController(grasp, motion, backend="fortran")
+
+
+def test_a_compiled_steps_record_is_read_only_and_its_state_the_references():
+    shadow, sim = _paper()
+    _run(shadow, sim, steps=3)
+    c, r = shadow.pairs[-1]
+    for name in ("tau", "u_p", "u_I", "f_predicted", "zeta"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(c, name)[0] = 1.0
+    cs, rs = c.state.grasp_state, r.state.grasp_state
+    for name in ("J", "G_O", "points", "object_points", "normals", "tangents", "Jdot_qdot", "c",
+                 "M_q", "h_q", "M_Or", "h_Or"):
+        assert close(getattr(cs, name), getattr(rs, name), floor=1.0), name
+        assert not getattr(cs, name).flags.writeable, name
+    assert close(c.state.dyn.h_tilde_q, r.state.dyn.h_tilde_q, floor=1.0)
+    assert close(c.state.dyn.h_tilde_Or, r.state.dyn.h_tilde_Or, floor=1.0)
+    assert c.state is c.state  # assembled once
+
+
+def test_bad_states_are_named_as_by_the_reference():
+    grasp = load_problem("paper")
+    motion = DesiredMotion(grasp.object_pose0, MotionSettings(), grasp.mode)
+    state = Simulator(grasp).initial_state()
+    args = (state.hand_q, state.hand_v, state.object_pose, state.object_twist,
+            np.zeros(grasp.Ld))
+    messages = []
+    for backend in ("compiled", "python"):
+        controller = HybridClosureController(grasp, motion, backend=backend)
+        found = []
+        for i, bad in ((0, state.hand_q[:2]), (1, np.full(grasp.M, np.nan)),
+                       (2, state.object_pose.homogeneous), (3, np.zeros(2))):
+            wrong = list(args)
+            wrong[i] = bad
+            with pytest.raises(Exception) as info:
+                controller.step(0.0, *wrong)
+            found.append((type(info.value).__name__, str(info.value)))
+        messages.append(found)
+    assert messages[0] == messages[1]
