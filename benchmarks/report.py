@@ -41,6 +41,14 @@ TIME_TARGETS = (
     ("one batch row, with the L1 epsilon, Allegro on a box", "batch-row",
      "test_batch_row[allegro-box-epsilon]", 40e-3),
 )
+#: (description, test name, limit in units of one constraintDynamics call) of the speed issue's
+#: machine-independent targets.
+UNIT_TARGETS = (
+    ("control step, paper hand", "test_control_step[paper]", 15),
+    ("control step, Allegro 4 contacts", "test_control_step[allegro-4]", 40),
+    ("decompose, Allegro 8 contacts, the core's call", "test_decompose[core-allegro-8]", 10),
+    ("the paper's 1 s run end to end", "test_paper_run", 80_000),
+)
 #: The benchmark whose median is the unit of the machine-independent figures.
 UNIT = "test_unit_constraint_dynamics"
 #: Largest ratio (ours / MuJoCo, median RK4 step) and smallest violation ratio (MuJoCo / ours).
@@ -79,6 +87,15 @@ def target_table(benchmarks: list[dict], mujoco: dict | None) -> str:
         units = f"{median / unit:,.0f}" if unit else ""
         lines.append(f"| {description} | {_fmt_time(median)} | {units} | {_fmt_time(limit)} | "
                      f"{status} |")
+    for description, name, limit in UNIT_TARGETS:
+        b = by_name.get(name)
+        if b is None or unit is None:
+            lines.append(f"| {description} | not run | | {limit:,} units | n/a |")
+            continue
+        units = b["stats"]["median"] / unit
+        status = "met" if units <= limit else "missed"
+        lines.append(f"| {description} | {_fmt_time(b['stats']['median'])} | {units:,.1f} | "
+                     f"{limit:,} units | {status} |")
     for b in benchmarks:
         ratio = b.get("extra_info", {}).get("ratio_ours_over_mujoco")
         if ratio is not None and b["name"].startswith("test_peer_step_mujoco"):

@@ -51,6 +51,16 @@ double outside(const Matrix & E2, const Vector & x) {
 
 }  // namespace
 
+std::vector<std::pair<std::string, Eigen::Index>> StepRecord::layout() const {
+  return {{"tau", tau.size()}, {"u_p", u_p.size()}, {"u_I", u_I.size()},
+          {"f_tilde_d", f_tilde_d.size()}, {"f_tilde_measured", f_tilde_measured.size()},
+          {"f_predicted", f_predicted.size()}, {"zeta", zeta.size()}, {"zeta_d", zeta_d.size()},
+          {"zeta_dot", zeta_dot.size()}, {"zeta_dot_d", zeta_dot_d.size()},
+          {"d_zeta_d", d_zeta_d.size()}, {"outside_safc", outside_safc.size()},
+          {"f_tilde_design", f_tilde_design.size()}, {"f_design", f_design.size()},
+          {"margins", margins.size()}, {"design_margins", design_margins.size()}};
+}
+
 ControlKernel::ControlKernel(std::shared_ptr<GraspModel> grasp, ControlSettings control,
                              DesignSettings design)
 : grasp_(std::move(grasp)), control_(std::move(control)), design_(std::move(design)) {
@@ -303,6 +313,17 @@ void ControlKernel::finish(StepRecord & r, const Vector & f_tilde_d) {
   r.tau = r.tau_motion + Lambda * r.u_I;
   r.f_predicted = r.prediction.f0 + r.prediction.F * r.u_I;
   r.outcome = Outcome::done;
+  Eigen::Index size = 0;
+  for (const auto & [name, n] : r.layout()) size += n;
+  r.packed.resize(size);
+  Eigen::Index at = 0;
+  for (const Vector * part : {&r.tau, &r.u_p, &r.u_I, &r.f_tilde_d, &r.f_tilde_measured,
+                              &r.f_predicted, &r.zeta, &r.zeta_d, &r.zeta_dot, &r.zeta_dot_d,
+                              &r.d_zeta_d, &r.outside_safc, &r.f_tilde_design, &r.f_design,
+                              &r.margins, &r.design_margins}) {
+    r.packed.segment(at, part->size()) = *part;
+    at += part->size();
+  }
   has_previous_ = true;
   previous_E_P2_ = r.E_P2;
   previous_Lambda_ = Lambda;

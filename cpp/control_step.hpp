@@ -8,6 +8,8 @@
 
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -85,6 +87,10 @@ struct StepRecord {
   // the failures' facts
   int previous_a_tilde = 0, previous_b = 0, dim_hyperstatic = 0;
   double inconsistency = 0.0;
+  // the step's results in one vector (after finish), in the order of layout(): one array to
+  // cross the boundary instead of one per result
+  Vector packed;
+  std::vector<std::pair<std::string, Eigen::Index>> layout() const;  // (name, size) in order
 };
 
 class ControlKernel {

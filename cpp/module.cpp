@@ -7,6 +7,7 @@
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/pair.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/unique_ptr.h>
 #include <nanobind/stl/vector.h>
@@ -154,6 +155,10 @@ NB_MODULE(_core, m) {
     HG_VIEW("prediction_tau_c0", r.prediction.tau_c0, true)
     HG_VIEW("planned_f0", r.planned.f0, true) HG_VIEW("planned_F", r.planned.F, false)
     HG_VIEW("planned_tau_c0", r.planned.tau_c0, true)
+    HG_VECTOR(packed)
+    .def("layout", &StepRecord::layout,
+         "(name, size) of each result in packed, in order (the design's four are empty unless "
+         "designed)")
     HG_VALUE(canonical) HG_VALUE(compatibility_residual) HG_VALUE(designed) HG_VALUE(has_qp)
     HG_VALUE(previous_a_tilde) HG_VALUE(previous_b) HG_VALUE(dim_hyperstatic)
     HG_VALUE(inconsistency)

@@ -86,6 +86,22 @@ class CompiledControlStep:
             np.asarray(grasp.mu, float), CRITERION_REGULARISATION, FEASIBILITY_TOL, qp.EPS_ABS,
             qp.MAX_ITER, qp.MAX_ITER_IN, qp.FEASIBILITY_TOL)
         self.finish = self._kernel.finish
+        self._slices: dict[int, dict[str, slice]] = {}  # per size of a record's packed results
+
+    def results(self, record) -> dict[str, np.ndarray]:
+        """A finished step's results (tau, u_p, u_I, f_tilde_d, f_tilde_measured, f_predicted,
+        zeta, zeta_d, zeta_dot, zeta_dot_d, d_zeta_d, outside_safc and, when the core designed
+        f~_d, f_tilde_design, f_design, margins, design_margins) as read-only views of its one
+        packed vector."""
+        packed = record.packed
+        slices = self._slices.get(packed.size)
+        if slices is None:
+            slices, start = {}, 0
+            for name, size in record.layout():
+                slices[name] = slice(start, start + size)
+                start += size
+            self._slices[packed.size] = slices
+        return {name: packed[where] for name, where in slices.items()}
 
     def step(self, q: np.ndarray, v: np.ndarray, pose: np.ndarray, v_O: np.ndarray,
              desired, f_measured: np.ndarray, internal_torque: np.ndarray | None):
@@ -125,12 +141,15 @@ class ContactFrames:
         return cls(record.normals, record.tangents.reshape(grasp.L, grasp.d - 1, 3))
 
 
-def design_solution(record, criterion: str) -> InternalForceSolution:
-    """The core's design of a step as the optimiser's solution."""
+def design_solution(record, results: dict[str, np.ndarray],
+                    criterion: str) -> InternalForceSolution:
+    """The core's design of a step (its record and :meth:`CompiledControlStep.results`) as the
+    optimiser's solution."""
     solution = qp.QPSolution(*record.qp) if record.has_qp else None
-    return InternalForceSolution(f_tilde=record.f_tilde_design, f=record.f_design,
-                                 margins=record.margins, design_margins=record.design_margins,
-                                 criterion=criterion, fallback=False, solution=solution)
+    return InternalForceSolution(f_tilde=results["f_tilde_design"], f=results["f_design"],
+                                 margins=results["margins"],
+                                 design_margins=results["design_margins"], criterion=criterion,
+                                 fallback=False, solution=solution)
 
 
 def state_parts(record, grasp: Grasp, rtol: float, q: np.ndarray, v: np.ndarray,

@@ -474,15 +474,16 @@ class HybridClosureController:
                 f"{record.inconsistency:.3e}): tau_c must lie in Im J^T and w_O - G_OJ tau_c in "
                 "Im Xi")
 
-        @functools.cache
-        def state() -> ControlState:
+        def state() -> ControlState:  # (called once, by ControlStep.state)
             gs, dec, dyn = compiled_control.state_parts(record, grasp, st.rtol, q, v,
                                                         object_pose, v_O)
             return ControlState(gs, dec, dyn, record.E_P2, record.E_P1, record.E_P11,
                                 record.Lambda)
 
         if record.canonical:  # the first step: the reference's decomposition warnings
-            state().dec.warn_if_doubtful(stacklevel=3)
+            first = state()
+            first.dec.warn_if_doubtful(stacklevel=3)
+            state = lambda: first  # noqa: E731
         design = None
         if outcome == "design_needed":  # the reference optimiser, with its fallbacks and errors
             design = self.optimizer.solve(
@@ -490,13 +491,14 @@ class HybridClosureController:
                 compiled_control.force_map(record), time=t, torque_offset=record.tau_motion,
                 names=grasp.names)
             self._core.finish(record, design.f_tilde)
-        elif st.design_mode == "online":
-            design = compiled_control.design_solution(record, self.optimizer.settings.criterion)
-        outside = self._warn_if_unreachable(record.outside_safc, t)
-        return ControlStep(t, state, record.zeta, record.zeta_d, record.zeta_dot,
-                           record.zeta_dot_d, record.u_p, record.f_tilde_measured,
-                           record.f_tilde_d, record.u_I, record.d_zeta_d, record.tau,
-                           record.f_predicted, design, outside)
+        r = self._core.results(record)
+        if outcome == "done" and st.design_mode == "online":
+            design = compiled_control.design_solution(record, r,
+                                                      self.optimizer.settings.criterion)
+        outside = self._warn_if_unreachable(r["outside_safc"], t)
+        return ControlStep(t, state, r["zeta"], r["zeta_d"], r["zeta_dot"], r["zeta_dot_d"],
+                           r["u_p"], r["f_tilde_measured"], r["f_tilde_d"], r["u_I"],
+                           r["d_zeta_d"], r["tau"], r["f_predicted"], design, outside)
 
     def report(self) -> dict[str, np.ndarray]:
         """The latest step's zeta~, zeta~_d, u_p, f~, f~_d, u_I (for the simulator's records)."""
