@@ -199,6 +199,55 @@ std::tuple<Vector, Vector, bool> BilateralDynamics::advance(const Vector & q, co
   return {std::move(q_p), std::move(v_p), true};
 }
 
+void BilateralDynamics::set_friction(int d, const Matrix & normals_c, const Matrix & tangents_c,
+                                     const std::vector<bool> & on_object,
+                                     const Matrix & normals_local, const Matrix & tangents_local,
+                                     const Vector & mu) {
+  const auto L = static_cast<Eigen::Index>(constraint_models_.size());
+  if ((d != 2 && d != 3) || normals_c.rows() != L || normals_c.cols() != 3 ||
+      tangents_c.rows() != L * (d - 1) || tangents_c.cols() != 3 ||
+      static_cast<Eigen::Index>(on_object.size()) != L || normals_local.rows() != L ||
+      normals_local.cols() != 3 || tangents_local.rows() != L * (d - 1) ||
+      tangents_local.cols() != 3 || mu.size() != L)
+    throw std::invalid_argument("set_friction: one normal, d - 1 tangents, a flag and mu per "
+                                "contact are needed");
+  friction_d_ = d;
+  normals_c_ = normals_c;
+  tangents_c_ = tangents_c;
+  on_object_ = on_object;
+  normals_local_ = normals_local;
+  tangents_local_ = tangents_local;
+  mu_ = mu;
+}
+
+Vector BilateralDynamics::friction_margins() const {
+  const int d = friction_d_;
+  const auto L = static_cast<Eigen::Index>(constraint_models_.size());
+  if (d == 0) throw std::logic_error("friction_margins: set_friction first");
+  if (latest_lambda_.size() != 3 * L) throw std::logic_error("friction_margins: no state held");
+  const Eigen::Matrix3d R_O = object_rotation();
+  Vector margins(L);
+  for (Eigen::Index i = 0; i < L; ++i) {
+    const Eigen::VectorXd f = -latest_lambda_.segment(3 * i, d);
+    Eigen::Vector3d normal = normals_c_.row(i).transpose();
+    Eigen::Matrix<double, 2, 3> tangents = Eigen::Matrix<double, 2, 3>::Zero();
+    tangents.topRows(d - 1) = tangents_c_.middleRows(i * (d - 1), d - 1);
+    if (on_object_[i]) {  // object-fixed axes, seen from the link's constraint frame
+      const Eigen::Matrix3d R = constraint_datas_[i].oMc1.rotation().transpose() * R_O;
+      normal = R * normals_local_.row(i).transpose();
+      tangents.topRows(d - 1) = tangents_local_.middleRows(i * (d - 1), d - 1) * R.transpose();
+    }
+    const double normal_force = normal.head(d).dot(f);
+    double tangential2 = 0.0;
+    for (int k = 0; k < d - 1; ++k) {
+      const double t = tangents.row(k).head(d).dot(f.transpose());
+      tangential2 += t * t;
+    }
+    margins(i) = mu_(i) * normal_force - std::sqrt(tangential2);
+  }
+  return margins;
+}
+
 Matrix BilateralDynamics::constraint_rotations() const {
   Matrix rotations(3 * constraint_datas_.size(), 3);
   for (std::size_t i = 0; i < constraint_datas_.size(); ++i)

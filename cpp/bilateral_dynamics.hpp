@@ -58,6 +58,16 @@ class BilateralDynamics {
   Matrix constraint_rotations() const;
   // The object joint's world rotation (3 x 3) at the latest accelerations.
   Eigen::Matrix3d object_rotation() const { return data_.oMi[joint2_].rotation(); }
+  // The contacts' friction model for friction_margins (hybrid_grasp.simulation.bilateral):
+  // normals_c (L x 3) and tangents_c (L (d - 1) x 3) in the constraint frames at q0, mu (L),
+  // and for the normals fixed to the object (on_object) their axes in Sigma_O, normals_local
+  // (L x 3), tangents_local (L (d - 1) x 3); d = 2 or 3.
+  void set_friction(int d, const Matrix & normals_c, const Matrix & tangents_c,
+                    const std::vector<bool> & on_object, const Matrix & normals_local,
+                    const Matrix & tangents_local, const Vector & mu);
+  // Exact margins mu f_n - |f_t| (L) [N] of the latest lambda (f = -lambda in the constraint
+  // frames), object-fixed normals turned into the constraint frames of the latest accelerations.
+  Vector friction_margins() const;
 
  private:
   std::tuple<Vector, Vector> rk4_step(const Vector & q, const Vector & v, const Vector & tau,
@@ -84,6 +94,10 @@ class BilateralDynamics {
   double range_rtol_;
   Matrix rhs_;       // (nc + nv) x 2: the projection's right-hand sides, then its solutions
   Matrix jacobian_;  // nc x nv: the constraint Jacobian
+  int friction_d_ = 0;  // 0 until set_friction
+  Matrix normals_c_, tangents_c_, normals_local_, tangents_local_;
+  std::vector<bool> on_object_;
+  Vector mu_;
   bool has_latest_ = false;  // the latest state held or reached: q, v, tau, a, lambda there
   Vector latest_q_, latest_v_, latest_tau_, latest_a_, latest_lambda_;
 };

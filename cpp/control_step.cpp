@@ -120,6 +120,7 @@ std::unique_ptr<StepRecord> ControlKernel::step(
     Lambda = align_basis(Lambda, previous_Lambda_);
   }
   r.E_P2 = E2;
+  r.orthogonality_residual = E2.size() && dec.Xi.size() ? (E2 * dec.Xi).norm() : 0.0;
   r.E_P1 = E2 * dec.G_OJ;
   r.E_P11 = dec.E_P11;
   r.Lambda = Lambda;

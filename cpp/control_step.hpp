@@ -72,6 +72,7 @@ struct StepRecord {
   Matrix E_P2, E_P1, E_P11, Lambda;    // aligned: (a~, D), (a~, M), (., M), (M, b)
   Vector qdd_p, vdot_p, h_tilde_q, h_tilde_Or;
   double compatibility_residual = 0.0;
+  double orthogonality_residual = 0.0;  // ||E~_P2 Xi||_F of eq. (27)
   // the law
   Vector zeta, zeta_d, zeta_dot, zeta_dot_d, u_p, d_zeta_d, tau_motion;
   Vector outside_safc;                 // (2,) the desired twist's, acceleration's relative part

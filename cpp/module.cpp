@@ -159,7 +159,7 @@ NB_MODULE(_core, m) {
     .def("layout", &StepRecord::layout,
          "(name, size) of each result in packed, in order (the design's four are empty unless "
          "designed)")
-    HG_VALUE(canonical) HG_VALUE(compatibility_residual) HG_VALUE(designed) HG_VALUE(has_qp)
+    HG_VALUE(canonical) HG_VALUE(compatibility_residual) HG_VALUE(orthogonality_residual) HG_VALUE(designed) HG_VALUE(has_qp)
     HG_VALUE(previous_a_tilde) HG_VALUE(previous_b) HG_VALUE(dim_hyperstatic)
     HG_VALUE(inconsistency)
 #undef HG_VALUE
@@ -251,5 +251,9 @@ NB_MODULE(_core, m) {
     .def_prop_ro("latest_lambda", &BilateralDynamics::latest_lambda, nb::rv_policy::copy)
     .def("lambda_c", &BilateralDynamics::lambda_c)
     .def("constraint_rotations", &BilateralDynamics::constraint_rotations)
-    .def("object_rotation", &BilateralDynamics::object_rotation);
+    .def("object_rotation", &BilateralDynamics::object_rotation)
+    .def("set_friction", &BilateralDynamics::set_friction, nb::arg("d"), nb::arg("normals_c"),
+         nb::arg("tangents_c"), nb::arg("on_object"), nb::arg("normals_local"),
+         nb::arg("tangents_local"), nb::arg("mu"))
+    .def("friction_margins", &BilateralDynamics::friction_margins);
 }

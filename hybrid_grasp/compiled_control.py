@@ -18,7 +18,7 @@ core's force map, with its own fallbacks, warnings and errors.
 A step's record holds read-only views of the core's arrays; the full
 :class:`~hybrid_grasp.grasp.GraspState`, :class:`~hybrid_grasp.closure.ClosureDecomposition` and
 :class:`~hybrid_grasp.dynamics.ReducedDynamics` are built from them only when asked for
-(:func:`state_parts`).
+(:class:`StateParts`).
 """
 
 from __future__ import annotations
@@ -152,23 +152,43 @@ def design_solution(record, results: dict[str, np.ndarray],
                                  fallback=False, solution=solution)
 
 
-def state_parts(record, grasp: Grasp, rtol: float, q: np.ndarray, v: np.ndarray,
-                object_pose: pin.SE3, v_O: np.ndarray
-                ) -> tuple[GraspState, ClosureDecomposition, ReducedDynamics]:
-    """The grasp state, the decomposition and the reduced dynamics of a step, from its record
-    (the state the step was taken at: q (nq_hand,), v (M,), object_pose, v_O (D,))."""
-    R, p = object_pose.rotation, object_pose.translation
-    object_points = grasp.points_in_object @ R.T + p
-    tangents = record.tangents.reshape(grasp.L, grasp.d - 1, 3)
-    for a in (object_points, tangents, q, v, v_O):
-        a.setflags(write=False)
-    state = GraspState(q=q, v=v, object_pose=object_pose.copy(), object_twist=v_O, J=record.J,
-                       G_O=record.G_O, points=record.points, object_points=object_points,
-                       normals=record.normals, tangents=tangents, Jdot_qdot=record.Jdot_qdot,
-                       c=record.c, M_q=record.M_q, h_q=record.h_q, M_Or=record.M_Or,
-                       h_Or=record.h_Or)
-    dec = ClosureDecomposition.from_core(record.J, record.G_O, rtol, record.canonical,
-                                         record.decomposition())
-    dyn = ReducedDynamics(record.qdd_p, record.vdot_p, record.h_tilde_q, record.h_tilde_Or,
-                          record.compatibility_residual)
-    return state, dec, dyn
+class StateParts:
+    """The parts of a compiled step's :class:`~hybrid_grasp.controller.ControlState`, built from
+    its record when asked for (``parts(name)``): the grasp state, the decomposition, the reduced
+    dynamics and the orthogonality residual, at the state the step was taken at (q (nq_hand,),
+    v (M,), object_pose, v_O (D,))."""
+
+    def __init__(self, record, grasp: Grasp, rtol: float, q: np.ndarray, v: np.ndarray,
+                 object_pose: pin.SE3, v_O: np.ndarray):
+        self._record, self._grasp, self._rtol = record, grasp, rtol
+        self._state = (q, v, object_pose, v_O)
+
+    def __call__(self, name: str):
+        return getattr(self, "_" + name)()
+
+    def _grasp_state(self) -> GraspState:
+        record, grasp = self._record, self._grasp
+        q, v, object_pose, v_O = self._state
+        R, p = object_pose.rotation, object_pose.translation
+        object_points = grasp.points_in_object @ R.T + p
+        tangents = record.tangents.reshape(grasp.L, grasp.d - 1, 3)
+        for a in (object_points, tangents, q, v, v_O):
+            a.setflags(write=False)
+        return GraspState(q=q, v=v, object_pose=object_pose.copy(), object_twist=v_O,
+                          J=record.J, G_O=record.G_O, points=record.points,
+                          object_points=object_points, normals=record.normals,
+                          tangents=tangents, Jdot_qdot=record.Jdot_qdot, c=record.c,
+                          M_q=record.M_q, h_q=record.h_q, M_Or=record.M_Or, h_Or=record.h_Or)
+
+    def _dec(self) -> ClosureDecomposition:
+        record = self._record
+        return ClosureDecomposition.from_core(record.J, record.G_O, self._rtol, record.canonical,
+                                              record.decomposition())
+
+    def _dyn(self) -> ReducedDynamics:
+        record = self._record
+        return ReducedDynamics(record.qdd_p, record.vdot_p, record.h_tilde_q, record.h_tilde_Or,
+                               record.compatibility_residual)
+
+    def _orthogonality_residual(self) -> float:
+        return self._record.orthogonality_residual

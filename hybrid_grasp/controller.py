@@ -123,27 +123,48 @@ class ControllerSettings:
             object.__setattr__(self, name, value)
 
 
-@dataclass(frozen=True)
+#: The parts of a :class:`ControlState` that are built on first access.
+STATE_PARTS = ("grasp_state", "dec", "dyn", "orthogonality_residual")
+
+
+@dataclass(frozen=True, eq=False)
 class ControlState:
-    """Everything the law needs at one state: the grasp's state, its decomposition, the reduced
-    dynamics and the aligned bases.
+    """Everything the law needs at one state: the aligned bases, and the grasp's state, its
+    decomposition and the reduced dynamics (built on first access by ``parts``: the compiled
+    step assembles them from the core's arrays only when asked for).
 
     Attributes:
-        grasp_state: J, G_O, contact frames, M_q, h_q, M_Or, h_Or, c at the state.
-        dec: the decomposition of (J, G_O).
-        dyn: h~_q, h~_Or (eqs. (29), (34)).
         E_P2: (a~, D) aligned SAFC basis (rows); E_P1 = E_P2 G_OJ (a~, M).
         E_P11: (a - a~, M) basis of ker J (rows).
         Lambda: (M, b) aligned internal-force basis.
+        parts: the part named (one of :data:`STATE_PARTS`) at the state.
+        grasp_state: J, G_O, contact frames, M_q, h_q, M_Or, h_Or, c at the state.
+        dec: the decomposition of (J, G_O).
+        dyn: h~_q, h~_Or (eqs. (29), (34)).
+        orthogonality_residual: ||E~_P2 Xi||_F of eq. (27) (the decomposition's).
     """
 
-    grasp_state: GraspState
-    dec: ClosureDecomposition
-    dyn: ReducedDynamics
     E_P2: np.ndarray
     E_P1: np.ndarray
     E_P11: np.ndarray
     Lambda: np.ndarray
+    parts: Callable[[str], object] = field(repr=False)
+
+    @functools.cached_property
+    def grasp_state(self) -> GraspState:
+        return self.parts("grasp_state")
+
+    @functools.cached_property
+    def dec(self) -> ClosureDecomposition:
+        return self.parts("dec")
+
+    @functools.cached_property
+    def dyn(self) -> ReducedDynamics:
+        return self.parts("dyn")
+
+    @functools.cached_property
+    def orthogonality_residual(self) -> float:
+        return self.parts("orthogonality_residual")
 
     @property
     def M_W(self) -> np.ndarray:
@@ -182,7 +203,9 @@ def evaluate_state(grasp: Grasp, q, v, object_pose: pin.SE3, v_O, *, lambda_choi
         Lambda = align_basis(Lambda, previous.Lambda)
         # E_P11 enters the law only through E_P11^T d_zeta_d with d_zeta_d = E_P11 (...): a
         # projector, so its basis needs no alignment.
-    return ControlState(s, dec, reduced_dynamics(s, dec), E2, E2 @ dec.G_OJ, E11, Lambda)
+    parts = {"grasp_state": s, "dec": dec, "dyn": reduced_dynamics(s, dec),
+             "orthogonality_residual": dec.orthogonality_residual}
+    return ControlState(E2, E2 @ dec.G_OJ, E11, Lambda, parts.__getitem__)
 
 
 @dataclass(frozen=True)
@@ -194,12 +217,11 @@ class ControlStep:
     d_zeta_d (dim ker J,); tau (M,) [N m]; f_predicted (Ld,) the contact forces the new torque
     produces if the model is exact [N]; design: the optimiser's solution (online mode);
     motion_outside_safc: the desired twist's and acceleration's largest component outside the
-    SAFC at this state, relative to max(1, |vector|); state: the control state the law used
-    (built from ``state_source`` on first access: the compiled step assembles it only when asked).
+    SAFC at this state, relative to max(1, |vector|); state: the control state the law used.
     """
 
     t: float
-    state_source: Callable[[], ControlState] = field(repr=False, compare=False)
+    state: ControlState
     zeta: np.ndarray
     zeta_d: np.ndarray
     zeta_dot: np.ndarray
@@ -213,11 +235,6 @@ class ControlStep:
     f_predicted: np.ndarray
     design: InternalForceSolution | None = field(default=None)
     motion_outside_safc: float = 0.0
-
-    @functools.cached_property
-    def state(self) -> ControlState:
-        """The control state the law used."""
-        return self.state_source()
 
 
 @dataclass(frozen=True)
@@ -451,7 +468,7 @@ class HybridClosureController:
         f_predicted = prediction.forces(u_I)
         zeta = E2 @ pose_coordinates(gs.object_pose, mode)
         self._previous = s
-        return ControlStep(t, lambda: s, zeta, zeta + e_p, zeta_dot, zeta_dot_d, u_p, f_tilde,
+        return ControlStep(t, s, zeta, zeta + e_p, zeta_dot, zeta_dot_d, u_p, f_tilde,
                            f_tilde_d, u_I, d_zeta_d, tau, f_predicted, design, outside)
 
     def _compiled_step(self, t, q, v, object_pose, v_O, f_measured) -> ControlStep:
@@ -474,16 +491,10 @@ class HybridClosureController:
                 f"{record.inconsistency:.3e}): tau_c must lie in Im J^T and w_O - G_OJ tau_c in "
                 "Im Xi")
 
-        def state() -> ControlState:  # (called once, by ControlStep.state)
-            gs, dec, dyn = compiled_control.state_parts(record, grasp, st.rtol, q, v,
-                                                        object_pose, v_O)
-            return ControlState(gs, dec, dyn, record.E_P2, record.E_P1, record.E_P11,
-                                record.Lambda)
-
+        parts = compiled_control.StateParts(record, grasp, st.rtol, q, v, object_pose, v_O)
+        state = ControlState(record.E_P2, record.E_P1, record.E_P11, record.Lambda, parts)
         if record.canonical:  # the first step: the reference's decomposition warnings
-            first = state()
-            first.dec.warn_if_doubtful(stacklevel=3)
-            state = lambda: first  # noqa: E731
+            state.dec.warn_if_doubtful(stacklevel=3)
         design = None
         if outcome == "design_needed":  # the reference optimiser, with its fallbacks and errors
             design = self.optimizer.solve(

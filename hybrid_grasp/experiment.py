@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.linalg import expm
 
 from . import validation
 from .closure import ClosureDecomposition, decompose
@@ -81,7 +82,7 @@ class DecouplingMonitor:
             "zeta_ddot": s.E_P2 @ v_dot,
             "f_tilde": s.Lambda.T @ (s.grasp_state.J.T @ f),
             "force_prediction_error": np.array([np.max(np.abs(f - step.f_predicted))]),
-            "orthogonality_residual": np.array([s.dec.orthogonality_residual]),
+            "orthogonality_residual": np.array([s.orthogonality_residual]),
         }
         return tau
 
@@ -116,7 +117,7 @@ def analytic_error(e0: np.ndarray, de0: np.ndarray, K_P: np.ndarray, K_V: np.nda
     """Solution (len(times), k) of e'' + K_V e' + K_P e = 0 from e(0) = e0, e'(0) = de0.
 
     Exact propagation with the matrix exponential of the companion matrix over each interval
-    (Taylor series with scaling and squaring), so it is valid for any gains.
+    (scipy's ``expm``, once per distinct interval length), so it is valid for any gains.
     """
     k = e0.size
     if k == 0:
@@ -125,24 +126,15 @@ def analytic_error(e0: np.ndarray, de0: np.ndarray, K_P: np.ndarray, K_V: np.nda
     x = np.concatenate([e0, de0])
     out = np.empty((times.size, k))
     out[0] = e0
+    propagators: dict[float, np.ndarray] = {}  # per interval length
     for i in range(1, times.size):
-        x = _expm(A * (times[i] - times[i - 1])) @ x
+        h = float(times[i] - times[i - 1])
+        step = propagators.get(h)
+        if step is None:
+            step = propagators[h] = expm(A * h)
+        x = step @ x
         out[i] = x[:k]
     return out
-
-
-def _expm(A: np.ndarray) -> np.ndarray:
-    norm = float(np.max(np.sum(np.abs(A), axis=1)))
-    squarings = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
-    B = A / 2.0**squarings
-    result = np.eye(A.shape[0])
-    term = np.eye(A.shape[0])
-    for n in range(1, 20):
-        term = term @ B / n
-        result = result + term
-    for _ in range(squarings):
-        result = result @ result
-    return result
 
 
 def _settling_time(error: np.ndarray, t: np.ndarray, fraction: float) -> float:

@@ -137,6 +137,7 @@ def _basis_free(step: ControlStep) -> dict[str, np.ndarray]:
         "M_W E2": s.M_W @ E2,
         "Q": s.Q,
         "motion outside the SAFC": np.array([step.motion_outside_safc]),
+        "orthogonality residual": np.array([s.orthogonality_residual]),
     }
     if step.design is not None:
         out |= {"design f": step.design.f, "design margins": step.design.margins,

@@ -720,6 +720,30 @@ def test_the_simulator_checks_object_fixed_normals_in_its_constraint_frames():
     assert planar_angle(state.object_pose) > 0.04  # the object did turn (2.6 deg)
 
 
+@pytest.mark.parametrize("key", ["paper", "allegro-4"])
+def test_the_cores_friction_margins_are_the_references(key):
+    """The compiled dynamics' margins of the latest lambda (the simulator's per-step check)
+    against the reference's from the same lambda, with normals fixed to links and to the object,
+    along a run where the object turns."""
+    grasp = _with_normals_on(load_problem(key), {1: "object", 2: "object"})
+    sim = Simulator(grasp)
+    twist = np.zeros(grasp.D)
+    twist[-1] = 2.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the twist projected onto what the grasp allows
+        state = sim.initial_state(object_twist=twist)
+    contacts = sim.contacts
+    assert contacts.backend == "compiled"
+    tau = np.zeros(grasp.M)
+    for _ in range(3):
+        for _ in range(50):
+            state = sim.step(state, tau)
+        expected = contacts.friction_margins(contacts.dynamics.latest_lambda)
+        np.testing.assert_allclose(contacts.latest_margins(), expected, rtol=0,
+                                   atol=1e-12 * max(1.0, float(np.abs(expected).max())))
+    assert np.ptp(expected) > 1e-3  # the margins differ between contacts: a real check
+
+
 def test_a_bad_normal_on_is_named():
     with pytest.raises(ContactError) as info:
         Contact("palm", [0.0, 0.0], [1.0, 0.0], 0.3, normal_on="face")

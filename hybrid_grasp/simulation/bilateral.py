@@ -75,6 +75,7 @@ class BilateralContacts:
         tangents_c = np.array([tangent_basis(n, d) for n in normals_c])
         self.mu = np.array(grasp.mu, float)
         self._on_object = np.array(grasp.normal_on_object, bool)
+        self._any_on_object = bool(self._on_object.any())
         self._normals_c = normals_c  # (L, 3), at q0 (the link-fixed ones for good)
         self._tangents_c = tangents_c  # (L, d - 1, 3)
         # The cheap check: f = -lambda in the constraint frames; planar lambda rows are (x, y, z).
@@ -85,6 +86,9 @@ class BilateralContacts:
         self._check_rows[:, :, :d] = -rows  # applied to lambda = -f
         self._check_rows = self._check_rows.reshape(-1, self.nc)
         self._in_slip = np.zeros(L, dtype=bool)
+        self._compiled_margins = backend == "compiled"
+        if self._compiled_margins:
+            self.dynamics.set_friction(normals_c, tangents_c, self.mu, grasp)
 
     # ------------------------------------------------------------------ the simulator's plant
     def start(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -126,11 +130,16 @@ class BilateralContacts:
     def friction_events(self, t: float, step: int) -> tuple[list[Event], bool]:
         """Slip events at the latest state (a force entering the outside of its cone, once per
         episode), and whether some force is outside its cone now."""
-        lam = self.dynamics.latest_lambda
-        if not self.may_slip(lam):
+        if self._any_on_object:  # exact margins at every step
+            margins = self.latest_margins()
+            if margins.min() >= 0.0:
+                self._in_slip[:] = False
+                return [], False
+        elif self.may_slip(self.dynamics.latest_lambda):
+            margins = self.latest_margins()
+        else:
             self._in_slip[:] = False
             return [], False
-        margins = self.friction_margins(lam)
         outside = margins < 0.0
         names = self.grasp.names
         events = [Event(SLIP, t, step, int(i), names[i], float(margins[i]),
@@ -162,16 +171,23 @@ class BilateralContacts:
         """Whether some force may be outside its cone (inscribed-pyramid check on lambda (3L,),
         or the exact check when some normals are fixed to the object and turn in the constraint
         frames)."""
-        if self._on_object.any():
+        if self._any_on_object:
             return bool(self.friction_margins(lam).min() < 0.0)
         return bool((self._check_rows @ lam).min() < 0.0)
+
+    def latest_margins(self) -> np.ndarray:
+        """:meth:`friction_margins` of the latest lambda (the latest state held or reached), by
+        the compiled core when the dynamics are compiled."""
+        if self._compiled_margins:
+            return self.dynamics.friction_margins()
+        return self.friction_margins(self.dynamics.latest_lambda)
 
     def friction_margins(self, lam: np.ndarray) -> np.ndarray:
         """Exact margins mu f_n - |f_t| (L,) [N] from lambda (3L,) in the constraint frames of the
         latest :meth:`accelerations` state."""
         f_c = -lam.reshape(self.L, 3)[:, : self.d]
         normals, tangents = self._normals_c, self._tangents_c
-        if self._on_object.any():  # object-fixed axes, seen from the link's constraint frame
+        if self._any_on_object:  # object-fixed axes, seen from the link's constraint frame
             normals, tangents = normals.copy(), tangents.copy()
             R_O = self.dynamics.object_rotation()
             rotations = self.dynamics.constraint_rotations()

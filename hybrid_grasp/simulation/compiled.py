@@ -75,6 +75,23 @@ class CompiledBilateralDynamics:
             raise SimulationError("no state held yet: hold(q, v, tau) starts a run")
         return lam
 
+    def set_friction(self, normals_c: np.ndarray, tangents_c: np.ndarray, mu: np.ndarray,
+                     grasp: Grasp) -> None:
+        """The friction model of :meth:`friction_margins`: normals_c (L, 3) and tangents_c
+        (L, d - 1, 3) in the constraint frames at q0, mu (L,), and the grasp's object-fixed
+        normals and tangents (in Sigma_O's axes)."""
+        d = grasp.d
+        self._core.set_friction(d, normals_c, tangents_c.reshape(-1, 3),
+                                [bool(x) for x in grasp.normal_on_object],
+                                np.asarray(grasp.normals_local),
+                                np.asarray(grasp.tangents_local).reshape(-1, 3), mu)
+
+    def friction_margins(self) -> np.ndarray:
+        """Exact margins mu f_n - |f_t| (L,) [N] of the latest lambda (see
+        :meth:`~hybrid_grasp.simulation.bilateral.BilateralContacts.friction_margins`, the
+        reference)."""
+        return self._core.friction_margins()
+
     def constraint_rotations(self) -> np.ndarray:
         """(L, 3, 3) the constraint frames' world rotations at the latest accelerations."""
         return self._core.constraint_rotations().reshape(self.L, 3, 3)
