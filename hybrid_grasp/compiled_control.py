@@ -192,3 +192,6 @@ class StateParts:
 
     def _orthogonality_residual(self) -> float:
         return self._record.orthogonality_residual
+
+    def _J(self) -> np.ndarray:
+        return self._record.J

@@ -124,7 +124,7 @@ class ControllerSettings:
 
 
 #: The parts of a :class:`ControlState` that are built on first access.
-STATE_PARTS = ("grasp_state", "dec", "dyn", "orthogonality_residual")
+STATE_PARTS = ("grasp_state", "dec", "dyn", "orthogonality_residual", "J")
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,6 +142,7 @@ class ControlState:
         dec: the decomposition of (J, G_O).
         dyn: h~_q, h~_Or (eqs. (29), (34)).
         orthogonality_residual: ||E~_P2 Xi||_F of eq. (27) (the decomposition's).
+        J: (Ld, M) the hand Jacobian (the grasp state's).
     """
 
     E_P2: np.ndarray
@@ -165,6 +166,10 @@ class ControlState:
     @functools.cached_property
     def orthogonality_residual(self) -> float:
         return self.parts("orthogonality_residual")
+
+    @functools.cached_property
+    def J(self) -> np.ndarray:
+        return self.parts("J")
 
     @property
     def M_W(self) -> np.ndarray:
@@ -204,7 +209,7 @@ def evaluate_state(grasp: Grasp, q, v, object_pose: pin.SE3, v_O, *, lambda_choi
         # E_P11 enters the law only through E_P11^T d_zeta_d with d_zeta_d = E_P11 (...): a
         # projector, so its basis needs no alignment.
     parts = {"grasp_state": s, "dec": dec, "dyn": reduced_dynamics(s, dec),
-             "orthogonality_residual": dec.orthogonality_residual}
+             "orthogonality_residual": dec.orthogonality_residual, "J": s.J}
     return ControlState(E2, E2 @ dec.G_OJ, E11, Lambda, parts.__getitem__)
 
 

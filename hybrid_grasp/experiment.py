@@ -80,7 +80,7 @@ class DecouplingMonitor:
         s = step.state
         self._extra = {
             "zeta_ddot": s.E_P2 @ v_dot,
-            "f_tilde": s.Lambda.T @ (s.grasp_state.J.T @ f),
+            "f_tilde": s.Lambda.T @ (s.J.T @ f),
             "force_prediction_error": np.array([np.max(np.abs(f - step.f_predicted))]),
             "orthogonality_residual": np.array([s.orthogonality_residual]),
         }

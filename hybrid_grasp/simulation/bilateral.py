@@ -132,7 +132,7 @@ class BilateralContacts:
         episode), and whether some force is outside its cone now."""
         if self._any_on_object:  # exact margins at every step
             margins = self.latest_margins()
-            if margins.min() >= 0.0:
+            if min(margins.tolist()) >= 0.0:  # (a few contacts: faster than numpy's min)
                 self._in_slip[:] = False
                 return [], False
         elif self.may_slip(self.dynamics.latest_lambda):
