@@ -107,6 +107,7 @@ nav:
           - hybrid_grasp.conic: api/conic.md
           - hybrid_grasp.trajectory: api/trajectory.md
           - hybrid_grasp.controller: api/controller.md
+          - hybrid_grasp.compiled_control: api/compiled_control.md
       - Simulation:
           - hybrid_grasp.simulation: api/simulation.md
           - hybrid_grasp.simulation.state: api/simulation.state.md
@@ -128,6 +129,7 @@ nav:
           - hybrid_grasp.sampling: api/sampling.md
       - The main job and pictures:
           - hybrid_grasp.experiment: api/experiment.md
+          - hybrid_grasp.timestep: api/timestep.md
           - hybrid_grasp.plots: api/plots.md
           - hybrid_grasp.visualization: api/visualization.md
       - Scenario files and the command line:

@@ -19,9 +19,10 @@ from pathlib import Path
 
 #: (description, benchmark group, test name, limit [s]) of the timing targets.
 TIME_TARGETS = (
-    ("full control step, paper hand", "control-step", "test_control_step[paper]", 100e-6),
+    ("full control step, paper hand", "control-step", "test_control_step[compiled-paper]",
+     100e-6),
     ("full control step, Allegro 8 contacts", "control-step",
-     "test_control_step[allegro-8]", 500e-6),
+     "test_control_step[compiled-allegro-8]", 500e-6),
     ("decompose, Allegro 8 contacts", "decompose", "test_decompose[python-allegro-8]", 60e-6),
     ("decompose, Allegro 8 contacts, compiled", "decompose",
      "test_decompose[compiled-allegro-8]", 60e-6),
@@ -44,8 +45,8 @@ TIME_TARGETS = (
 #: (description, test name, limit in units of one constraintDynamics call) of the speed issue's
 #: machine-independent targets.
 UNIT_TARGETS = (
-    ("control step, paper hand", "test_control_step[paper]", 15),
-    ("control step, Allegro 4 contacts", "test_control_step[allegro-4]", 40),
+    ("control step, paper hand", "test_control_step[compiled-paper]", 15),
+    ("control step, Allegro 4 contacts", "test_control_step[compiled-allegro-4]", 40),
     ("decompose, Allegro 8 contacts, the core's call", "test_decompose[core-allegro-8]", 10),
     ("the paper's 1 s run end to end", "test_paper_run", 80_000),
 )

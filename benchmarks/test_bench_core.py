@@ -37,9 +37,11 @@ from scenes import SCENES, setup, unit_constraint_dynamics
 from timing import pedantic
 
 from hybrid_grasp import _core, decompose, load_scenario
-from hybrid_grasp.closure import DEFAULT_RTOL
+from hybrid_grasp.closure import BACKENDS, DEFAULT_RTOL
 from hybrid_grasp.contact_detection import ContactDetector
+from hybrid_grasp.controller import HybridClosureController
 from hybrid_grasp.experiment import run_scenario
+from hybrid_grasp.internal_forces import InternalForceOptimizer
 from hybrid_grasp.scenario import load_closing_problem
 from hybrid_grasp.simulation import INTEGRATORS, Simulator
 
@@ -106,11 +108,19 @@ def test_internal_force_qp(benchmark, key):
 
 @pytest.mark.benchmark(group="control-step")
 @pytest.mark.parametrize("key", KEYS)
-def test_control_step(benchmark, key):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_control_step(benchmark, backend, key):
+    """One control step of the scene's controller: in the compiled core (the default), or the
+    readable reference (the same settings and optimiser settings)."""
     s = setup(key)
     if s.controller is None:
         pytest.skip(f"{key}: the controller cannot step this grasp ({s.controller_blocker})")
     controller = s.controller
+    if backend == "python":
+        controller = HybridClosureController(
+            controller.grasp, controller.motion, controller.settings,
+            optimizer=InternalForceOptimizer(controller.optimizer.settings), backend="python")
+    assert controller.compiled == (backend == "compiled")
     controller.reset()
     q, v, pose, v_O = s.q, s.v, s.object_pose, s.v_O
     f_measured = s.measured_forces()

@@ -238,12 +238,10 @@ Vector BilateralDynamics::friction_margins() const {
       tangents.topRows(d - 1) = tangents_local_.middleRows(i * (d - 1), d - 1) * R.transpose();
     }
     const double normal_force = normal.head(d).dot(f);
-    double tangential2 = 0.0;
-    for (int k = 0; k < d - 1; ++k) {
-      const double t = tangents.row(k).head(d).dot(f.transpose());
-      tangential2 += t * t;
-    }
-    margins(i) = mu_(i) * normal_force - std::sqrt(tangential2);
+    double tangential = 0.0;  // |t| by hypot (no overflow), as the reference
+    for (int k = 0; k < d - 1; ++k)
+      tangential = std::hypot(tangential, tangents.row(k).head(d).dot(f.transpose()));
+    margins(i) = mu_(i) * normal_force - tangential;
   }
   return margins;
 }

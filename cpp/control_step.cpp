@@ -286,12 +286,11 @@ void ControlKernel::design(StepRecord & r) {
   for (int i = 0; i < L; ++i) {
     const auto f_i = r.f_design.segment(i * d, d);
     const double normal = r.terms.normals.row(i).head(d).dot(f_i.transpose());
-    double tangential2 = 0.0;
-    for (int j = 0; j < d - 1; ++j) {
-      const double t_ij = r.terms.tangents.row(i * (d - 1) + j).head(d).dot(f_i.transpose());
-      tangential2 += t_ij * t_ij;
-    }
-    r.margins(i) = design_.mu(i) * normal - std::sqrt(tangential2);
+    double tangential = 0.0;  // |t| by hypot (no overflow), as the reference
+    for (int j = 0; j < d - 1; ++j)
+      tangential = std::hypot(
+          tangential, r.terms.tangents.row(i * (d - 1) + j).head(d).dot(f_i.transpose()));
+    r.margins(i) = design_.mu(i) * normal - tangential;
   }
   r.design_margins = per_contact_min(r.f_design);
 }

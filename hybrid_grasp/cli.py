@@ -168,11 +168,30 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     print(f"running {scenario.name} ({scenario.source}): {scenario.description}", flush=True)
     out = run_scenario(scenario, args.out, duration=args.duration, lambda_choice=args.lambda_choice,
-                       control_period=args.period, contacts=args.contacts, html=args.html,
-                       progress=False if args.no_progress else None)
+                       control_period=args.period, dt=args.dt, contacts=args.contacts,
+                       html=args.html, progress=False if args.no_progress else None)
     s = out.summary
     print("\n".join("  " + line for line in run_report(s)))
     print(f"files in {out.out_dir}/: " + ", ".join(p.name for p in out.files.values()))
+    return 0
+
+
+def cmd_check_dt(args: argparse.Namespace) -> int:
+    from .timestep import check_timestep  # runs the main job: only when asked
+
+    scenario = load_scenario(args.scenario)
+    check = check_timestep(scenario, args.dt, args.reference, contacts=args.contacts,
+                           duration=args.duration, progress=False if args.no_progress else None)
+    if args.json:
+        print(json.dumps(check.to_dict(), allow_nan=False))
+        return 0
+    print(f"{scenario.name}, {check.contacts} contacts: dt = {check.dt:g} s ({check.steps} steps, "
+          f"{check.wall_time:.2f} s) against {check.reference_dt:g} s ({check.reference_steps} "
+          f"steps, {check.reference_wall_time:.2f} s), at every control instant:")
+    print(f"  object position {check.position_error:.3e} m, rotation "
+          f"{check.to_dict()['rotation_error_deg']:.3e} deg")
+    print(f"  contact forces {check.force_error:.3e} N, joint torques {check.torque_error:.3e}")
+    print(f"  constraint violation at dt: {check.violation:.3e} m")
     return 0
 
 
@@ -358,6 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--lambda", dest="lambda_choice", choices=("ext", "paper"), default=None,
                      help="override controller.lambda")
     run.add_argument("--period", type=float, default=None, help="override controller.period [s]")
+    run.add_argument("--dt", type=float, default=None,
+                     help="override simulation.dt [s] (the control period must be a multiple)")
     run.add_argument("--contacts", choices=("bilateral", "frictional", "mujoco"), default=None,
                      help="override simulation.contacts: the paper's bilateral contacts, or "
                           "unilateral Coulomb contacts between the hand's and the object's "
@@ -366,6 +387,20 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--html", action="store_true", help="also write the meshcat scene.html")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
+    check_dt = sub.add_parser("check-dt", help="a scenario's run at a time step against the "
+                                               "same run at a finer one (choosing dt)")
+    check_dt.add_argument("scenario", nargs="?", default=None,
+                          help=f"built-in name or TOML path (default {DEFAULT_SCENARIO})")
+    check_dt.add_argument("--dt", type=float, required=True, help="the candidate step [s]")
+    check_dt.add_argument("--reference", type=float, default=None,
+                          help="the finer step [s] (default dt / 10)")
+    check_dt.add_argument("--contacts", choices=("bilateral", "frictional", "mujoco"),
+                          default=None, help="override simulation.contacts")
+    check_dt.add_argument("--duration", type=float, default=None,
+                          help="override simulation.duration [s]")
+    check_dt.add_argument("--json", action="store_true", help="print one JSON object")
+    check_dt.add_argument("--no-progress", action="store_true", help="no progress bars")
+    check_dt.set_defaults(func=cmd_check_dt)
     sample = sub.add_parser("sample", help="write a dataset of sampled grasps (JSON Lines)")
     sample.add_argument("--out", required=True, help="the dataset file (.jsonl)")
     sample.add_argument("--count", type=int, default=100, help="grasps (default 100)")

@@ -289,8 +289,8 @@ def default_out_dir(scenario: Scenario) -> Path:
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
                  duration: float | None = None, lambda_choice: str | None = None,
-                 control_period: float | None = None, contacts: str | None = None,
-                 html: bool = False, progress: bool | None = None,
+                 control_period: float | None = None, dt: float | None = None,
+                 contacts: str | None = None, html: bool = False, progress: bool | None = None,
                  write: bool = True) -> RunOutput:
     """Simulate a scenario under the hybrid closure controller and write its files.
 
@@ -303,6 +303,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
         lambda_choice: overrides ``controller.lambda``.
         control_period: overrides ``controller.period`` [s] (checked by the same rules as the
             scenario file's).
+        dt: overrides ``simulation.dt`` [s] (the same).
         contacts: overrides ``simulation.contacts`` (``"bilateral"`` or ``"frictional"``; a
             frictional run is preceded by the bilateral run of the same scenario, its
             reference).
@@ -312,8 +313,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
     """
     out = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
     sim_settings = scenario.simulation
-    overrides = {name: value for name, value in (("duration", duration), ("contacts", contacts))
-                 if value is not None}
+    overrides = {name: value for name, value in (("duration", duration), ("contacts", contacts),
+                                                 ("dt", dt)) if value is not None}
     sim_settings = dataclasses.replace(sim_settings, **overrides)
     # the overrides checked before anything long (without building a controller: an offline
     # design would be made for nothing)
@@ -353,7 +354,8 @@ def _simulate(scenario: Scenario, settings, lambda_choice: str | None,
     grasp = scenario.grasp()
     controller = build_controller(scenario, grasp, lambda_choice=lambda_choice,
                                   period=control_period)
-    simulator = Simulator(grasp, dt=settings.dt, integrator=settings.integrator,
+    simulator = Simulator(grasp, dt=settings.dt_of(settings.contacts),
+                          integrator=settings.integrator,
                           contacts=settings.contacts, frictional=settings.frictional)
     result = simulator.run(DecouplingMonitor(controller, simulator), settings.duration,
                            stop_on_slip=settings.stop_on_slip, progress=progress)

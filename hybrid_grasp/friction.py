@@ -61,7 +61,8 @@ def friction_margins(normals: np.ndarray, tangents: np.ndarray, f: np.ndarray,
     """Exact margins mu n - |t| (..., L) [N]: >= 0 inside the Coulomb cone (arguments as in
     :func:`split_forces`, mu (L,))."""
     normal, tangential = split_forces(normals, tangents, f)
-    return np.asarray(mu, float) * normal - np.sqrt((tangential * tangential).sum(axis=-1))
+    # |t| by hypot: no overflow of t^2 for forces beyond 1e154 N (a runaway's records)
+    return np.asarray(mu, float) * normal - np.hypot.reduce(np.abs(tangential), axis=-1)
 
 
 @dataclass(frozen=True)

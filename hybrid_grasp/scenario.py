@@ -137,18 +137,19 @@ class Scenario:
 
 
 def check_timing(controller: ControllerSettings, simulation: SimulationSettings) -> None:
-    """The rules that tie the control period to the simulation: a whole multiple of dt, and not
-    longer than the run, and a run of at most MAX_STEPS steps. Raises ScenarioError naming
-    ``controller.period`` or ``simulation.dt``."""
-    steps = simulation.duration / simulation.dt
-    if steps > validation.MAX_STEPS:
-        raise ScenarioError("simulation.dt", f"must give at most {validation.MAX_STEPS:.0e} steps "
-                            f"over simulation.duration = {simulation.duration} s, got "
-                            f"{simulation.dt} ({steps:.3g} steps)")
-    ratio = controller.period / simulation.dt
-    if ratio < 1 - _MULTIPLE_RTOL or abs(ratio - round(ratio)) > _MULTIPLE_RTOL * ratio:
-        raise ScenarioError("controller.period", f"must be a whole multiple of simulation.dt = "
-                            f"{simulation.dt}, got {controller.period}")
+    """The rules that tie the control period to the simulation: a whole multiple of each time
+    step (``simulation.dt``, ``simulation.frictional.dt``), not longer than the run, and a run of
+    at most MAX_STEPS steps. Raises ScenarioError naming ``controller.period`` or the step."""
+    for key, dt in simulation.time_steps().items():
+        steps = simulation.duration / dt
+        if steps > validation.MAX_STEPS:
+            raise ScenarioError(key, f"must give at most {validation.MAX_STEPS:.0e} steps over "
+                                f"simulation.duration = {simulation.duration} s, got {dt} "
+                                f"({steps:.3g} steps)")
+        ratio = controller.period / dt
+        if ratio < 1 - _MULTIPLE_RTOL or abs(ratio - round(ratio)) > _MULTIPLE_RTOL * ratio:
+            raise ScenarioError("controller.period", f"must be a whole multiple of {key} = "
+                                f"{dt}, got {controller.period}")
     if controller.period > simulation.duration * (1 + _MULTIPLE_RTOL):
         raise ScenarioError("controller.period", f"must not exceed simulation.duration = "
                             f"{simulation.duration}, got {controller.period}")
@@ -223,7 +224,7 @@ _SIMULATION = ("dt", "duration", "integrator", "gravity", "stop_on_slip", "conta
                "frictional")
 _FRICTIONAL = ("solver", "tolerance", "max_iterations", "baumgarte", "slop",
                "max_correction_speed", "compliance", "margin", "slip_speed", "lost_slip",
-               "lost_separation")
+               "lost_separation", "dt")
 
 
 def _string(table: _Table, name: str, default: Any = ...) -> str:

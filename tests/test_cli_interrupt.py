@@ -23,9 +23,11 @@ FILES = {"trajectory.csv", "summary.json", "result.npz", "figure3.png", "frictio
 
 
 def _start(out, duration: float) -> subprocess.Popen:
+    """The paper's run at dt = 1e-4 s (ten times its scenario's steps: about 1 s of wall time per
+    simulated second, so that an interrupt after 0.6 s falls inside the simulation)."""
     process = subprocess.Popen(
-        [_console_script(), "run", "--out", str(out), "--duration", str(duration),
-         "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        [_console_script(), "run", "--out", str(out), "--duration", str(duration), "--dt",
+         "1e-4", "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert process.stdout.readline().startswith("running paper-sec8")  # the run has begun
     return process
 

@@ -86,7 +86,7 @@ def test_zeta_is_phi_for_the_paper_grasp(paper_run):
 
 def test_control_period_equal_to_dt_removes_the_hold_error():
     out = run_scenario(load_scenario(), write=False, duration=0.15, control_period=1e-4,
-                       progress=False)
+                       dt=1e-4, progress=False)
     assert out.summary["max_phi_error_vs_analytic_deg"] <= 0.005
 
 

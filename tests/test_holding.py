@@ -20,8 +20,8 @@ PAPER = tomllib.loads(builtin_scenarios()["paper-sec8"].read_text())
 
 def _scenario(mass: float | None = None, mu: float | None = None, dt: float | None = None):
     data = copy.deepcopy(PAPER)
-    if dt is not None:
-        data.setdefault("simulation", {})["dt"] = dt
+    if dt is not None:  # the frictional models' step (their runs' bilateral references keep 1e-3)
+        data.setdefault("simulation", {}).setdefault("frictional", {})["dt"] = dt
     if mass is not None:
         data["object"]["mass"] = mass
     if mu is not None:

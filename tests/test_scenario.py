@@ -100,8 +100,10 @@ def test_paper_scenario_settings():
     assert (m.duration, m.axis, m.start_angle_deg, m.end_angle_deg) == (1.0, (0.0, 0.0, 1.0),
                                                                         -1.0, 10.0)
     assert m.start_translation == m.end_translation == (0.0, 0.0, 0.0)
-    assert (s.dt, s.duration, s.integrator, s.gravity, s.stop_on_slip) == (1e-4, 1.0, "rk4", True,
+    assert (s.dt, s.duration, s.integrator, s.gravity, s.stop_on_slip) == (1e-3, 1.0, "rk4", True,
                                                                           False)
+    assert s.frictional.dt == 1e-4 and s.time_steps() == {"simulation.dt": 1e-3,
+                                                          "simulation.frictional.dt": 1e-4}
 
 
 def test_paper_scenario_grasp():
@@ -145,13 +147,13 @@ def test_q0_in_radians_and_gain_matrices():
     data["hand"]["q0"] = [0.1, 0.2, 0.3, 0.4]
     data["controller"]["K_P"] = [1.0, 2.0]
     data["controller"]["K_V"] = [[1.0, 0.0], [0.0, 2.0]]
-    data["controller"]["period"] = 1e-4  # equal to simulation.dt: allowed
+    data["controller"]["period"] = 1e-3  # equal to simulation.dt: allowed
     data["contacts"] = data["contacts"][:1]
     scenario = parse_scenario(data)
     np.testing.assert_array_equal(scenario.q0, [0.1, 0.2, 0.3, 0.4])
     np.testing.assert_array_equal(scenario.controller.K_P, [1.0, 2.0])
     np.testing.assert_array_equal(scenario.controller.K_V, np.diag([1.0, 2.0]))
-    assert scenario.controller.period == 1e-4
+    assert scenario.controller.period == 1e-3
 
 
 def test_simulation_without_gravity_zeroes_the_hand_gravity():
@@ -284,7 +286,12 @@ ERRORS = [
      "shape, size, radius, length, mesh, mesh_scale, inertia, center_of_gravity, rotation_deg, "
      "frame_origin)"),
     (("controller", "period"), 1e-5, "controller.period",
-     "controller.period: must be a whole multiple of simulation.dt = 0.0001, got 1e-05"),
+     "controller.period: must be a whole multiple of simulation.dt = 0.001, got 1e-05"),
+    (("simulation", "frictional"), {"dt": -1.0}, "simulation.frictional.dt",
+     "simulation.frictional.dt: must be a finite number in [1e-09, 1] [s], got -1.0"),
+    (("simulation", "frictional"), {"dt": 3e-4}, "controller.period",
+     "controller.period: must be a whole multiple of simulation.frictional.dt = 0.0003, got "
+     "0.001"),
     (("controller", "K_P"), -1, "controller.K_P",
      "controller.K_P: must be a finite number >= 0, got -1"),
     (("controller", "K_P"), "big", "controller.K_P",

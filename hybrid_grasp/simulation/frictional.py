@@ -86,6 +86,8 @@ class FrictionalSettings:
         margin: shapes closer than this are contacts [m] (they may close the gap within a step).
         slip_speed, lost_slip, lost_separation: when a designed contact slides and when the
             grasp is lost (:class:`~hybrid_grasp.simulation.contact_states.StateRules`).
+        dt: the frictional models' time step [s] (theirs and the MuJoCo peer's are first-order
+            in dt, the bilateral model's RK4 fourth-order); ``None``: the simulation's ``dt``.
     """
 
     solver: str = "admm"
@@ -99,10 +101,12 @@ class FrictionalSettings:
     slip_speed: float = 1e-6
     lost_slip: float = 0.01
     lost_separation: float = 0.02
+    dt: float | None = None
 
     def __post_init__(self):
         validation.choice(self.solver, "solver", SOLVERS)
         values = {
+            "dt": None if self.dt is None else validation.time_step(self.dt, "dt"),
             "tolerance": validation.real(self.tolerance, "tolerance", positive=True, high=1.0),
             "max_iterations": validation.integer(self.max_iterations, "max_iterations",
                                                  minimum=1, maximum=1_000_000),

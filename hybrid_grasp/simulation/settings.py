@@ -15,7 +15,8 @@ class SimulationSettings:
     """How a scenario is simulated.
 
     Attributes:
-        dt: dynamics time step [s].
+        dt: dynamics time step [s] (of every contact model, unless ``frictional.dt`` sets the
+            frictional models'; choose it with :func:`hybrid_grasp.timestep.check_timestep`).
         duration: simulated time [s].
         integrator: ``"rk4"`` or ``"euler"`` (:mod:`hybrid_grasp.simulation.integrators`), for
             bilateral contacts.
@@ -46,3 +47,18 @@ class SimulationSettings:
         validation.choice(self.contacts, "contacts", CONTACT_MODELS)
         for name, value in values.items():
             object.__setattr__(self, name, value)
+
+    def dt_of(self, contacts: str) -> float:
+        """The time step [s] of a contact model: ``frictional.dt`` for the frictional models
+        (``"frictional"``, ``"mujoco"``) when given, else ``dt``."""
+        if contacts != "bilateral" and self.frictional.dt is not None:
+            return self.frictional.dt
+        return self.dt
+
+    def time_steps(self) -> dict[str, float]:
+        """The time steps in use, by their scenario key (``simulation.dt``, and
+        ``simulation.frictional.dt`` when given)."""
+        steps = {"simulation.dt": self.dt}
+        if self.frictional.dt is not None:
+            steps["simulation.frictional.dt"] = self.frictional.dt
+        return steps
