@@ -176,6 +176,12 @@ class Simulator:
 
     # ------------------------------------------------------------------ dynamics
     def _torque(self, tau, step: int | None = None, t: float | None = None) -> np.ndarray:
+        """The whole model's torques (nv,) from hand torques tau (M,), checked."""
+        if (type(tau) is np.ndarray and tau.dtype == np.float64 and tau.shape == (self.M,)
+                and math.isfinite(tau.dot(tau))):  # the common case (an overflow falls through)
+            full = np.zeros(self.nv)
+            full[: self.M] = tau
+            return full
         tau = np.asarray(tau, float).reshape(-1)
         if tau.shape != (self.M,):
             raise ShapeError(f"tau must have {self.M} entries (one per hand joint), got shape "
@@ -215,7 +221,7 @@ class Simulator:
         tau_full = self._torque(tau, step=step, t=state.t)
         q, v = self.contacts.advance(state.q, state.v, tau_full, self.dt, step,
                                      state.t + self.dt)
-        return SimState(state.t + self.dt, q, v, grasp=self.grasp)
+        return SimState.of_new_arrays(state.t + self.dt, q, v, self.grasp)
 
     # ------------------------------------------------------------------ measurements
     def constraint_violation(self, state: SimState) -> tuple[float, float]:

@@ -63,6 +63,19 @@ class SimState:
         object.__setattr__(self, "v", v)
         object.__setattr__(self, "t", float(self.t))
 
+    @classmethod
+    def of_new_arrays(cls, t: float, q: np.ndarray, v: np.ndarray, grasp: Grasp) -> SimState:
+        """The state of arrays q (nq,) and v (nv,) that nothing else holds (a step's new
+        results), made read-only in place instead of copied."""
+        if q.base is not None or v.base is not None:  # views of something else: copies
+            return cls(t, q, v, grasp=grasp)
+        q.setflags(write=False)
+        v.setflags(write=False)
+        self = object.__new__(cls)
+        for name, value in (("t", float(t)), ("q", q), ("v", v), ("grasp", grasp)):
+            object.__setattr__(self, name, value)
+        return self
+
     @property
     def hand_q(self) -> np.ndarray:
         """(nq_hand,) the hand's configuration."""
