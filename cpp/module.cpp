@@ -168,9 +168,10 @@ NB_MODULE(_core, m) {
 #undef HG_VIEW
     .def_prop_ro("qp", [](const StepRecord & r) {
       const auto & s = r.qp;
-      return nb::make_tuple(s.x, s.found, s.status, s.iterations, s.constraint_violation,
+      return nb::make_tuple(s.found, s.status, s.iterations, s.constraint_violation,
                             s.solve_time, s.warm, s.exact);
-    }, "(x, found, status, iterations, constraint_violation, solve_time, warm, exact)")
+    }, "(found, status, iterations, constraint_violation, solve_time, warm, exact) of the QP "
+       "(its x is f_tilde_design)")
     .def("decomposition", [](const StepRecord & r) { return decomposition_dict(r.dec); });
   nb::class_<ControlKernel>(m, "ControlKernel")
     .def("__init__",

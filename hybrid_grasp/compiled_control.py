@@ -145,7 +145,7 @@ def design_solution(record, results: dict[str, np.ndarray],
                     criterion: str) -> InternalForceSolution:
     """The core's design of a step (its record and :meth:`CompiledControlStep.results`) as the
     optimiser's solution."""
-    solution = qp.QPSolution(*record.qp) if record.has_qp else None
+    solution = qp.QPSolution(results["f_tilde_design"], *record.qp) if record.has_qp else None
     return InternalForceSolution(f_tilde=results["f_tilde_design"], f=results["f_design"],
                                  margins=results["margins"],
                                  design_margins=results["design_margins"], criterion=criterion,

@@ -569,9 +569,10 @@ class HybridClosureController:
         """The largest of the desired twist's and acceleration's relative parts outside the SAFC
         now (``relative`` (2,), :func:`_outside_safc`); warns (once per run) when it exceeds
         UNREACHABLE_TOL."""
-        worst = float(relative.max())
+        twist, acceleration = relative.tolist()
+        worst = max(twist, acceleration)
         if worst > UNREACHABLE_TOL and not self._warned_unreachable:
-            label = "velocity" if relative[0] >= relative[1] else "acceleration"
+            label = "velocity" if twist >= acceleration else "acceleration"
             warnings.warn(
                 f"at t = {t:.4f} s the desired {label} has a relative component {worst:.3e} "
                 "outside the SAFC; it is not achievable and is ignored",

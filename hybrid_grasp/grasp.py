@@ -381,8 +381,9 @@ class Grasp:
             raise ShapeError(f"object_pose must be a pin.SE3 (the pose of Sigma_O), got "
                              f"{type(object_pose).__name__}")
         pose = object_pose.homogeneous  # one conversion, then views
-        if not math.isfinite(float(pose.sum())):
-            raise ShapeError("object_pose holds non-finite values")
+        flat = pose.reshape(-1)
+        if not math.isfinite(flat.dot(flat)) and not np.isfinite(flat).all():  # (a dot can
+            raise ShapeError("object_pose holds non-finite values")         # overflow)
         if (v is None) != (object_twist is None):
             raise ShapeError("give both v and object_twist (dynamics) or neither (kinematics)")
         if v is not None:

@@ -110,25 +110,24 @@ class DesiredMotion:
         st = self.settings
         a0, a1 = math.radians(st.start_angle_deg), math.radians(st.end_angle_deg)
         p0, p1 = np.array(st.start_translation), np.array(st.end_translation)
-        # the law's constants: axis, angle and translation at s = 0 and their spans
-        object.__setattr__(self, "_law", (np.array(st.axis), a0, a1 - a0, p0, p1 - p0,
-                                          self.initial_pose.rotation,
-                                          self.initial_pose.translation))
+        # the law's constants: axis, angle at s = 0 and its span, the origin at s = 0 and the
+        # translation's span (world axes), the initial rotation
+        object.__setattr__(self, "_law", (np.array(st.axis), a0, a1 - a0,
+                                          self.initial_pose.translation + p0, p1 - p0,
+                                          self.initial_pose.rotation))
 
     def at(self, t: float) -> DesiredState:
         """The desired pose, twist and acceleration of Sigma_O at time t [s]."""
         T = self.settings.duration
-        axis, a0, da, p0, dp, R0, origin = self._law
+        axis, a0, da, start, dp, R0 = self._law
         sigma, dsigma, ddsigma = quintic(t / T)
-        rate = da * dsigma / T
-        angular_acc = da * ddsigma / (T * T)
-        pose = pin.SE3(pin.exp3(axis * (a0 + da * sigma)) @ R0, origin + p0 + dp * sigma)
-        linear_v = dp * (dsigma / T)
-        linear_a = dp * (ddsigma / (T * T))
+        speed, acceleration = dsigma / T, ddsigma / (T * T)  # ds/dt [1/s], d2s/dt2 [1/s^2]
+        pose = pin.SE3(pin.exp3(axis * (a0 + da * sigma)) @ R0, start + dp * sigma)
         if self.mode == "planar":
-            twist = np.array([linear_v[0], linear_v[1], rate * axis[2]])
-            acc = np.array([linear_a[0], linear_a[1], angular_acc * axis[2]])
+            (dx, dy, _), z = dp.tolist(), float(axis[2])
+            twist = np.array([dx * speed, dy * speed, da * speed * z])
+            acc = np.array([dx * acceleration, dy * acceleration, da * acceleration * z])
         else:
-            twist = np.concatenate([linear_v, rate * axis])
-            acc = np.concatenate([linear_a, angular_acc * axis])
+            twist = np.concatenate([dp * speed, (da * speed) * axis])
+            acc = np.concatenate([dp * acceleration, (da * acceleration) * axis])
         return DesiredState(pose, twist, acc)
