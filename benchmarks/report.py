@@ -101,7 +101,9 @@ def target_table(benchmarks: list[dict], mujoco: dict | None) -> str:
         ratio = b.get("extra_info", {}).get("ratio_ours_over_mujoco")
         if ratio is not None and b["name"].startswith("test_peer_step_mujoco"):
             status = "met" if ratio <= STEP_RATIO_TARGET else "missed"
-            lines.append(f"| RK4 step ours / MuJoCo, {b['param']} | {ratio:.2f} | | "
+            floor = b["extra_info"].get("floor_ratio_over_mujoco")
+            shown = "" if floor is None else f" (4 constraintDynamics calls alone: {floor:.2f})"
+            lines.append(f"| RK4 step ours / MuJoCo, {b['param']} | {ratio:.2f}{shown} | | "
                          f"{STEP_RATIO_TARGET} | {status} |")
     if mujoco is not None:
         for key, model in mujoco["models"].items():

@@ -277,10 +277,11 @@ def setup(key: str, gravity: bool = True) -> SceneSetup:
     return SCENES[key].build(gravity=gravity)
 
 
-def unit_constraint_dynamics():
-    """A function running one ``pinocchio.constraintDynamics`` on the paper's closed chain at a
-    consistent moving state (the simulator's own call): the unit in which figures are reported."""
-    s = setup("paper")
+def unit_constraint_dynamics(key: str = "paper", gravity: bool = True):
+    """A function running one ``pinocchio.constraintDynamics`` on a scene's closed chain at its
+    consistent moving state (the simulator's own call, in the compiled core); on the paper's
+    closed chain, the unit in which figures are reported."""
+    s = setup(key, gravity=gravity)
     sim = s.simulators["rk4"]
     q, v, tau = s.state.q, s.state.v, np.zeros(sim.nv)
     accelerations = sim.contacts.accelerations

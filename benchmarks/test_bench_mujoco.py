@@ -23,7 +23,7 @@ mujoco = pytest.importorskip(
     "mujoco", reason="MuJoCo is the optional peer: pip install -e '.[bench]' to compare with it"
 )
 
-from scenes import setup  # noqa: E402
+from scenes import setup, unit_constraint_dynamics  # noqa: E402
 from timing import median_of, pedantic  # noqa: E402
 
 from hybrid_grasp import load_scenario  # noqa: E402
@@ -60,6 +60,16 @@ def test_peer_step_hybrid_grasp(benchmark, key):
 
 
 @pytest.mark.parametrize("key", PEER_SCENES)
+def test_peer_step_floor(benchmark, key):
+    """One constraintDynamics call on the scene (the core's accelerations at its state, gravity
+    off): an RK4 step makes four, so four of these are the floor of the library's step."""
+    benchmark.group = f"peer-rk4-{key}"
+    pedantic(benchmark, unit_constraint_dynamics(key, gravity=False), **ROUNDS,
+             calls_per_rk4_step=4)
+    _OURS.setdefault(key, {})["call_s"] = median_of(benchmark)
+
+
+@pytest.mark.parametrize("key", PEER_SCENES)
 def test_peer_step_mujoco(benchmark, key):
     benchmark.group = f"peer-rk4-{key}"
     s = setup(key, gravity=False)
@@ -75,6 +85,9 @@ def test_peer_step_mujoco(benchmark, key):
         ratio = ours / theirs
         benchmark.extra_info["ratio_ours_over_mujoco"] = ratio
         _OURS[key]["extra_info"]["ratio_ours_over_mujoco"] = ratio
+    call = _OURS.get(key, {}).get("call_s")
+    if call is not None and theirs:  # four constraintDynamics calls against MuJoCo's step
+        benchmark.extra_info["floor_ratio_over_mujoco"] = 4 * call / theirs
     peer.refresh()
     assert peer.separation() < 1e-4
 
