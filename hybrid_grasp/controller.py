@@ -42,8 +42,8 @@ import numpy as np
 import pinocchio as pin
 
 from . import compiled_control, validation
-from .closure import BACKENDS, DEFAULT_RTOL, ClosureDecomposition, decompose
-from .dynamics import ReducedDynamics, reduced_dynamics
+from .closure import BACKENDS, DEFAULT_RTOL, decompose
+from .dynamics import reduced_dynamics
 from .exceptions import (
     ConfigurationError,
     DecompositionError,
@@ -51,7 +51,7 @@ from .exceptions import (
     HyperstaticGraspError,
     UnreachableMotionWarning,
 )
-from .grasp import Grasp, GraspState
+from .grasp import Grasp
 from .internal_forces import InternalForceOptimizer, InternalForceSolution, internal_force_map
 from .inverse_kinematics import solve_hand_configuration
 from .spatial import pose_coordinates, pose_error
@@ -127,6 +127,15 @@ class ControllerSettings:
 STATE_PARTS = ("grasp_state", "dec", "dyn", "orthogonality_residual", "J")
 
 
+def _part(name: str) -> functools.cached_property:
+    """A :class:`ControlState` attribute read once from its ``parts``."""
+    def read(self):
+        return self.parts(name)
+
+    read.__doc__ = f"The state's {name} (built on first access)."
+    return functools.cached_property(read)
+
+
 @dataclass(frozen=True, eq=False)
 class ControlState:
     """Everything the law needs at one state: the aligned bases, and the grasp's state, its
@@ -151,25 +160,12 @@ class ControlState:
     Lambda: np.ndarray
     parts: Callable[[str], object] = field(repr=False)
 
-    @functools.cached_property
-    def grasp_state(self) -> GraspState:
-        return self.parts("grasp_state")
-
-    @functools.cached_property
-    def dec(self) -> ClosureDecomposition:
-        return self.parts("dec")
-
-    @functools.cached_property
-    def dyn(self) -> ReducedDynamics:
-        return self.parts("dyn")
-
-    @functools.cached_property
-    def orthogonality_residual(self) -> float:
-        return self.parts("orthogonality_residual")
-
-    @functools.cached_property
-    def J(self) -> np.ndarray:
-        return self.parts("J")
+    # (not annotated: attributes read from ``parts``, not fields)
+    grasp_state = _part("grasp_state")
+    dec = _part("dec")
+    dyn = _part("dyn")
+    orthogonality_residual = _part("orthogonality_residual")
+    J = _part("J")
 
     @property
     def M_W(self) -> np.ndarray:
