@@ -51,30 +51,54 @@ double outside(const Matrix & E2, const Vector & x) {
 
 }  // namespace
 
+std::vector<std::pair<const char *, const Vector *>> StepRecord::results() const {
+  return {{"tau", &tau}, {"u_p", &u_p}, {"u_I", &u_I}, {"f_tilde_d", &f_tilde_d},
+          {"f_tilde_measured", &f_tilde_measured}, {"f_predicted", &f_predicted},
+          {"zeta", &zeta}, {"zeta_d", &zeta_d}, {"zeta_dot", &zeta_dot},
+          {"zeta_dot_d", &zeta_dot_d}, {"d_zeta_d", &d_zeta_d}, {"outside_safc", &outside_safc},
+          {"f_tilde_design", &f_tilde_design}, {"f_design", &f_design}, {"margins", &margins},
+          {"design_margins", &design_margins}};
+}
+
 std::vector<std::pair<std::string, Eigen::Index>> StepRecord::layout() const {
-  return {{"tau", tau.size()}, {"u_p", u_p.size()}, {"u_I", u_I.size()},
-          {"f_tilde_d", f_tilde_d.size()}, {"f_tilde_measured", f_tilde_measured.size()},
-          {"f_predicted", f_predicted.size()}, {"zeta", zeta.size()}, {"zeta_d", zeta_d.size()},
-          {"zeta_dot", zeta_dot.size()}, {"zeta_dot_d", zeta_dot_d.size()},
-          {"d_zeta_d", d_zeta_d.size()}, {"outside_safc", outside_safc.size()},
-          {"f_tilde_design", f_tilde_design.size()}, {"f_design", f_design.size()},
-          {"margins", margins.size()}, {"design_margins", design_margins.size()}};
+  std::vector<std::pair<std::string, Eigen::Index>> out;
+  for (const auto & [name, part] : results()) out.emplace_back(name, part->size());
+  return out;
 }
 
 ControlKernel::ControlKernel(std::shared_ptr<GraspModel> grasp, ControlSettings control,
                              DesignSettings design)
 : grasp_(std::move(grasp)), control_(std::move(control)), design_(std::move(design)) {
+  const auto square = [](const Matrix & K) { return K.rows() == K.cols(); };
+  if (!square(control_.K_P) || !square(control_.K_V) || !square(control_.K_I) ||
+      control_.K_P.rows() != control_.K_V.rows())
+    throw std::invalid_argument("K_P and K_V must be square of one size (a~), K_I square (b)");
   if (control_.external_wrench.size() != grasp_->D())
     throw std::invalid_argument("external_wrench must have D entries");
+  if (control_.q0.size() != grasp_->nq_hand())
+    throw std::invalid_argument("q0 must have the hand's nq entries");
   if (design_.mu.size() != grasp_->L())
     throw std::invalid_argument("mu must have one entry per contact");
-  reset();
+  memory_.integral_torque = Vector::Zero(grasp_->M());
 }
 
-void ControlKernel::reset() {
-  has_previous_ = false;
-  has_held_ = false;
-  integral_torque_ = Vector::Zero(grasp_->M());
+void ControlKernel::check_inputs(const Vector & q, const Vector & v, const Vector & v_O,
+                                 const Vector & twist_d, const Vector & acceleration_d,
+                                 const Vector & f_measured,
+                                 const Vector & internal_torque) const {
+  const GraspModel & g = *grasp_;
+  const auto check = [](const char * name, const Vector & x, Eigen::Index size) {
+    if (x.size() != size)
+      throw std::invalid_argument(std::string(name) + " must have " + std::to_string(size) +
+                                  " entries, got " + std::to_string(x.size()));
+  };
+  check("q", q, g.nq_hand());
+  check("v", v, g.M());
+  check("v_O", v_O, g.D());
+  check("the desired twist", twist_d, g.D());
+  check("the desired acceleration", acceleration_d, g.D());
+  check("f_measured", f_measured, g.L() * g.d());
+  if (internal_torque.size()) check("internal_torque", internal_torque, g.M());
 }
 
 std::unique_ptr<StepRecord> ControlKernel::step(
@@ -82,42 +106,37 @@ std::unique_ptr<StepRecord> ControlKernel::step(
     const Vector & v_O, const Eigen::Matrix3d & R_d, const Eigen::Vector3d & p_d,
     const Vector & twist_d, const Vector & acceleration_d, const Vector & f_measured,
     const Vector & internal_torque) {
+  check_inputs(q, v, v_O, twist_d, acceleration_d, f_measured, internal_torque);
   GraspModel & grasp = *grasp_;
   const int D = grasp.D(), M = grasp.M();
   auto out = std::make_unique<StepRecord>();
   StepRecord & r = *out;
+  r.serial = ++serial_;
+  can_roll_back_ = false;
   // the state, its decomposition and the aligned bases (controller.evaluate_state)
-  const GraspTerms & t = grasp.evaluate(q, v, R_O, p_O, v_O);
-  r.terms = t;
-  r.Jdot_qdot = t.c;
-  {
-    const int d = grasp.d();
-    for (int i = 0; i < grasp.L(); ++i) {  // c = J' q' - (G_O^T)' v_O, so J' q' = c + centripetal
-      const Eigen::Vector3d rr = t.points.row(i).transpose() - p_O;
-      const Eigen::Vector3d omega = grasp.planar() ? Eigen::Vector3d(0.0, 0.0, v_O(2))
-                                                   : Eigen::Vector3d(v_O.tail<3>());
-      const Eigen::Vector3d centripetal = grasp.planar()
-                                              ? Eigen::Vector3d(-(v_O(2) * v_O(2)) * rr)
-                                              : Eigen::Vector3d(omega.cross(omega.cross(rr)));
-      r.Jdot_qdot.segment(i * d, d) += centripetal.head(d);
-    }
-  }
-  r.canonical = !has_previous_;
+  r.terms = grasp.evaluate(q, v, R_O, p_O, v_O);
+  r.f_measured = f_measured;
+  const GraspTerms & t = r.terms;
+  const Memory & m = memory_;
+  r.canonical = !m.has_previous;
   r.dec = decompose(t.J, t.G_O, control_.rtol, r.canonical);
   const Decomposition & dec = r.dec;
   Matrix E2 = dec.E_P2_tilde;
   Matrix Lambda = control_.lambda_ext ? dec.Lambda_ext : dec.Lambda;
-  if (has_previous_) {
-    if (E2.rows() != previous_E_P2_.rows() || Lambda.cols() != previous_Lambda_.cols()) {
-      r.outcome = Outcome::dimension_change;
-      r.previous_a_tilde = static_cast<int>(previous_E_P2_.rows());
-      r.previous_b = static_cast<int>(previous_Lambda_.cols());
-      r.E_P2 = E2;
-      r.Lambda = Lambda;
-      return out;
-    }
-    E2 = align_basis(E2.transpose(), previous_E_P2_.transpose()).transpose();
-    Lambda = align_basis(Lambda, previous_Lambda_);
+  // the dimensions the gains (and the previous step's bases) were sized for
+  const Eigen::Index a_tilde = m.has_previous ? m.previous_E_P2.rows() : control_.K_P.rows();
+  const Eigen::Index b = m.has_previous ? m.previous_Lambda.cols() : control_.K_I.rows();
+  if (E2.rows() != a_tilde || Lambda.cols() != b) {
+    r.outcome = Outcome::dimension_change;
+    r.previous_a_tilde = static_cast<int>(a_tilde);
+    r.previous_b = static_cast<int>(b);
+    r.E_P2 = E2;
+    r.Lambda = Lambda;
+    return out;
+  }
+  if (m.has_previous) {
+    E2 = align_basis(E2.transpose(), m.previous_E_P2.transpose()).transpose();
+    Lambda = align_basis(Lambda, m.previous_Lambda);
   }
   r.E_P2 = E2;
   r.orthogonality_residual = E2.size() && dec.Xi.size() ? (E2 * dec.Xi).norm() : 0.0;
@@ -140,7 +159,7 @@ std::unique_ptr<StepRecord> ControlKernel::step(
   r.zeta_dot = E2 * v_O;
   r.zeta_dot_d = E2 * twist_d;
   r.u_p = E2 * acceleration_d + control_.K_V * (r.zeta_dot_d - r.zeta_dot) + control_.K_P * e_p;
-  r.w_O = t.M_Or * (E2.transpose() * r.u_p) + r.h_tilde_Or;
+  const Vector w_O = t.M_Or * (E2.transpose() * r.u_p) + r.h_tilde_Or;
   const Eigen::Index k = dec.E_P11.rows();
   if (k == 0 || (control_.posture_stiffness == 0.0 && control_.posture_damping == 0.0)) {
     r.d_zeta_d = Vector::Zero(k);
@@ -164,22 +183,21 @@ std::unique_ptr<StepRecord> ControlKernel::step(
   Matrix balance(dec.J_T_pinv.rows(), M + D);  // B^+ = [(J^T)^+ - N_P G_OJ, N_P]
   balance.leftCols(M) = dec.J_T_pinv - dec.passive_force_map * dec.G_OJ;
   balance.rightCols(D) = dec.passive_force_map;
-  r.prediction = force_map(r, balance, r.w_O);
+  r.prediction = force_map(r, balance, w_O);
   if (r.outcome != Outcome::done) return out;
+  if (internal_torque.size()) {  // offline design: Lambda f~_d came in
+    complete(r, Lambda.transpose() * internal_torque);
+    return out;
+  }
   if (control_.external_wrench.any()) {
-    r.planned = force_map(r, balance, r.w_O - control_.external_wrench);
+    r.planned = force_map(r, balance, w_O - control_.external_wrench);
     if (r.outcome != Outcome::done) return out;
   } else {
     r.planned = r.prediction;
   }
-  measured_ = f_measured;
-  if (internal_torque.size()) {  // offline design: Lambda f~_d came in
-    finish(r, Lambda.transpose() * internal_torque);
-    return out;
-  }
   design(r);
   if (r.designed) {
-    finish(r, r.f_tilde_design);
+    complete(r, r.f_tilde_design);
   } else {
     r.outcome = Outcome::design_needed;
   }
@@ -296,37 +314,51 @@ void ControlKernel::design(StepRecord & r) {
 }
 
 void ControlKernel::finish(StepRecord & r, const Vector & f_tilde_d) {
+  if (r.outcome != Outcome::design_needed || r.serial != serial_)
+    throw std::invalid_argument("finish: only the latest step, left at design_needed");
+  if (f_tilde_d.size() != r.Lambda.cols())
+    throw std::invalid_argument("finish: f_tilde_d must have b = " +
+                                std::to_string(r.Lambda.cols()) + " entries");
+  complete(r, f_tilde_d);
+}
+
+void ControlKernel::complete(StepRecord & r, const Vector & f_tilde_d) {
   const Matrix & Lambda = r.Lambda;
-  if (f_tilde_d.size() != Lambda.cols())
-    throw std::invalid_argument("f_tilde_d must have b entries");
+  const Memory & m = memory_;
   r.f_tilde_d = f_tilde_d;
-  r.f_tilde_measured = Lambda.transpose() * (r.terms.J.transpose() * measured_);
+  r.f_tilde_measured = Lambda.transpose() * (r.terms.J.transpose() * r.f_measured);
   // the left Riemann sum of (46): the period that just ended, f~_d(t_k-1) - f~(t_k)
-  Vector integral = Lambda.transpose() * integral_torque_;
-  if (has_held_)
-    integral += (Lambda.transpose() * held_internal_torque_ - r.f_tilde_measured) *
+  Vector integral = Lambda.transpose() * m.integral_torque;
+  if (m.has_held)
+    integral += (Lambda.transpose() * m.held_internal_torque - r.f_tilde_measured) *
                 control_.period;
-  integral_torque_ = Lambda * integral;
-  held_internal_torque_ = Lambda * f_tilde_d;
-  has_held_ = true;
   r.u_I = f_tilde_d + control_.K_I * integral;
   r.tau = r.tau_motion + Lambda * r.u_I;
   r.f_predicted = r.prediction.f0 + r.prediction.F * r.u_I;
   r.outcome = Outcome::done;
   Eigen::Index size = 0;
-  for (const auto & [name, n] : r.layout()) size += n;
+  for (const auto & [name, part] : r.results()) size += part->size();
   r.packed.resize(size);
   Eigen::Index at = 0;
-  for (const Vector * part : {&r.tau, &r.u_p, &r.u_I, &r.f_tilde_d, &r.f_tilde_measured,
-                              &r.f_predicted, &r.zeta, &r.zeta_d, &r.zeta_dot, &r.zeta_dot_d,
-                              &r.d_zeta_d, &r.outside_safc, &r.f_tilde_design, &r.f_design,
-                              &r.margins, &r.design_margins}) {
+  for (const auto & [name, part] : r.results()) {
     r.packed.segment(at, part->size()) = *part;
     at += part->size();
   }
-  has_previous_ = true;
-  previous_E_P2_ = r.E_P2;
-  previous_Lambda_ = Lambda;
+  // commit, keeping what is replaced for rollback
+  replaced_ = memory_;
+  memory_.has_previous = true;
+  memory_.previous_E_P2 = r.E_P2;
+  memory_.previous_Lambda = Lambda;
+  memory_.integral_torque = Lambda * integral;
+  memory_.has_held = true;
+  memory_.held_internal_torque = Lambda * f_tilde_d;
+  can_roll_back_ = true;
+}
+
+void ControlKernel::rollback() {
+  if (!can_roll_back_) throw std::invalid_argument("rollback: no finished step to undo");
+  memory_ = replaced_;
+  can_roll_back_ = false;
 }
 
 }  // namespace hybrid_grasp

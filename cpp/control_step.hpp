@@ -64,9 +64,10 @@ struct ForceMap {
 // What one step computed, at the sampling instant (the reference's ControlStep and ControlState).
 struct StepRecord {
   Outcome outcome = Outcome::done;
+  long serial = 0;                     // the kernel's step count at this step
   // the state
   GraspTerms terms;
-  Vector Jdot_qdot;                    // (Ld,) [m/s^2]
+  Vector f_measured;                   // (Ld,) the contact forces read at the instant [N]
   Decomposition dec;
   bool canonical = false;              // dec's bases in canonical signs (the first step)
   Matrix E_P2, E_P1, E_P11, Lambda;    // aligned: (a~, D), (a~, M), (., M), (M, b)
@@ -76,8 +77,8 @@ struct StepRecord {
   // the law
   Vector zeta, zeta_d, zeta_dot, zeta_dot_d, u_p, d_zeta_d, tau_motion;
   Vector outside_safc;                 // (2,) the desired twist's, acceleration's relative part
-  Vector w_O;                          // (D,) the law's required wrench
-  ForceMap prediction, planned;        // for w_O, and for w_O minus the expected external wrench
+  ForceMap prediction;                 // f = f0 + F u_I for the law's required wrench w_O
+  ForceMap planned;                    // the design's: w_O minus the expected external wrench
   // the design (online mode)
   bool designed = false;               // the compiled design was found (else f~_d came in)
   Vector f_tilde_design, f_design, margins, design_margins;
@@ -88,9 +89,12 @@ struct StepRecord {
   // the failures' facts
   int previous_a_tilde = 0, previous_b = 0, dim_hyperstatic = 0;
   double inconsistency = 0.0;
-  // the step's results in one vector (after finish), in the order of layout(): one array to
+  // the step's results in one vector (after finish), in the order of results(): one array to
   // cross the boundary instead of one per result
   Vector packed;
+  // (name, vector) of each result, in the order of packed (the design's four are empty unless
+  // the core designed f~_d)
+  std::vector<std::pair<const char *, const Vector *>> results() const;
   std::vector<std::pair<std::string, Eigen::Index>> layout() const;  // (name, size) in order
 };
 
@@ -98,8 +102,6 @@ class ControlKernel {
  public:
   ControlKernel(std::shared_ptr<GraspModel> grasp, ControlSettings control, DesignSettings design);
 
-  // Forget the bases and the integral (ControllerSettings' reset); the QP keeps its warm start.
-  void reset();
 
   // One control step at hand q, q', the pose of Sigma_O (R_O, p_O), its world-aligned twist v_O,
   // the desired pose (R_d, p_d), twist and acceleration (D,), the contact forces measured at the
@@ -112,15 +114,23 @@ class ControlKernel {
                                    const Vector & twist_d, const Vector & acceleration_d,
                                    const Vector & f_measured, const Vector & internal_torque);
 
-  // The servo (46) and tau of a step left at design_needed, with f~_d (b,).
+  // The servo (46) and tau of the latest step, left at design_needed, with f~_d (b,).
   void finish(StepRecord & r, const Vector & f_tilde_d);
 
-  const GraspModel & grasp() const { return *grasp_; }
+  // Undo what the latest finished step committed (its bases, the integral, the held f~_d), as
+  // if it had not been taken: for a caller that fails after the core finished the step.
+  void rollback();
 
  private:
+  // The input checks of step (sizes; std::invalid_argument naming the argument).
+  void check_inputs(const Vector & q, const Vector & v, const Vector & v_O,
+                    const Vector & twist_d, const Vector & acceleration_d,
+                    const Vector & f_measured, const Vector & internal_torque) const;
   ForceMap force_map(StepRecord & r, const Matrix & balance, const Vector & w_O) const;
   void design(StepRecord & r);
   void pyramids(const StepRecord & r);
+  // The servo, tau and the packed results; commits the step.
+  void complete(StepRecord & r, const Vector & f_tilde_d);
 
   std::shared_ptr<GraspModel> grasp_;
   ControlSettings control_;
@@ -128,12 +138,17 @@ class ControlKernel {
   std::unique_ptr<QPSolver> qp_;
   Matrix cones_C_;   // (L (k + 1), Ld) the pyramid rows of the latest step
   Vector cones_l_;   // their bounds [N]
-  Vector measured_;  // the latest step's f_measured, for finish
-  bool has_previous_ = false;  // the previous step's bases (committed by finish)
-  Matrix previous_E_P2_, previous_Lambda_;
-  Vector integral_torque_;  // Lambda int (f~_d - f~) dt, as joint torques
-  bool has_held_ = false;
-  Vector held_internal_torque_;  // Lambda f~_d of the period that is ending
+  long serial_ = 0;  // steps taken
+  // What a finished step commits, and what it replaced (for rollback).
+  struct Memory {
+    bool has_previous = false;  // the previous step's bases
+    Matrix previous_E_P2, previous_Lambda;
+    Vector integral_torque;  // Lambda int (f~_d - f~) dt, as joint torques
+    bool has_held = false;
+    Vector held_internal_torque;  // Lambda f~_d of the period that is ending
+  };
+  Memory memory_, replaced_;
+  bool can_roll_back_ = false;
 };
 
 }  // namespace hybrid_grasp

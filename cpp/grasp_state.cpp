@@ -82,6 +82,7 @@ const GraspTerms & GraspModel::evaluate(const Vector & q, const Vector & v,
   t.points.resize(L, 3);
   t.normals.resize(L, 3);
   t.tangents.resize(L * (d - 1), 3);
+  t.Jdot_qdot.resize(L * d);
   t.c.resize(L * d);
   t.G_O = Matrix::Zero(D, L * d);
   const Eigen::Vector3d omega = planar_ ? Eigen::Vector3d(0.0, 0.0, v_O(2))
@@ -109,6 +110,7 @@ const GraspTerms & GraspModel::evaluate(const Vector & q, const Vector & v,
     // c = J' q' minus the object point's centripetal acceleration omega x (omega x r)
     const Eigen::Vector3d centripetal = planar_ ? Eigen::Vector3d(-(v_O(2) * v_O(2)) * r)
                                                 : Eigen::Vector3d(omega.cross(omega.cross(r)));
+    t.Jdot_qdot.segment(i * d, d) = acc.head(d);
     t.c.segment(i * d, d) = acc.head(d) - centripetal.head(d);
     const Eigen::Matrix3d R = normal_on_object_[i] ? R_O : oMf.rotation();
     t.normals.row(i) = (R * normals_local_.row(i).transpose()).transpose();

@@ -22,6 +22,7 @@ struct GraspTerms {
   Matrix points;    // (L, 3) contact points on the links [m]
   Matrix normals;   // (L, 3) inward unit normals
   Matrix tangents;  // (L (d - 1), 3) unit tangents, contact after contact
+  Vector Jdot_qdot;  // (Ld,) J' q' [m/s^2]
   Vector c;         // (Ld,) J' q' - (G_O^T)' v_O [m/s^2]
   Matrix M_q;       // (M, M) [kg m^2]
   Vector h_q;       // (M,) [N m]
@@ -58,6 +59,7 @@ class GraspModel {
 
   const pinocchio::Model & model() const { return model_; }
   int M() const { return M_; }
+  int nq_hand() const { return static_cast<int>(model_.nq) - (planar_ ? 4 : 7); }
   int L() const { return static_cast<int>(frame_ids_.size()); }
   int d() const { return planar_ ? 2 : 3; }
   int D() const { return planar_ ? 3 : 6; }

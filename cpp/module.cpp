@@ -142,24 +142,20 @@ NB_MODULE(_core, m) {
     HG_VIEW("J", r.terms.J, false) HG_VIEW("G_O", r.terms.G_O, false)
     HG_VIEW("points", r.terms.points, false) HG_VIEW("normals", r.terms.normals, false)
     HG_VIEW("tangents", r.terms.tangents, false) HG_VIEW("c", r.terms.c, true)
+    HG_VIEW("Jdot_qdot", r.terms.Jdot_qdot, true)
     HG_VIEW("M_q", r.terms.M_q, false) HG_VIEW("h_q", r.terms.h_q, true)
     HG_VIEW("M_Or", r.terms.M_Or, false) HG_VIEW("h_Or", r.terms.h_Or, true)
     HG_MATRIX(E_P2) HG_MATRIX(E_P1) HG_MATRIX(E_P11) HG_MATRIX(Lambda)
-    HG_VECTOR(Jdot_qdot) HG_VECTOR(qdd_p) HG_VECTOR(vdot_p) HG_VECTOR(h_tilde_q)
-    HG_VECTOR(h_tilde_Or) HG_VECTOR(zeta) HG_VECTOR(zeta_d) HG_VECTOR(zeta_dot)
-    HG_VECTOR(zeta_dot_d) HG_VECTOR(u_p) HG_VECTOR(d_zeta_d) HG_VECTOR(tau_motion)
-    HG_VECTOR(outside_safc) HG_VECTOR(w_O) HG_VECTOR(f_tilde_design) HG_VECTOR(f_design)
-    HG_VECTOR(margins) HG_VECTOR(design_margins) HG_VECTOR(f_tilde_measured)
-    HG_VECTOR(f_tilde_d) HG_VECTOR(u_I) HG_VECTOR(tau) HG_VECTOR(f_predicted)
-    HG_VIEW("prediction_f0", r.prediction.f0, true) HG_VIEW("prediction_F", r.prediction.F, false)
-    HG_VIEW("prediction_tau_c0", r.prediction.tau_c0, true)
+    HG_VECTOR(qdd_p) HG_VECTOR(vdot_p) HG_VECTOR(h_tilde_q) HG_VECTOR(h_tilde_Or)
+    HG_VECTOR(tau_motion) HG_VECTOR(outside_safc)
     HG_VIEW("planned_f0", r.planned.f0, true) HG_VIEW("planned_F", r.planned.F, false)
     HG_VIEW("planned_tau_c0", r.planned.tau_c0, true)
     HG_VECTOR(packed)
     .def("layout", &StepRecord::layout,
          "(name, size) of each result in packed, in order (the design's four are empty unless "
          "designed)")
-    HG_VALUE(canonical) HG_VALUE(compatibility_residual) HG_VALUE(orthogonality_residual) HG_VALUE(designed) HG_VALUE(has_qp)
+    HG_VALUE(canonical) HG_VALUE(compatibility_residual) HG_VALUE(orthogonality_residual)
+    HG_VALUE(designed) HG_VALUE(has_qp)
     HG_VALUE(previous_a_tilde) HG_VALUE(previous_b) HG_VALUE(dim_hyperstatic)
     HG_VALUE(inconsistency)
 #undef HG_VALUE
@@ -216,7 +212,6 @@ NB_MODULE(_core, m) {
          nb::arg("min_normal_force"), nb::arg("facets"), nb::arg("mu"),
          nb::arg("regularisation"), nb::arg("feasibility_tol"), nb::arg("eps_abs"),
          nb::arg("max_iter"), nb::arg("max_iter_in"), nb::arg("qp_feasibility_tol"))
-    .def("reset", &ControlKernel::reset)
     .def("step",
          [](ControlKernel & k, const hybrid_grasp::Vector & q, const hybrid_grasp::Vector & v,
             const hybrid_grasp::Homogeneous & pose, const hybrid_grasp::Vector & v_O,
@@ -231,7 +226,8 @@ NB_MODULE(_core, m) {
          nb::arg("q"), nb::arg("v"), nb::arg("pose"), nb::arg("v_O"), nb::arg("desired_pose"),
          nb::arg("twist_d"), nb::arg("acceleration_d"), nb::arg("f_measured"),
          nb::arg("internal_torque"))
-    .def("finish", &ControlKernel::finish, nb::arg("record"), nb::arg("f_tilde_d"));
+    .def("finish", &ControlKernel::finish, nb::arg("record"), nb::arg("f_tilde_d"))
+    .def("rollback", &ControlKernel::rollback);
   nb::class_<BilateralDynamics>(m, "BilateralDynamics")
     .def(nb::init<const std::string &, const std::vector<int> &,
                   const std::vector<hybrid_grasp::Homogeneous> &, int,

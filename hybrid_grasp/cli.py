@@ -378,7 +378,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override controller.lambda")
     run.add_argument("--period", type=float, default=None, help="override controller.period [s]")
     run.add_argument("--dt", type=float, default=None,
-                     help="override simulation.dt [s] (the control period must be a multiple)")
+                     help="override simulation.dt [s], the bilateral step (frictional runs use "
+                          "simulation.frictional.dt where the scenario sets it); the control "
+                          "period must be a multiple")
     run.add_argument("--contacts", choices=("bilateral", "frictional", "mujoco"), default=None,
                      help="override simulation.contacts: the paper's bilateral contacts, or "
                           "unilateral Coulomb contacts between the hand's and the object's "

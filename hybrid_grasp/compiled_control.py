@@ -31,6 +31,7 @@ import pinocchio as pin
 from . import _core, qp
 from .closure import ClosureDecomposition
 from .dynamics import ReducedDynamics
+from .exceptions import ShapeError, SolverError
 from .grasp import Grasp, GraspState
 from .internal_forces import (
     CRITERION_REGULARISATION,
@@ -86,7 +87,11 @@ class CompiledControlStep:
             np.asarray(grasp.mu, float), CRITERION_REGULARISATION, FEASIBILITY_TOL, qp.EPS_ABS,
             qp.MAX_ITER, qp.MAX_ITER_IN, qp.FEASIBILITY_TOL)
         self.finish = self._kernel.finish
-        self._slices: dict[int, dict[str, slice]] = {}  # per size of a record's packed results
+        self.rollback = self._kernel.rollback
+        # The packed results' slices, by the packed vector's size: M, a~, b, Ld and L are fixed
+        # for a kernel (a step of other a~ or b ends in dimension_change), so the size tells
+        # whether the core designed f~_d and how long d_zeta_d (dim ker J) is.
+        self._slices: dict[int, dict[str, slice]] = {}
 
     def results(self, record) -> dict[str, np.ndarray]:
         """A finished step's results (tau, u_p, u_I, f_tilde_d, f_tilde_measured, f_predicted,
@@ -111,16 +116,21 @@ class CompiledControlStep:
         ``internal_torque`` Lambda f~_d (M,) offline, or ``None``. Returns the core's record,
         its ``outcome`` one of ``"done"``, ``"design_needed"`` (call :meth:`finish` with f~_d),
         ``"dimension_change"``, ``"hyperstatic"``, ``"inconsistent"``."""
-        return self._kernel.step(q, v, pose, v_O, desired.pose.homogeneous,
-                                 desired.twist, desired.acceleration, f_measured,
-                                 _NO_TORQUE if internal_torque is None else internal_torque)
+        try:
+            return self._kernel.step(q, v, pose, v_O, desired.pose.homogeneous,
+                                     desired.twist, desired.acceleration, f_measured,
+                                     _NO_TORQUE if internal_torque is None else internal_torque)
+        except (TypeError, ValueError) as exc:  # the core's size checks, or a desired motion's
+            raise ShapeError(f"the compiled control step: {exc}") from exc  # non-array sample
+        except RuntimeError as exc:  # ProxQP's own errors
+            raise SolverError(f"the compiled control step: {exc}") from exc
 
 
-def force_map(record, which: str = "planned") -> InternalForceMap:
-    """The record's force map f = f0 + F f~ (``"planned"``: for the design, the required wrench
-    minus the expected external one; ``"prediction"``: for the required wrench)."""
-    return InternalForceMap(getattr(record, f"{which}_f0"), getattr(record, f"{which}_F"),
-                            getattr(record, f"{which}_tau_c0"), record.Lambda)
+def planned_force_map(record) -> InternalForceMap:
+    """The force map f = f0 + F f~ the record's design plans with (for the law's required wrench
+    minus the expected external one)."""
+    return InternalForceMap(record.planned_f0, record.planned_F, record.planned_tau_c0,
+                            record.Lambda)
 
 
 @dataclass(frozen=True)

@@ -123,10 +123,6 @@ class ControllerSettings:
             object.__setattr__(self, name, value)
 
 
-#: The parts of a :class:`ControlState` that are built on first access.
-STATE_PARTS = ("grasp_state", "dec", "dyn", "orthogonality_residual", "J")
-
-
 def _part(name: str) -> functools.cached_property:
     """A :class:`ControlState` attribute read once from its ``parts``."""
     def read(self):
@@ -146,7 +142,8 @@ class ControlState:
         E_P2: (a~, D) aligned SAFC basis (rows); E_P1 = E_P2 G_OJ (a~, M).
         E_P11: (a - a~, M) basis of ker J (rows).
         Lambda: (M, b) aligned internal-force basis.
-        parts: the part named (one of :data:`STATE_PARTS`) at the state.
+        parts: the part of that name at the state (``"grasp_state"``, ``"dec"``, ``"dyn"``,
+            ``"orthogonality_residual"``, ``"J"``), called once per name.
         grasp_state: J, G_O, contact frames, M_q, h_q, M_Or, h_Or, c at the state.
         dec: the decomposition of (J, G_O).
         dyn: h~_q, h~_Or (eqs. (29), (34)).
@@ -430,7 +427,7 @@ class HybridClosureController:
     def _reference_step(self, t, q, v, object_pose, v_O, f_measured) -> ControlStep:
         st, grasp, mode = self.settings, self.grasp, self.grasp.mode
         s = evaluate_state(grasp, q, v, object_pose, v_O, lambda_choice=st.lambda_choice,
-                           previous=self._previous, rtol=st.rtol)
+                           previous=self._previous, rtol=st.rtol, backend=self.backend)
         gs = s.grasp_state
         E2, Lam = s.E_P2, s.Lambda
         desired = self.motion.at(t)
@@ -474,7 +471,9 @@ class HybridClosureController:
 
     def _compiled_step(self, t, q, v, object_pose, v_O, f_measured) -> ControlStep:
         """The step of :meth:`_reference_step` in the core (:mod:`~hybrid_grasp.compiled_control`),
-        with the reference's checks, errors and warnings."""
+        with the reference's checks, errors and warnings, in its order. Whatever raises after the
+        core finished the step (a warning turned into an error) rolls the core back, so that
+        nothing of a step that did not return stays committed, as in the reference."""
         st, grasp = self.settings, self.grasp
         q, pose, v, v_O = grasp.checked_state(q, object_pose, v, v_O)
         desired = self.motion.at(t)
@@ -484,33 +483,38 @@ class HybridClosureController:
         if outcome == "dimension_change":
             raise GraspDimensionChange((record.previous_a_tilde, record.previous_b),
                                        (record.E_P2.shape[0], record.Lambda.shape[1]))
-        if outcome == "hyperstatic":
-            raise HyperstaticGraspError(record.dim_hyperstatic)
-        if outcome == "inconsistent":
-            raise DecompositionError(
-                f"no contact forces give these torques and this wrench (residual "
-                f"{record.inconsistency:.3e}): tau_c must lie in Im J^T and w_O - G_OJ tau_c in "
-                "Im Xi")
-
-        parts = compiled_control.StateParts(record, grasp, st.rtol, q, v, object_pose, v_O)
-        state = ControlState(record.E_P2, record.E_P1, record.E_P11, record.Lambda, parts)
-        if record.canonical:  # the first step: the reference's decomposition warnings
-            state.dec.warn_if_doubtful(stacklevel=3)
-        design = None
-        if outcome == "design_needed":  # the reference optimiser, with its fallbacks and errors
-            design = self.optimizer.solve(
-                compiled_control.ContactFrames.of(record, grasp), grasp.mu,
-                compiled_control.force_map(record), time=t, torque_offset=record.tau_motion,
-                names=grasp.names)
-            self._core.finish(record, design.f_tilde)
-        r = self._core.results(record)
-        if outcome == "done" and st.design_mode == "online":
-            design = compiled_control.design_solution(record, r,
-                                                      self.optimizer.settings.criterion)
-        outside = self._warn_if_unreachable(r["outside_safc"], t)
-        return ControlStep(t, state, r["zeta"], r["zeta_d"], r["zeta_dot"], r["zeta_dot_d"],
-                           r["u_p"], r["f_tilde_measured"], r["f_tilde_d"], r["u_I"],
-                           r["d_zeta_d"], r["tau"], r["f_predicted"], design, outside)
+        try:
+            parts = compiled_control.StateParts(record, grasp, st.rtol, q, v,
+                                                object_pose.copy(), v_O)
+            state = ControlState(record.E_P2, record.E_P1, record.E_P11, record.Lambda, parts)
+            if record.canonical:  # the first step: the reference's decomposition warnings
+                state.dec.warn_if_doubtful(stacklevel=3)
+            outside = self._warn_if_unreachable(record.outside_safc, t)
+            if outcome == "hyperstatic":
+                raise HyperstaticGraspError(record.dim_hyperstatic)
+            if outcome == "inconsistent":
+                raise DecompositionError(
+                    f"no contact forces give these torques and this wrench (residual "
+                    f"{record.inconsistency:.3e}): tau_c must lie in Im J^T and w_O - G_OJ "
+                    "tau_c in Im Xi")
+            design = None
+            if outcome == "design_needed":  # the reference optimiser: its fallbacks and errors
+                design = self.optimizer.solve(
+                    compiled_control.ContactFrames.of(record, grasp), grasp.mu,
+                    compiled_control.planned_force_map(record), time=t,
+                    torque_offset=record.tau_motion, names=grasp.names)
+                self._core.finish(record, design.f_tilde)
+            r = self._core.results(record)
+            if outcome == "done" and st.design_mode == "online":
+                design = compiled_control.design_solution(record, r,
+                                                          self.optimizer.settings.criterion)
+            return ControlStep(t, state, r["zeta"], r["zeta_d"], r["zeta_dot"], r["zeta_dot_d"],
+                               r["u_p"], r["f_tilde_measured"], r["f_tilde_d"], r["u_I"],
+                               r["d_zeta_d"], r["tau"], r["f_predicted"], design, outside)
+        except BaseException:
+            if record.outcome == "done":  # the core committed the step: undo it
+                self._core.rollback()
+            raise
 
     def report(self) -> dict[str, np.ndarray]:
         """The latest step's zeta~, zeta~_d, u_p, f~, f~_d, u_I (for the simulator's records)."""

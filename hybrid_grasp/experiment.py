@@ -330,9 +330,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
         started = time.perf_counter()
         reference = None
         if sim_settings.contacts != "bilateral":
-            reference, _, _ = _simulate(scenario, dataclasses.replace(
+            reference, _, _ = simulate(scenario, dataclasses.replace(
                 sim_settings, contacts="bilateral"), lambda_choice, control_period, progress)
-        result, controller, grasp = _simulate(scenario, sim_settings, lambda_choice,
+        result, controller, grasp = simulate(scenario, sim_settings, lambda_choice,
                                               control_period, progress)
         wall = time.perf_counter() - started
         summary = summarise(scenario, result, controller, decomposition, wall)
@@ -346,11 +346,13 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
     return RunOutput(summary, result, out, {key: out / p.name for key, p in files.items()})
 
 
-def _simulate(scenario: Scenario, settings, lambda_choice: str | None,
-              control_period: float | None, progress: bool | None
-              ) -> tuple[SimulationResult, HybridClosureController, object]:
-    """One controlled run of a scenario with the given simulation settings: (result, controller,
-    grasp), each run with its own grasp and controller."""
+def simulate(scenario: Scenario, settings, lambda_choice: str | None = None,
+             control_period: float | None = None, progress: bool | None = None
+             ) -> tuple[SimulationResult, HybridClosureController, object]:
+    """One controlled run of a scenario with the given simulation settings (a
+    :class:`~hybrid_grasp.simulation.settings.SimulationSettings`, its contact model alone: no
+    bilateral reference) and the controller's overrides: (result, controller, grasp), each run
+    with its own grasp and controller, the controller wrapped in the decoupling monitor."""
     grasp = scenario.grasp()
     controller = build_controller(scenario, grasp, lambda_choice=lambda_choice,
                                   period=control_period)

@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from . import validation
 from .exceptions import ConfigurationError
-from .experiment import run_scenario
+from .experiment import simulate
 from .scenario import Scenario, check_timing
 from .simulation import SimulationResult
 
@@ -105,9 +105,8 @@ def check_timestep(scenario: Scenario, dt: float, reference_dt: float | None = N
         run_settings = _with_step(settings, step)
         check_timing(scenario.controller, run_settings)
         started = time.perf_counter()
-        out = run_scenario(dataclasses.replace(scenario, simulation=run_settings), write=False,
-                           progress=progress, contacts=settings.contacts)
-        runs[step] = (out.result, time.perf_counter() - started)
+        result, _, _ = simulate(scenario, run_settings, progress=progress)
+        runs[step] = (result, time.perf_counter() - started)
     (result, wall), (reference, reference_wall) = runs[dt], runs[reference_dt]
     if result.t.shape != reference.t.shape or np.abs(result.t - reference.t).max() > 1e-9:
         raise ConfigurationError("dt", dt, f"a step whose run records the control instants of "

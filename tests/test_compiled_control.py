@@ -16,17 +16,19 @@ about 900 on the hyperstatic Allegro grasps with 8 and 12 contacts, below 10 on 
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
 import pytest
 
-from hybrid_grasp import decompose, load_scenario
+from hybrid_grasp import compiled_control, decompose, load_scenario
 from hybrid_grasp.controller import ControlStep, HybridClosureController
 from hybrid_grasp.exceptions import (
     ConfigurationError,
     FrictionFallbackWarning,
     InfeasibleInternalForces,
+    ShapeError,
 )
 from hybrid_grasp.experiment import build_controller
 from hybrid_grasp.internal_forces import InternalForceOptimizer
@@ -137,7 +139,6 @@ def _basis_free(step: ControlStep) -> dict[str, np.ndarray]:
         "M_W E2": s.M_W @ E2,
         "Q": s.Q,
         "motion outside the SAFC": np.array([step.motion_outside_safc]),
-        "orthogonality residual": np.array([s.orthogonality_residual]),
     }
     if step.design is not None:
         out |= {"design f": step.design.f, "design margins": step.design.margins,
@@ -146,8 +147,12 @@ def _basis_free(step: ControlStep) -> dict[str, np.ndarray]:
 
 
 def _assert_same_run(shadow: Shadow) -> None:
+    """Every step's basis-free results agree (relative to the reference's largest entry, or to
+    1 in the quantity's SI unit where that is larger: an absolute 1e-12 on small quantities),
+    and both orthogonality residuals (eq. (27)) are round-off."""
     assert len(shadow.pairs) >= 2
     for i, (c, r) in enumerate(shadow.pairs):
+        assert c.state.orthogonality_residual < 1e-12 and r.state.orthogonality_residual < 1e-12
         rtol = _rtol(r)
         expected, got = _basis_free(r), _basis_free(c)
         assert got.keys() == expected.keys()
@@ -186,6 +191,16 @@ def test_every_controller_option_is_the_same(options):
     shadow, sim = _paper(**options)
     _run(shadow, sim)
     _assert_same_run(shadow)
+
+
+@pytest.mark.parametrize("key", ["continuous-planar", "mixed-joint"])
+def test_a_grasp_without_internal_forces_is_the_same(key):
+    """The paper's Lambda on grasps where it is empty (b = 0): the design only checks the
+    cones of f0 (in the core, or the reference optimiser where a contact is outside)."""
+    shadow, sim = _hold_still(key, lambda_choice="paper")
+    _run(shadow, sim)
+    _assert_same_run(shadow)
+    assert all(c.u_I.size == 0 for c, _ in shadow.pairs)
 
 
 def test_the_torque_criterion_and_the_posture_task_are_the_same():
@@ -255,7 +270,7 @@ def test_a_compiled_steps_record_is_read_only_and_its_state_the_references():
         assert not getattr(cs, name).flags.writeable, name
     assert close(c.state.dyn.h_tilde_q, r.state.dyn.h_tilde_q, floor=1.0)
     assert close(c.state.dyn.h_tilde_Or, r.state.dyn.h_tilde_Or, floor=1.0)
-    assert c.state is c.state  # assembled once
+    assert c.state.grasp_state is c.state.grasp_state  # assembled once
 
 
 def test_bad_states_are_named_as_by_the_reference():
@@ -277,3 +292,92 @@ def test_bad_states_are_named_as_by_the_reference():
             found.append((type(info.value).__name__, str(info.value)))
         messages.append(found)
     assert messages[0] == messages[1]
+
+
+def test_a_step_that_fails_after_the_core_finished_it_leaves_nothing_committed():
+    """An error raised after the core finished a step (here the unreachable-motion check, as a
+    warning turned into an error would) rolls the core back: the steps that follow are the
+    reference's, which never committed that step."""
+    shadow, sim = _paper()
+    state = Simulator(shadow.compiled.grasp).initial_state()
+    shadow.reset(state)
+    f = np.zeros(shadow.compiled.grasp.Ld)
+    args = (state.hand_q, state.hand_v, state.object_pose, state.object_twist, f)
+    for controller in (shadow.compiled, shadow.reference):
+        controller.step(0.0, *args)
+
+        def fail(relative, t):
+            raise RuntimeError("a warning turned into an error")
+
+        controller._warn_if_unreachable = fail
+        with pytest.raises(RuntimeError, match="turned into an error"):
+            controller.step(1e-3, *args)
+        del controller._warn_if_unreachable
+    for k in (2, 3):
+        c = shadow.compiled.step(k * 1e-3, *args)
+        r = shadow.reference.step(k * 1e-3, *args)
+        for name, value in _basis_free(r).items():
+            assert close(_basis_free(c)[name], value, _rtol(r), floor=1.0), (k, name)
+    assert np.abs(c.u_I - c.f_tilde_d).max() > 1e-6  # the integral is at work: a real check
+
+
+def _kernel(key: str, **options):
+    """A compiled step of a registry grasp's default controller (options override settings;
+    ``gains`` overrides the sized gains)."""
+    grasp = load_problem(key)
+    motion = DesiredMotion(grasp.object_pose0, MotionSettings(), grasp.mode)
+    gains = options.pop("gains", None)
+    controller = HybridClosureController(grasp, motion, least_norm=True, **options)
+    controller.reset()
+    settings = controller.settings
+    core = compiled_control.CompiledControlStep(
+        grasp, controller._core_model, settings,
+        gains or (controller.K_P, controller.K_V, controller.K_I), controller.external_wrench,
+        controller.optimizer.settings)
+    state = Simulator(grasp).initial_state()
+    return core, controller, state
+
+
+def _core_step(core, controller, state, *, f=None, twist=None):
+    grasp = controller.grasp
+    desired = controller.motion.at(0.0)
+    if twist is not None:
+        desired = dataclasses.replace(desired, twist=twist)
+    return core.step(state.hand_q, state.hand_v, state.object_pose.homogeneous,
+                     state.object_twist, desired, np.zeros(grasp.Ld) if f is None else f, None)
+
+
+def test_the_core_refuses_what_does_not_fit_and_names_it():
+    core, controller, state = _kernel("paper")
+    with pytest.raises(ShapeError, match="the desired twist must have 3 entries, got 2"):
+        _core_step(core, controller, state, twist=np.zeros(2))
+    with pytest.raises(ShapeError, match="f_measured must have 6 entries, got 2"):
+        _core_step(core, controller, state, f=np.zeros(2))
+    record = _core_step(core, controller, state)
+    assert record.outcome == "done"
+    with pytest.raises(ValueError, match="only the latest step, left at design_needed"):
+        core.finish(record, np.zeros(3))  # a finished step cannot be finished again
+    core.rollback()
+    with pytest.raises(ValueError, match="no finished step to undo"):
+        core.rollback()
+    with pytest.raises(ValueError, match="K_P and K_V must be square"):
+        _kernel("paper", gains=(np.eye(2), np.eye(1), np.eye(3)))
+
+
+def test_gains_sized_for_other_dimensions_end_in_a_dimension_change():
+    core, controller, state = _kernel("paper", gains=(np.eye(2), np.eye(2), np.eye(3)))
+    record = _core_step(core, controller, state)
+    assert record.outcome == "dimension_change"
+    assert (record.previous_a_tilde, record.previous_b) == (2, 3)
+    assert (record.E_P2.shape[0], record.Lambda.shape[1]) == (1, 3)
+
+
+def test_a_hyperstatic_grasp_without_least_norm_is_named_by_the_core():
+    core, controller, state = _kernel("allegro-8")
+    no_least_norm = dataclasses.replace(controller.settings, least_norm=False)
+    core = compiled_control.CompiledControlStep(
+        controller.grasp, controller._core_model, no_least_norm,
+        (controller.K_P, controller.K_V, controller.K_I), controller.external_wrench,
+        controller.optimizer.settings)
+    record = _core_step(core, controller, state)
+    assert record.outcome == "hyperstatic" and record.dim_hyperstatic == 4

@@ -7,6 +7,7 @@ ScenarioError whose message starts with the key path and names the bad value.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import shutil
 import tomllib
@@ -102,8 +103,9 @@ def test_paper_scenario_settings():
     assert m.start_translation == m.end_translation == (0.0, 0.0, 0.0)
     assert (s.dt, s.duration, s.integrator, s.gravity, s.stop_on_slip) == (1e-3, 1.0, "rk4", True,
                                                                           False)
-    assert s.frictional.dt == 1e-4 and s.time_steps() == {"simulation.dt": 1e-3,
-                                                          "simulation.frictional.dt": 1e-4}
+    assert s.frictional.dt == 1e-4 and s.time_steps() == {"simulation.dt": 1e-3}
+    frictional = dataclasses.replace(s, contacts="frictional")
+    assert frictional.time_steps() == {"simulation.dt": 1e-3, "simulation.frictional.dt": 1e-4}
 
 
 def test_paper_scenario_grasp():
@@ -289,9 +291,6 @@ ERRORS = [
      "controller.period: must be a whole multiple of simulation.dt = 0.001, got 1e-05"),
     (("simulation", "frictional"), {"dt": -1.0}, "simulation.frictional.dt",
      "simulation.frictional.dt: must be a finite number in [1e-09, 1] [s], got -1.0"),
-    (("simulation", "frictional"), {"dt": 3e-4}, "controller.period",
-     "controller.period: must be a whole multiple of simulation.frictional.dt = 0.0003, got "
-     "0.001"),
     (("controller", "K_P"), -1, "controller.K_P",
      "controller.K_P: must be a finite number >= 0, got -1"),
     (("controller", "K_P"), "big", "controller.K_P",
@@ -365,6 +364,18 @@ def test_invalid_scenario_names_the_key_path_and_value(key, value, path, message
     assert info.value.path == path
     assert str(info.value).startswith(message)
     assert isinstance(info.value, HybridGraspError)
+
+
+def test_the_period_is_checked_against_the_steps_a_run_uses():
+    """A frictional step the period is no multiple of is refused for a frictional run, and
+    ignored by a bilateral one, which does not use it."""
+    data = mutate(paper_dict(), ("simulation", "frictional", "dt"), 3e-4)
+    assert parse_scenario(data).simulation.frictional.dt == 3e-4  # bilateral: not used
+    data["simulation"]["contacts"] = "frictional"
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(data)
+    assert str(info.value) == ("controller.period: must be a whole multiple of "
+                               "simulation.frictional.dt = 0.0003, got 0.001")
 
 
 def test_zero_normal_message_names_the_value():

@@ -56,9 +56,10 @@ class SimulationSettings:
         return self.dt
 
     def time_steps(self) -> dict[str, float]:
-        """The time steps in use, by their scenario key (``simulation.dt``, and
-        ``simulation.frictional.dt`` when given)."""
+        """The time steps a run of these settings uses, by their scenario key:
+        ``simulation.dt`` (the bilateral run, also the reference of a frictional one), and
+        ``simulation.frictional.dt`` when a frictional run sets it."""
         steps = {"simulation.dt": self.dt}
-        if self.frictional.dt is not None:
+        if self.contacts != "bilateral" and self.frictional.dt is not None:
             steps["simulation.frictional.dt"] = self.frictional.dt
         return steps
