@@ -72,8 +72,7 @@ class SimState:
         q.setflags(write=False)
         v.setflags(write=False)
         self = object.__new__(cls)
-        for name, value in (("t", float(t)), ("q", q), ("v", v), ("grasp", grasp)):
-            object.__setattr__(self, name, value)
+        self.__dict__.update(t=float(t), q=q, v=v, grasp=grasp)  # (what __init__ would set)
         return self
 
     @property
