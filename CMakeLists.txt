@@ -1,7 +1,9 @@
 # The compiled core, hybrid_grasp._core (nanobind), built by scikit-build-core at `pip install`.
 # Pinocchio, coal, Boost and Eigen come from the cmeel prefix of the `pin` wheel (and cmeel-eigen)
-# installed in the build environment; at run time the extension finds the same libraries in the
-# cmeel prefix next to it in site-packages.
+# installed in the build environment, ProxSuite's header-only ProxQP from the `proxsuite` wheel's
+# headers in the same prefix (its CMake package is not imported: it asks for cereal, which the
+# wheel does not ship, and the core needs none of its serialisation); at run time the extension
+# finds the same libraries in the cmeel prefix next to it in site-packages.
 cmake_minimum_required(VERSION 3.18)
 project(hybrid_grasp_core LANGUAGES CXX)
 
