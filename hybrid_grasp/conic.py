@@ -36,6 +36,8 @@ _CONES = {
 
 #: Clarabel's statuses after which a solve on updated data is repeated on a fresh set-up: no
 #: convergence, or a proof of infeasibility only to its reduced accuracy.
+#: Cone residual above which a solution is rejected (the default of :class:`ConicProgram`).
+FEASIBILITY_TOL = 1e-7
 _FAILED = ("NumericalError", "InsufficientProgress", "MaxIterations", "AlmostPrimalInfeasible",
            "AlmostDualInfeasible")
 
@@ -173,7 +175,8 @@ class ConicProgram:
 
     def __init__(self, q: np.ndarray, A: np.ndarray, b: np.ndarray, cones: Sequence[Cone], *,
                  P: np.ndarray | None = None, pattern: np.ndarray | None = None,
-                 tolerance: float = 1e-10, feasibility_tol: float = 1e-7, max_iter: int = 200):
+                 tolerance: float = 1e-10, feasibility_tol: float = FEASIBILITY_TOL,
+                 max_iter: int = 200):
         self.q, self.A, self.b = _checked(q, A, b, cones, P)
         self.cones = tuple(cones)
         self.P = None if P is None else np.array(P, float)
@@ -253,7 +256,7 @@ def _checked(q, A, b, cones: Sequence[Cone], P) -> tuple[np.ndarray, np.ndarray,
 
 def solve_conic(q: np.ndarray, A: np.ndarray, b: np.ndarray, cones: Sequence[Cone], *,
                 P: np.ndarray | None = None, tolerance: float = 1e-10,
-                feasibility_tol: float = 1e-7, max_iter: int = 200) -> ConicSolution:
+                feasibility_tol: float = FEASIBILITY_TOL, max_iter: int = 200) -> ConicSolution:
     """Solve a conic program once with Clarabel (see the module docstring; the arguments are
     :class:`ConicProgram`'s).
 

@@ -35,6 +35,7 @@ import numpy as np
 
 from . import validation
 from .closure import ClosureDecomposition
+from .conic import FEASIBILITY_TOL as CONE_RESIDUAL_TOL
 from .conic import Cone, ConicSolution, solve_conic
 from .exceptions import (
     ConfigurationError,
@@ -391,7 +392,10 @@ class InternalForceOptimizer:
         sol = solve_conic(q, np.vstack([A, upper_A]), rhs / scale,
                           [*blocks, Cone("nonnegative", upper_A.shape[0])],
                           P=_MARGIN_REGULARISATION * np.eye(b + 1))
-        if not sol.found:
+        # Clarabel's reduced-accuracy success is good enough for a fallback whose constraints
+        # hold (its margins are evaluated again): better than stopping a run.
+        if not (sol.found or (sol.status == "AlmostSolved"
+                              and sol.constraint_violation <= CONE_RESIDUAL_TOL)):
             raise SolverError(f"the maximum-margin problem was not solved ({sol.status})")
         return replace(sol, x=sol.x * scale, objective=sol.objective * scale,
                        constraint_violation=sol.constraint_violation * scale)

@@ -11,16 +11,21 @@ depend on how two SVD codes pick bases within a space.
 Tolerance: RTOL = 1e-12 relative (to the reference's largest entry, or 1), or eps cond(F)^2 where
 that is larger, F the force map's internal-force columns: the design is a least-squares problem
 in f~ with Hessian F^T F, and no two implementations of its solve agree more closely (cond(F) is
-about 900 on the hyperstatic Allegro grasps with 8 and 12 contacts, below 10 on the others).
+about 900 on the hyperstatic Allegro grasps with 8 and 12 contacts, below 10 on the others). A
+step whose design is the maximum-margin fallback is held to FALLBACK_RTOL = 1e-6, the accuracy of
+the interior-point solve that both backends make of it.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import tempfile
 import warnings
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from scipy.linalg import null_space
 
 from hybrid_grasp import compiled_control, decompose, load_scenario
 from hybrid_grasp.controller import ControlStep, HybridClosureController
@@ -36,9 +41,20 @@ from hybrid_grasp.problems import load_problem
 from hybrid_grasp.simulation import Simulator
 from hybrid_grasp.subspaces import projector
 from hybrid_grasp.trajectory import DesiredMotion, MotionSettings
+from tests.random_grasps import hybrid_grasp_of, random_grasps
 from tests.test_compiled import RTOL, close
 
 EPS = float(np.finfo(float).eps)
+#: The maximum-margin fallback's design is solved by Clarabel, in both backends (the reference
+#: optimiser takes such a step over), to its interior-point tolerance on an optimal face that only
+#: a 1e-7 regularisation makes unique: inputs that differ by round-off give designs that differ
+#: by up to about 1e-4 relative (4e-5 seen on random hands), in any implementation. From a
+#: fallback on, the design-dependent results are therefore left out; the margin the fallback
+#: attains (the program's optimal value) is held to FALLBACK_RTOL.
+FALLBACK_RTOL = 1e-6
+#: The results that depend on the designs of this and the earlier steps (through the integral).
+DESIGNED = ("tau", "f_predicted", "Lambda u_I", "Lambda f~_d", "design f", "design margins",
+            "design's cone margins")
 #: Registry grasps the controller can step (a~ > 0, E~_P2 G_OJ of full row rank: not the
 #: single joint, whose grasp is indeterminate, nor the locked 30 x 40 hand, a~ = 0).
 CONTROLLED = ("paper", "allegro-envelope", "allegro-4", "allegro-8", "allegro-12",
@@ -151,17 +167,23 @@ def _assert_same_run(shadow: Shadow) -> None:
     1 in the quantity's SI unit where that is larger: an absolute 1e-12 on small quantities),
     and both orthogonality residuals (eq. (27)) are round-off."""
     assert len(shadow.pairs) >= 2
+    after_fallback = False
     for i, (c, r) in enumerate(shadow.pairs):
         assert c.state.orthogonality_residual < 1e-12 and r.state.orthogonality_residual < 1e-12
         rtol = _rtol(r)
         expected, got = _basis_free(r), _basis_free(c)
         assert got.keys() == expected.keys()
-        for name in expected:
-            assert close(got[name], expected[name], rtol, floor=1.0), (i, name)
         assert (c.design is None) == (r.design is None)
         if c.design is not None:
             assert (c.design.criterion, c.design.fallback) == (r.design.criterion,
                                                                r.design.fallback)
+            if r.design.fallback:  # the attained margin, to the interior point's accuracy
+                after_fallback = True
+                assert close(c.design.design_margins.min(), r.design.design_margins.min(),
+                             FALLBACK_RTOL, floor=1.0), i
+        for name in expected:
+            if not (after_fallback and name in DESIGNED):
+                assert close(got[name], expected[name], rtol, floor=1.0), (i, name)
 
 
 def _run(shadow: Shadow, sim: Simulator, steps: int = STEPS):
@@ -230,8 +252,8 @@ def test_where_the_core_finds_no_design_the_reference_optimiser_decides():
             controller.step(0.0, *args)
     c, r = shadow.compiled.last, shadow.reference.last
     assert c.design.fallback and r.design.fallback and c.design.criterion == "margin"
-    for name, value in _basis_free(r).items():
-        assert close(_basis_free(c)[name], value, _rtol(r), floor=1.0), name
+    shadow.pairs = [(c, r)] * 2
+    _assert_same_run(shadow)
     errors = []
     for backend in ("compiled", "python"):
         controller = HybridClosureController(
@@ -246,10 +268,10 @@ def test_where_the_core_finds_no_design_the_reference_optimiser_decides():
 def test_a_design_the_core_does_not_have_runs_in_the_reference():
     grasp = load_problem("paper")
     motion = DesiredMotion(grasp.object_pose0, MotionSettings(), grasp.mode)
-    for settings in ({"cones": "exact"}, {"criterion": "margin"}, {"qp_solver": "clarabel"}):
+    for design in ({"cones": "exact"}, {"criterion": "margin"}, {"qp_solver": "clarabel"}):
         controller = HybridClosureController(grasp, motion,
-                                             optimizer=InternalForceOptimizer(**settings))
-        assert not controller.compiled, settings
+                                             optimizer=InternalForceOptimizer(**design))
+        assert not controller.compiled, design
     assert HybridClosureController(grasp, motion).compiled
     assert not HybridClosureController(grasp, motion, backend="python").compiled
     with pytest.raises(ConfigurationError, match="backend"):
@@ -381,3 +403,35 @@ def test_a_hyperstatic_grasp_without_least_norm_is_named_by_the_core():
         controller.optimizer.settings)
     record = _core_step(core, controller, state)
     assert record.outcome == "hyperstatic" and record.dim_hyperstatic == 4
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(structure=random_grasps(kinds=("generic", "redundant", "hyperstatic", "pivot", "active")))
+def test_the_compiled_step_equals_the_reference_on_random_hands(structure):
+    """Random hands the registry does not have (tests/random_grasps.py), planar and spatial:
+    three steps of both backends at q0 with a random velocity in ker A_O, holding the initial
+    pose (a grasp the controller cannot step, a~ = 0 or E~_P2 G_OJ rank-deficient, is left
+    out)."""
+    with tempfile.TemporaryDirectory() as folder:
+        grasp = hybrid_grasp_of(structure, folder)
+    kin = grasp.initial_state()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        dec = decompose(kin.J, kin.G_O)
+    assume(dec.dims["a_tilde"] > 0 and dec.safc_fully_driven)
+    motion = DesiredMotion(grasp.object_pose0, MotionSettings(), grasp.mode)
+    shadow = _pair(grasp, motion, design={"fallback": True},
+                   least_norm=dec.classes.hyperstatic)
+    rng = np.random.default_rng(0)
+    x = null_space(kin.A_O) @ rng.normal(size=null_space(kin.A_O).shape[1])
+    v, v_O = x[: grasp.M], x[grasp.M:]
+    f = rng.normal(size=grasp.Ld)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # fallbacks, conditioning
+        for controller in (shadow.compiled, shadow.reference):
+            controller.reset()
+        for k in range(3):
+            c = shadow.compiled.step(k * 1e-3, grasp.q0, v, grasp.object_pose0, v_O, f)
+            r = shadow.reference.step(k * 1e-3, grasp.q0, v, grasp.object_pose0, v_O, f)
+            shadow.pairs.append((c, r))
+    _assert_same_run(shadow)

@@ -5,6 +5,7 @@ solutions (scipy) of small problems and on the paper's Sec. VIII grasp.
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from types import SimpleNamespace
 
@@ -15,6 +16,7 @@ from scipy.optimize import linprog, minimize, nnls
 
 from hybrid_grasp import load_scenario
 from hybrid_grasp.closure import decompose
+from hybrid_grasp.conic import solve_conic
 from hybrid_grasp.contacts import tangent_basis
 from hybrid_grasp.controller import (
     HybridClosureController,
@@ -28,6 +30,7 @@ from hybrid_grasp.exceptions import (
     HyperstaticGraspError,
     InfeasibleInternalForces,
     ShapeError,
+    SolverError,
 )
 from hybrid_grasp.friction import friction_margins, pyramid_constraints, split_forces
 from hybrid_grasp.internal_forces import (
@@ -466,6 +469,28 @@ def test_a_lost_grasps_huge_loads_still_get_the_maximum_margin_solution(load):
     s_star, _ = _max_margin_lp(C, l, force_map, normal_rows, bound)
     assert s_star < 0.0
     assert sol.design_margins.min() == pytest.approx(s_star, rel=1e-9)
+
+
+@pytest.mark.parametrize("violation, accepted", [(0.0, True), (1e-3, False)])
+def test_a_fallback_solved_to_reduced_accuracy_is_used_when_its_constraints_hold(
+        monkeypatch, violation, accepted):
+    """Clarabel's AlmostSolved on the maximum-margin program (met on a random hand): its
+    solution is the fallback when its cone residual is within the tolerance, else SolverError."""
+    def almost(*args, **kwargs):
+        sol = solve_conic(*args, **kwargs)
+        return dataclasses.replace(sol, found=False, status="AlmostSolved",
+                                   constraint_violation=violation)
+
+    monkeypatch.setattr("hybrid_grasp.internal_forces.solve_conic", almost)
+    kin, mu, force_map = _infeasible_problem()
+    opt = InternalForceOptimizer(criterion="margin", fallback=True)
+    if not accepted:
+        with pytest.raises(SolverError, match=r"not solved \(AlmostSolved\)"):
+            opt.solve(kin, mu, force_map)
+        return
+    with pytest.warns(FrictionFallbackWarning):
+        sol = opt.solve(kin, mu, force_map)
+    assert sol.fallback and sol.solution.status == "AlmostSolved"
 
 
 def test_no_internal_forces_returns_the_fixed_forces():
