@@ -169,49 +169,28 @@ NB_MODULE(_core, m) {
     }, "(found, status, iterations, constraint_violation, solve_time, warm, exact) of the QP "
        "(its x is f_tilde_design)")
     .def("decomposition", [](const StepRecord & r) { return decomposition_dict(r.dec); });
+  // the settings structs, filled field by field from Python (hybrid_grasp.compiled_control)
+#define HG_RW(type, name) .def_rw(#name, &hybrid_grasp::type::name)
+  nb::class_<hybrid_grasp::ControlSettings>(m, "ControlSettings")
+    .def(nb::init<>())
+    HG_RW(ControlSettings, K_P) HG_RW(ControlSettings, K_V) HG_RW(ControlSettings, K_I)
+    HG_RW(ControlSettings, period) HG_RW(ControlSettings, lambda_ext)
+    HG_RW(ControlSettings, least_norm) HG_RW(ControlSettings, rtol)
+    HG_RW(ControlSettings, external_wrench) HG_RW(ControlSettings, posture_stiffness)
+    HG_RW(ControlSettings, posture_damping) HG_RW(ControlSettings, q0);
+  nb::class_<hybrid_grasp::DesignSettings>(m, "DesignSettings")
+    .def(nb::init<>())
+    HG_RW(DesignSettings, torque_criterion) HG_RW(DesignSettings, safety)
+    HG_RW(DesignSettings, min_normal_force) HG_RW(DesignSettings, facets)
+    HG_RW(DesignSettings, mu) HG_RW(DesignSettings, regularisation)
+    HG_RW(DesignSettings, feasibility_tol) HG_RW(DesignSettings, eps_abs)
+    HG_RW(DesignSettings, qp_feasibility_tol) HG_RW(DesignSettings, max_iter)
+    HG_RW(DesignSettings, max_iter_in);
+#undef HG_RW
   nb::class_<ControlKernel>(m, "ControlKernel")
-    .def("__init__",
-         [](ControlKernel * self, std::shared_ptr<GraspModel> grasp,
-            const hybrid_grasp::Matrix & K_P, const hybrid_grasp::Matrix & K_V,
-            const hybrid_grasp::Matrix & K_I, double period, bool lambda_ext, bool least_norm,
-            double rtol, const hybrid_grasp::Vector & external_wrench, double posture_stiffness,
-            double posture_damping, const hybrid_grasp::Vector & q0, bool torque_criterion,
-            double safety, double min_normal_force, int facets, const hybrid_grasp::Vector & mu,
-            double regularisation, double feasibility_tol, double eps_abs, int max_iter,
-            int max_iter_in, double qp_feasibility_tol) {
-           hybrid_grasp::ControlSettings control;
-           control.K_P = K_P;
-           control.K_V = K_V;
-           control.K_I = K_I;
-           control.period = period;
-           control.lambda_ext = lambda_ext;
-           control.least_norm = least_norm;
-           control.rtol = rtol;
-           control.external_wrench = external_wrench;
-           control.posture_stiffness = posture_stiffness;
-           control.posture_damping = posture_damping;
-           control.q0 = q0;
-           hybrid_grasp::DesignSettings design;
-           design.torque_criterion = torque_criterion;
-           design.safety = safety;
-           design.min_normal_force = min_normal_force;
-           design.facets = facets;
-           design.mu = mu;
-           design.regularisation = regularisation;
-           design.feasibility_tol = feasibility_tol;
-           design.eps_abs = eps_abs;
-           design.max_iter = max_iter;
-           design.max_iter_in = max_iter_in;
-           design.qp_feasibility_tol = qp_feasibility_tol;
-           new (self) ControlKernel(std::move(grasp), control, design);
-         },
-         nb::arg("grasp"), nb::arg("K_P"), nb::arg("K_V"), nb::arg("K_I"), nb::arg("period"),
-         nb::arg("lambda_ext"), nb::arg("least_norm"), nb::arg("rtol"),
-         nb::arg("external_wrench"), nb::arg("posture_stiffness"), nb::arg("posture_damping"),
-         nb::arg("q0"), nb::arg("torque_criterion"), nb::arg("safety"),
-         nb::arg("min_normal_force"), nb::arg("facets"), nb::arg("mu"),
-         nb::arg("regularisation"), nb::arg("feasibility_tol"), nb::arg("eps_abs"),
-         nb::arg("max_iter"), nb::arg("max_iter_in"), nb::arg("qp_feasibility_tol"))
+    .def(nb::init<std::shared_ptr<GraspModel>, hybrid_grasp::ControlSettings,
+                  hybrid_grasp::DesignSettings>(),
+         nb::arg("grasp"), nb::arg("control"), nb::arg("design"))
     .def("step",
          [](ControlKernel & k, const hybrid_grasp::Vector & q, const hybrid_grasp::Vector & v,
             const hybrid_grasp::Homogeneous & pose, const hybrid_grasp::Vector & v_O,

@@ -79,13 +79,20 @@ class CompiledControlStep:
         K_P, K_V, K_I = gains
         self.grasp = grasp
         self.design = design
-        self._kernel = _core.ControlKernel(
-            model, K_P, K_V, K_I, settings.period, settings.lambda_choice == "ext",
-            settings.least_norm, settings.rtol, np.asarray(external_wrench, float),
-            settings.posture_stiffness, settings.posture_damping, grasp.q0,
-            design.criterion == "torque", design.safety, design.min_normal_force, design.facets,
-            np.asarray(grasp.mu, float), CRITERION_REGULARISATION, FEASIBILITY_TOL, qp.EPS_ABS,
-            qp.MAX_ITER, qp.MAX_ITER_IN, qp.FEASIBILITY_TOL)
+        control = _filled(
+            _core.ControlSettings(), K_P=K_P, K_V=K_V, K_I=K_I, period=settings.period,
+            lambda_ext=settings.lambda_choice == "ext", least_norm=settings.least_norm,
+            rtol=settings.rtol, external_wrench=np.asarray(external_wrench, float),
+            posture_stiffness=settings.posture_stiffness,
+            posture_damping=settings.posture_damping, q0=grasp.q0)
+        design_settings = _filled(
+            _core.DesignSettings(), torque_criterion=design.criterion == "torque",
+            safety=design.safety, min_normal_force=design.min_normal_force,
+            facets=design.facets, mu=np.asarray(grasp.mu, float),
+            regularisation=CRITERION_REGULARISATION, feasibility_tol=FEASIBILITY_TOL,
+            eps_abs=qp.EPS_ABS, max_iter=qp.MAX_ITER, max_iter_in=qp.MAX_ITER_IN,
+            qp_feasibility_tol=qp.FEASIBILITY_TOL)
+        self._kernel = _core.ControlKernel(model, control, design_settings)
         self.finish = self._kernel.finish
         self.rollback = self._kernel.rollback
         # The packed results' slices, by the packed vector's size: M, a~, b, Ld and L are fixed
@@ -124,6 +131,13 @@ class CompiledControlStep:
             raise ShapeError(f"the compiled control step: {exc}") from exc  # non-array sample
         except RuntimeError as exc:  # ProxQP's own errors
             raise SolverError(f"the compiled control step: {exc}") from exc
+
+
+def _filled(settings, **fields):
+    """The core's settings struct with these fields set (every field, by name)."""
+    for name, value in fields.items():
+        setattr(settings, name, value)
+    return settings
 
 
 def planned_force_map(record) -> InternalForceMap:
