@@ -38,6 +38,7 @@ from hybrid_grasp.exceptions import (
 from hybrid_grasp.experiment import build_controller
 from hybrid_grasp.internal_forces import InternalForceOptimizer
 from hybrid_grasp.problems import load_problem
+from hybrid_grasp.qp import QPSolution
 from hybrid_grasp.simulation import Simulator
 from hybrid_grasp.subspaces import projector
 from hybrid_grasp.trajectory import DesiredMotion, MotionSettings
@@ -45,13 +46,15 @@ from tests.random_grasps import hybrid_grasp_of, random_grasps
 from tests.test_compiled import RTOL, close
 
 EPS = float(np.finfo(float).eps)
-#: The maximum-margin fallback's design is solved by Clarabel, in both backends (the reference
-#: optimiser takes such a step over), to its interior-point tolerance on an optimal face that only
-#: a 1e-7 regularisation makes unique: inputs that differ by round-off give designs that differ
-#: by up to about 1e-4 relative (4e-5 seen on random hands), in any implementation. From a
-#: fallback on, the design-dependent results are therefore left out; the margin the fallback
-#: attains (the program's optimal value) is held to FALLBACK_RTOL.
-FALLBACK_RTOL = 1e-6
+#: Designs known only to a solver's tolerance. The maximum-margin fallback's is solved by
+#: Clarabel, in both backends (the reference optimiser takes such a step over), to its
+#: interior-point tolerance on an optimal face that only a 1e-7 regularisation makes unique:
+#: inputs that differ by round-off give designs that differ by up to about 1e-4 relative (4e-5
+#: seen on random hands). A QP whose active set has more rows than variables cannot be polished
+#: and keeps ProxQP's iterate (eps_abs = 1e-8). From such a step on, the design-dependent results
+#: are left out; the value each attains (the fallback's margin, the norm of the QP's forces,
+#: which the optimum makes stationary) is held to INEXACT_RTOL.
+INEXACT_RTOL = 1e-6
 #: The results that depend on the designs of this and the earlier steps (through the integral).
 DESIGNED = ("tau", "f_predicted", "Lambda u_I", "Lambda f~_d", "design f", "design margins",
             "design's cone margins")
@@ -167,7 +170,7 @@ def _assert_same_run(shadow: Shadow) -> None:
     1 in the quantity's SI unit where that is larger: an absolute 1e-12 on small quantities),
     and both orthogonality residuals (eq. (27)) are round-off."""
     assert len(shadow.pairs) >= 2
-    after_fallback = False
+    after_inexact = False
     for i, (c, r) in enumerate(shadow.pairs):
         assert c.state.orthogonality_residual < 1e-12 and r.state.orthogonality_residual < 1e-12
         rtol = _rtol(r)
@@ -178,12 +181,21 @@ def _assert_same_run(shadow: Shadow) -> None:
             assert (c.design.criterion, c.design.fallback) == (r.design.criterion,
                                                                r.design.fallback)
             if r.design.fallback:  # the attained margin, to the interior point's accuracy
-                after_fallback = True
+                after_inexact = True
                 assert close(c.design.design_margins.min(), r.design.design_margins.min(),
-                             FALLBACK_RTOL, floor=1.0), i
+                             INEXACT_RTOL, floor=1.0), i
+            elif _inexact(c.design) or _inexact(r.design):  # ProxQP's iterate, unpolished
+                after_inexact = True
+                assert close(np.linalg.norm(c.design.f), np.linalg.norm(r.design.f),
+                             INEXACT_RTOL, floor=1.0), i
         for name in expected:
-            if not (after_fallback and name in DESIGNED):
+            if not (after_inexact and name in DESIGNED):
                 assert close(got[name], expected[name], rtol, floor=1.0), (i, name)
+
+
+def _inexact(design) -> bool:
+    """Whether a design is a QP solution that is not exact on its active set."""
+    return isinstance(design.solution, QPSolution) and not design.solution.exact
 
 
 def _run(shadow: Shadow, sim: Simulator, steps: int = STEPS):
