@@ -1,4 +1,5 @@
 #include "bilateral_dynamics.hpp"
+#include "friction.hpp"
 
 #include <cmath>
 #include <limits>
@@ -229,19 +230,15 @@ Vector BilateralDynamics::friction_margins() const {
   Vector margins(L);
   for (Eigen::Index i = 0; i < L; ++i) {
     const Eigen::VectorXd f = -latest_lambda_.segment(3 * i, d);
-    Eigen::Vector3d normal = normals_c_.row(i).transpose();
-    Eigen::Matrix<double, 2, 3> tangents = Eigen::Matrix<double, 2, 3>::Zero();
-    tangents.topRows(d - 1) = tangents_c_.middleRows(i * (d - 1), d - 1);
     if (on_object_[i]) {  // object-fixed axes, seen from the link's constraint frame
       const Eigen::Matrix3d R = constraint_datas_[i].oMc1.rotation().transpose() * R_O;
-      normal = R * normals_local_.row(i).transpose();
-      tangents.topRows(d - 1) = tangents_local_.middleRows(i * (d - 1), d - 1) * R.transpose();
+      const Eigen::MatrixXd tangents =
+          tangents_local_.middleRows(i * (d - 1), d - 1) * R.transpose();
+      margins(i) = friction_margin(mu_(i), R * normals_local_.row(i).transpose(), tangents, f);
+    } else {
+      margins(i) = friction_margin(mu_(i), normals_c_.row(i).transpose(),
+                                   tangents_c_.middleRows(i * (d - 1), d - 1), f);
     }
-    const double normal_force = normal.head(d).dot(f);
-    double tangential = 0.0;  // |t| by hypot (no overflow), as the reference
-    for (int k = 0; k < d - 1; ++k)
-      tangential = std::hypot(tangential, tangents.row(k).head(d).dot(f.transpose()));
-    margins(i) = mu_(i) * normal_force - tangential;
   }
   return margins;
 }

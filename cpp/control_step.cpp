@@ -1,4 +1,5 @@
 #include "control_step.hpp"
+#include "friction.hpp"
 
 #include <cmath>
 #include <stdexcept>
@@ -114,7 +115,7 @@ std::unique_ptr<StepRecord> ControlKernel::step(
   r.serial = ++serial_;
   can_roll_back_ = false;
   // the state, its decomposition and the aligned bases (controller.evaluate_state)
-  r.terms = grasp.evaluate(q, v, R_O, p_O, v_O);
+  grasp.evaluate(q, v, R_O, p_O, v_O, r.terms);
   r.f_measured = f_measured;
   const GraspTerms & t = r.terms;
   const Memory & m = memory_;
@@ -227,17 +228,16 @@ ForceMap ControlKernel::force_map(StepRecord & r, const Matrix & balance,
   return map;
 }
 
-void ControlKernel::pyramids(const StepRecord & r) {
+ControlKernel::Cones ControlKernel::pyramids(const StepRecord & r) const {
   // friction.pyramid_constraints: per contact its k faces (bound 0), then n . f_i >= f_min
   const GraspModel & grasp = *grasp_;
   const int L = grasp.L(), d = grasp.d();
   const int k = d == 2 ? 2 : design_.facets;
   const int rows = k + 1;
-  cones_C_ = Matrix::Zero(L * rows, L * d);
-  cones_l_ = Vector::Zero(L * rows);
+  Cones cones{Matrix::Zero(L * rows, L * d), Vector::Zero(L * rows)};
   for (int i = 0; i < L; ++i) {
     const Eigen::VectorXd n = r.terms.normals.row(i).head(d).transpose();
-    auto block = cones_C_.block(i * rows, i * d, rows, d);
+    auto block = cones.C.block(i * rows, i * d, rows, d);
     if (d == 2) {
       const Eigen::VectorXd tangent = r.terms.tangents.row(i).head(2).transpose();
       const Eigen::VectorXd slope = (design_.safety * design_.mu(i)) * n;
@@ -254,8 +254,9 @@ void ControlKernel::pyramids(const StepRecord & r) {
       }
     }
     block.row(k) = n.transpose();
-    cones_l_(i * rows + k) = design_.min_normal_force;
+    cones.l(i * rows + k) = design_.min_normal_force;
   }
+  return cones;
 }
 
 void ControlKernel::design(StepRecord & r) {
@@ -263,10 +264,10 @@ void ControlKernel::design(StepRecord & r) {
   const int L = grasp.L(), d = grasp.d();
   const ForceMap & map = r.planned;
   const Eigen::Index b = map.F.cols();
-  pyramids(r);
-  const int rows = static_cast<int>(cones_C_.rows()) / L;
+  const Cones cones = pyramids(r);
+  const int rows = static_cast<int>(cones.C.rows()) / L;
   const auto per_contact_min = [&](const Vector & f) {
-    const Vector slack = cones_C_ * f - cones_l_;
+    const Vector slack = cones.C * f - cones.l;
     Vector out(L);
     for (int i = 0; i < L; ++i) out(i) = slack.segment(i * rows, rows).minCoeff();
     return out;
@@ -285,8 +286,8 @@ void ControlKernel::design(StepRecord & r) {
       g = map.F.transpose() * map.f0;
     }
     H.diagonal().array() += design_.regularisation;
-    const Matrix C = cones_C_ * map.F;
-    const Vector lower = cones_l_ - cones_C_ * map.f0;
+    const Matrix C = cones.C * map.F;
+    const Vector lower = cones.l - cones.C * map.f0;
     if (!qp_ || qp_->n() != b || qp_->n_in() != C.rows())
       qp_ = std::make_unique<QPSolver>(static_cast<int>(b), static_cast<int>(C.rows()),
                                        design_.eps_abs, design_.max_iter, design_.max_iter_in,
@@ -301,15 +302,10 @@ void ControlKernel::design(StepRecord & r) {
   r.f_tilde_design = f_tilde;
   r.f_design = map.f0 + map.F * f_tilde;
   r.margins.resize(L);
-  for (int i = 0; i < L; ++i) {
-    const auto f_i = r.f_design.segment(i * d, d);
-    const double normal = r.terms.normals.row(i).head(d).dot(f_i.transpose());
-    double tangential = 0.0;  // |t| by hypot (no overflow), as the reference
-    for (int j = 0; j < d - 1; ++j)
-      tangential = std::hypot(
-          tangential, r.terms.tangents.row(i * (d - 1) + j).head(d).dot(f_i.transpose()));
-    r.margins(i) = design_.mu(i) * normal - tangential;
-  }
+  for (int i = 0; i < L; ++i)
+    r.margins(i) = friction_margin(design_.mu(i), r.terms.normals.row(i).transpose(),
+                                   r.terms.tangents.middleRows(i * (d - 1), d - 1),
+                                   r.f_design.segment(i * d, d));
   r.design_margins = per_contact_min(r.f_design);
 }
 

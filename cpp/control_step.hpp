@@ -127,8 +127,13 @@ class ControlKernel {
                     const Vector & twist_d, const Vector & acceleration_d,
                     const Vector & f_measured, const Vector & internal_torque) const;
   ForceMap force_map(StepRecord & r, const Matrix & balance, const Vector & w_O) const;
+  // The design's friction pyramids C f >= l at the record's contact frames.
+  struct Cones {
+    Matrix C;  // (L (k + 1), Ld): per contact its k faces, then its normal row
+    Vector l;  // (L (k + 1),) [N]
+  };
+  Cones pyramids(const StepRecord & r) const;
   void design(StepRecord & r);
-  void pyramids(const StepRecord & r);
   // The servo, tau and the packed results; commits the step.
   void complete(StepRecord & r, const Vector & f_tilde_d);
 
@@ -136,8 +141,6 @@ class ControlKernel {
   ControlSettings control_;
   DesignSettings design_;
   std::unique_ptr<QPSolver> qp_;
-  Matrix cones_C_;   // (L (k + 1), Ld) the pyramid rows of the latest step
-  Vector cones_l_;   // their bounds [N]
   long serial_ = 0;  // steps taken
   // What a finished step commits, and what it replaced (for rollback).
   struct Memory {

@@ -61,9 +61,8 @@ Vector GraspModel::configuration(const Vector & q, const Eigen::Matrix3d & R_O,
   return q_full;
 }
 
-const GraspTerms & GraspModel::evaluate(const Vector & q, const Vector & v,
-                                        const Eigen::Matrix3d & R_O, const Eigen::Vector3d & p_O,
-                                        const Vector & v_O) {
+void GraspModel::evaluate(const Vector & q, const Vector & v, const Eigen::Matrix3d & R_O,
+                          const Eigen::Vector3d & p_O, const Vector & v_O, GraspTerms & t) {
   const int d = this->d(), D = this->D(), M = M_, L = this->L();
   const Vector q_full = configuration(q, R_O, p_O);
   Vector v_full(model_.nv);
@@ -77,7 +76,6 @@ const GraspTerms & GraspModel::evaluate(const Vector & q, const Vector & v,
   }
   pinocchio::computeAllTerms(model_, data_, q_full, v_full);
   pinocchio::updateFramePlacements(model_, data_);
-  GraspTerms & t = terms_;
   t.J.resize(L * d, M);
   t.points.resize(L, 3);
   t.normals.resize(L, 3);
@@ -143,7 +141,6 @@ const GraspTerms & GraspModel::evaluate(const Vector & q, const Vector & v,
     t.h_Or.head<3>() = force;
     t.h_Or.tail<3>() = r.cross(force) + omega.cross(I_world * omega);
   }
-  return t;
 }
 
 }  // namespace hybrid_grasp

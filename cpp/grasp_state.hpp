@@ -49,9 +49,9 @@ class GraspModel {
              const ObjectInertia & object, const Eigen::Vector3d & gravity);
 
   // The terms at hand q (nq_hand), q' (M), the pose of Sigma_O (rotation R_O, origin p_O) and its
-  // world-aligned twist v_O (D). Leaves the data at that state.
-  const GraspTerms & evaluate(const Vector & q, const Vector & v, const Eigen::Matrix3d & R_O,
-                              const Eigen::Vector3d & p_O, const Vector & v_O);
+  // world-aligned twist v_O (D), into t. Leaves the data at that state.
+  void evaluate(const Vector & q, const Vector & v, const Eigen::Matrix3d & R_O,
+                const Eigen::Vector3d & p_O, const Vector & v_O, GraspTerms & t);
 
   // The whole model's configuration (nq) from the hand's q and the pose of Sigma_O.
   Vector configuration(const Vector & q, const Eigen::Matrix3d & R_O,
@@ -76,7 +76,6 @@ class GraspModel {
   ObjectInertia object_;
   Eigen::Vector3d gravity_;
   Matrix frame_jacobian_;  // 6 x nv work space
-  GraspTerms terms_;
 };
 
 }  // namespace hybrid_grasp
