@@ -102,7 +102,7 @@ def check_timestep(scenario: Scenario, dt: float, reference_dt: float | None = N
         settings = dataclasses.replace(settings, duration=duration)
     runs = {}
     for step in (dt, reference_dt):
-        run_settings = _with_step(settings, step)
+        run_settings = settings.with_step(step)
         check_timing(scenario.controller, run_settings)
         started = time.perf_counter()
         result, _, _ = simulate(scenario, run_settings, progress=progress)
@@ -121,14 +121,6 @@ def check_timestep(scenario: Scenario, dt: float, reference_dt: float | None = N
         violation=float(np.max(result.position_violation, initial=0.0)),
         steps=int(result.steps), reference_steps=int(reference.steps),
         wall_time=wall, reference_wall_time=reference_wall)
-
-
-def _with_step(settings, step: float):
-    """The settings with the step of their contact model set to ``step``."""
-    if settings.contacts != "bilateral" and settings.frictional.dt is not None:
-        return dataclasses.replace(settings, frictional=dataclasses.replace(settings.frictional,
-                                                                            dt=step))
-    return dataclasses.replace(settings, dt=step)
 
 
 def _largest(difference: np.ndarray, axis: int | None = None) -> float:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from .. import validation
 from .frictional import FrictionalSettings
@@ -48,18 +48,27 @@ class SimulationSettings:
         for name, value in values.items():
             object.__setattr__(self, name, value)
 
+    def _own_step(self, contacts: str) -> bool:
+        """Whether a contact model runs at ``frictional.dt`` (the frictional models, when it is
+        given) rather than at ``dt``."""
+        return contacts != "bilateral" and self.frictional.dt is not None
+
     def dt_of(self, contacts: str) -> float:
         """The time step [s] of a contact model: ``frictional.dt`` for the frictional models
         (``"frictional"``, ``"mujoco"``) when given, else ``dt``."""
-        if contacts != "bilateral" and self.frictional.dt is not None:
-            return self.frictional.dt
-        return self.dt
+        return self.frictional.dt if self._own_step(contacts) else self.dt
+
+    def with_step(self, dt: float) -> SimulationSettings:
+        """These settings with the step of their contact model (:meth:`dt_of`) set to dt [s]."""
+        if self._own_step(self.contacts):
+            return replace(self, frictional=replace(self.frictional, dt=dt))
+        return replace(self, dt=dt)
 
     def time_steps(self) -> dict[str, float]:
         """The time steps a run of these settings uses, by their scenario key:
         ``simulation.dt`` (the bilateral run, also the reference of a frictional one), and
         ``simulation.frictional.dt`` when a frictional run sets it."""
         steps = {"simulation.dt": self.dt}
-        if self.contacts != "bilateral" and self.frictional.dt is not None:
+        if self._own_step(self.contacts):
             steps["simulation.frictional.dt"] = self.frictional.dt
         return steps
