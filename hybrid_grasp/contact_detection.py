@@ -508,7 +508,8 @@ def _frame_depth(model: pin.Model, frame_id: int) -> int:
     return depth
 
 
-#: The collision models that :func:`link_surface_distances` reads (and never modifies), by hand.
+#: The collision models that :func:`link_surface_distances` reads (and never modifies), by hand,
+#: each with its shapes' indices by link name.
 _COLLISION_MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -553,17 +554,20 @@ def link_surface_distances(hand: HandModel, q, links: Sequence[str],
     points = validation.array(points, "points", shape=(len(links), 3))
     if hand.urdf_path is None:
         return [None] * len(links)
-    model = _COLLISION_MODELS.get(hand)
-    if model is None:  # (built once per hand: a dataset's rows share their hand)
-        model = _COLLISION_MODELS[hand] = collision_model(hand)
+    if hand not in _COLLISION_MODELS:  # (built once per hand: a dataset's rows share their hand)
+        model = collision_model(hand)
+        shapes: dict[str, list[int]] = {}
+        for k, g in enumerate(model.geometryObjects):
+            shapes.setdefault(hand.model.frames[g.parentFrame].name, []).append(k)
+        _COLLISION_MODELS[hand] = model, shapes
+    model, shapes = _COLLISION_MODELS[hand]
     data = model.createData()
     pin.updateGeometryPlacements(hand.model, hand.model.createData(), model, data,
                                  hand.configuration(q))
-    frames = hand.model.frames
     distances: list[float | None] = []
     for link, point in zip(links, points, strict=True):
-        gaps = [_point_distance(point, g.geometry, data.oMg[k])
-                for k, g in enumerate(model.geometryObjects) if frames[g.parentFrame].name == link]
+        gaps = [_point_distance(point, model.geometryObjects[k].geometry, data.oMg[k])
+                for k in shapes.get(link, ())]
         distances.append(min(gaps) if gaps else None)
     return distances
 

@@ -68,6 +68,10 @@ class HandModel:
         self.D = twist_dimension(mode)
         self.d = 2 if mode == "planar" else 3
         self.nq, self.nv = self.model.nq, self.model.nv
+        self._link_frames: dict[str, int] = {}  # link -> its first BODY frame, as getFrameId
+        for k, frame in enumerate(self.model.frames):
+            if frame.type == pin.FrameType.BODY:
+                self._link_frames.setdefault(frame.name, k)
         self._check_inertias()
         if mode == "planar":
             self._check_planar()
@@ -104,9 +108,9 @@ class HandModel:
 
     def link_frame_id(self, link: str) -> int:
         """Pinocchio frame index of a link; raises LinkNotFound listing the links that exist."""
-        if link not in self.link_names:
+        if link not in self._link_frames:
             raise LinkNotFound(link, self.link_names)
-        return self.model.getFrameId(link, pin.FrameType.BODY)
+        return self._link_frames[link]
 
     def is_base_link(self, link: str) -> bool:
         """Whether a link is rigidly attached to the world (the palm):

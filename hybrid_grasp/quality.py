@@ -55,8 +55,9 @@ wrench plus the chosen Lambda's internal force of the internal-force optimiser):
   forces inside the cones, with normal forces up to ``max_normal_force``, balance the wrench
   that holds the object at rest: ``statics`` over every contact force (G_O f = w_O),
   ``commanded`` over the forces the controller can command (f = f0 + F f~, the particular
-  solution plus Lambda's internal forces); by bisection on mu, each step a conic feasibility
-  problem (Clarabel) that counts only through a force it finds.
+  solution plus Lambda's internal forces); a generalized fractional program, solved by a
+  Dinkelbach-type iteration whose trials are second-order-cone programs (Clarabel), each
+  counting only through a force it finds (:func:`mu_star`).
 
 **Stiffness** (SynGrasp's model: Malvezzi et al., "SynGrasp: a MATLAB toolbox for underactuated
 and compliant hands", IEEE RAM 2015): contact stiffness k_c I (d x d per contact) [N/m] and joint
@@ -91,8 +92,8 @@ from .internal_forces import (
 )
 from .spatial import skew
 
-#: Relative and absolute tolerances of the bisections on mu.
-MU_RTOL, MU_ATOL = 1e-6, 1e-9
+#: Relative and absolute tolerances of the mu* searches, and their most trials.
+MU_RTOL, MU_ATOL, MU_TRIALS = 1e-6, 1e-9, 60
 #: Largest relative residual of the resolved forces' equations.
 RESOLVED_RTOL = 1e-9
 #: Largest constraint violation of a usable conic solution (relative to its size, at least 1).
@@ -114,7 +115,7 @@ class QualitySettings:
         length: characteristic length [m] dividing torques; ``None``: the largest distance from
             G to a contact.
         directions: unit SPFC directions of the worst passive capacity (beyond the +- columns).
-        mu_max: the largest friction coefficient the mu* bisections try (above: infinite).
+        mu_max: the largest friction coefficient the mu* searches try (above: infinite).
         max_normal_force: the normal-force bound of the active margin and of mu* [N].
         max_wrench: capacities and margins larger than this are reported as infinite.
         contact_stiffness: k_c [N/m] of the stiffness model.
@@ -529,11 +530,27 @@ def rest_measures(design: RestDesign, mu: np.ndarray, settings: QualitySettings)
     kin = design.grasp_state
     capacity, worst = passive_capacity(kin, design.dec, mu, design.f, settings)
     statics = mu_star(kin, None, design.w_O, settings, known=design.f)
+    if commands_every_internal_force(design):  # (the same set of forces: the same mu*)
+        return {"passive_capacity": capacity, "passive_capacity_worst": worst,
+                "mu_star_statics": statics, "mu_star_commanded": statics}
     commanded = mu_star(kin, design.force_map, design.w_O, settings, lower=statics,
                         known=design.f)
     # (a commandable force balances w_O too: within the searches' tolerance it may need less)
     return {"passive_capacity": capacity, "passive_capacity_worst": worst,
             "mu_star_statics": min(statics, commanded), "mu_star_commanded": commanded}
+
+
+def commands_every_internal_force(design: RestDesign) -> bool:
+    """Whether the design's internal forces F (Ld, b) span every internal force (ker G_O, to the
+    decomposition's rank tolerance): then the commandable forces f0 + F f~ are all the forces
+    that balance w_O, and both mu* are one."""
+    F, k = design.force_map.F, design.dec.ker_G_O.shape[1]
+    if F.shape[1] < k:
+        return False
+    if k == 0:
+        return True
+    s = np.linalg.svd(F, compute_uv=False)
+    return int(np.sum(s > design.dec.rtol * s[0])) == k
 
 
 def velocity_ellipsoid(kin: GraspState, dec: ClosureDecomposition
@@ -679,8 +696,8 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
             known: np.ndarray | None = None) -> float:
     """The smallest mu, the same at every contact, for which forces inside the cones balance w_O
     (D,), with normal forces up to a bound: any contact forces (``force_map`` None:
-    G_O f = w_O) or the commandable ones (f = f0 + F f~); bisection to MU_RTOL relative or
-    MU_ATOL absolute, inf when even ``mu_max`` does not suffice. The bound is
+    G_O f = w_O) or the commandable ones (f = f0 + F f~); to MU_RTOL relative or MU_ATOL
+    absolute, inf when even ``mu_max`` does not suffice. The bound is
     ``settings.max_normal_force``, raised to 1.5 x the largest normal force of the least-norm
     force G_O^+ w_O when that is larger (as the optimiser's maximum-margin design does): the
     same for both sets, so the statics' value is never above the commanded one. ``lower``: a
@@ -688,16 +705,27 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     force (Ld,) of the set (the controller's design): when it balances w_O, pushes and keeps to
     the bound, the friction it needs is the first upper end (else a trial at mu_max is).
 
-    Each trial is a conic feasibility problem in the cones of its mu; the point the solver returns
-    is moved onto the balance equations (which it meets only to its tolerance) and counts only if
-    that force balances w_O (to RESOLVED_RTOL), pushes at every contact, keeps to the bound and
-    needs at most mu (:func:`friction_ratio`, to MU_RTOL): the upper end is then lowered to what
-    it needs, so the result is always attained by a force that balances w_O: exact where the
-    first force found is optimal (a determinate grasp), 0 to round-off where none is needed
-    (tried second, after mu_max). One program serves every trial: mu scales its normal rows.
+    mu* = min over the set of max_i ||T_i f|| / (n_i . f) is a generalized fractional program,
+    solved by the Dinkelbach-type iteration of Crouzeix, Ferland and Schaible ("An algorithm for
+    generalized fractional programs", JOTA 1985). A trial at mu with weights c_i > 0 is the
+    second-order-cone program (Clarabel)
+
+        t(mu) = min t  over the set, with ||T_i f|| <= mu n_i . f + c_i t  at every contact
+
+    whose sign is that of mu* - mu whatever the weights: t >= 0 proves mu <= mu* (the lower
+    end), and a force with t < 0 needs less than mu (the upper end becomes what it needs). The
+    next trial is at that friction, the weights the new force's normal forces (the iteration's
+    scaling), until a step gains less than the tolerance; then a trial half the tolerance below
+    the upper end proves it (or gives a better force, and the iteration goes on); a trial whose
+    force is unusable bisects. Every force counts only after it is moved onto the balance
+    equations (which the solver meets only to its tolerance) and found to balance w_O (to
+    RESOLVED_RTOL), push at every contact and keep to the bound (:func:`friction_ratio`), so the
+    result is always attained by such a force: exact where that force is the only one (a block
+    on an incline gives tan(theta)). One program serves every trial: mu scales its normal rows,
+    c is its t column.
     """
     L, Ld = kin.normals.shape[0], kin.J.shape[0]
-    R1, cones, _ = _cone_rows(kin, np.ones(L))  # the cones of mu = 1; of mu: normal rows * mu
+    R1, cones, _ = _cone_rows(kin, np.ones(L))  # the cones of mu = 1: rows (n_i . f, T_i f)
     normal_rows = np.arange(L) * (Ld // L)
     w_O = np.asarray(w_O, float)
     G_pinv = np.linalg.pinv(kin.G_O)
@@ -709,36 +737,41 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
         F = force_map.F if force_map.F.shape[1] else np.zeros((Ld, 1))
         f0 = force_map.f0
         A_eq, b_eq, blocks = np.zeros((0, F.shape[1])), np.zeros(0), []
+    n = F.shape[1]
     S, s0 = R1 @ F, R1 @ f0  # per contact (n_i . f, T_i f) = s0 + S x
-    # the program at mu = 1: balance, cones, n_i . f <= bound
-    A_one = np.vstack([A_eq, -S, S[normal_rows]])
-    b_one = np.concatenate([b_eq, s0, bound - s0[normal_rows]])
-    scaled = A_eq.shape[0] + normal_rows  # the rows that mu scales
-    pattern = np.zeros(A_one.shape, dtype=bool)
+    Sn, s0n = S[normal_rows], s0[normal_rows]
+    # variables (x, t), min t: balance; cones (mu n_i . f + c_i t, T_i f); 0 <= n_i . f <= bound
+    A_one = np.vstack([A_eq, -S, -Sn, Sn])
+    A_one = np.hstack([A_one, np.zeros((A_one.shape[0], 1))])
+    b_one = np.concatenate([b_eq, s0, s0n, bound - s0n])
+    scaled = A_eq.shape[0] + normal_rows  # the rows that mu scales (and c enters)
+    pattern = A_one != 0.0
     pattern[scaled] = True
-    blocks = blocks + cones + [Cone("nonnegative", L)]
-    program: ConicProgram | None = None  # (set up at the first trial's mu)
+    blocks = blocks + cones + [Cone("nonnegative", 2 * L)]
+    cost = np.zeros(n + 1)
+    cost[n] = 1.0
+    program: ConicProgram | None = None  # (set up at the first trial)
     balance_tol = RESOLVED_RTOL * max(1.0, float(np.linalg.norm(w_O)))
 
-    def attained(mu: float) -> float | None:
-        """The friction (<= mu to MU_RTOL) a force found inside the cones of mu needs, or
-        None."""
+    def trial(mu: float, c: np.ndarray) -> tuple[float, np.ndarray] | None:
+        """(t(mu), its force (Ld,) moved onto the balance equations), None when no force of
+        the set pushes within the bound."""
         nonlocal program
         A, b = A_one.copy(), b_one.copy()
-        A[scaled] *= mu
+        A[scaled, :n] *= mu
+        A[scaled, n] = -c
         b[scaled] *= mu
         if program is None:
-            program = ConicProgram(np.zeros(F.shape[1]), A, b, blocks, pattern=pattern)
+            program = ConicProgram(cost, A, b, blocks, pattern=pattern)
         else:
             program.update(A=A, b=b)
         sol = program.solve()
         if "Infeasible" in sol.status or not np.all(np.isfinite(sol.x)):
             return None
-        f = f0 + F @ sol.x
+        f = f0 + F @ sol.x[:n]
         if force_map is None:  # onto G_O f = w_O, which the solver meets to its tolerance
             f = f - G_pinv @ (kin.G_O @ f - w_O)
-        needed = needs(f)
-        return needed if needed <= mu * (1.0 + MU_RTOL) + MU_ATOL else None
+        return float(sol.x[n]), f
 
     def needs(f: np.ndarray) -> float:
         """The friction a force f (Ld,) needs: inf unless it balances w_O, pushes at every
@@ -751,32 +784,54 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
             return math.inf
         return friction_ratio(rows, math.inf)
 
+    def weights(f: np.ndarray) -> np.ndarray:
+        """c (L,): the normal forces of f, at least 1e-3 of its largest (every c_i > 0)."""
+        normal = (R1 @ f)[normal_rows]
+        return np.maximum(normal, 1e-3 * max(float(normal.max()), 1e-12))
+
+    def tolerance(high: float) -> float:
+        return max(MU_RTOL * high, MU_ATOL)
+
     if not math.isfinite(lower):
         return math.inf
-    if lower > 0.0:
-        found = attained(lower * (1.0 + MU_RTOL))
-        if found is not None:
-            return found
-    best = math.inf if known is None else needs(validation.vector(known, "known", Ld))
-    if not best <= settings.mu_max:
-        best = attained(settings.mu_max)  # the least friction a force found needs
-    if best is None:
-        return math.inf
-    low, high = lower, min(best, settings.mu_max)  # infeasible at low, feasible at high
-    if low < MU_ATOL < high:  # needing no friction ends the search at once
-        found = attained(MU_ATOL)
-        if found is not None:
-            return found
-        low = MU_ATOL
-    while high - low > max(MU_RTOL * high, MU_ATOL):
-        middle = 0.5 * (low + high)
-        found = attained(middle)
-        if found is None:
-            low = middle
-        else:
-            best = min(best, found)
-            high = min(middle, best)
-    return best if best <= settings.mu_max else math.inf
+    low, high, c = lower, math.inf, np.full(L, bound)
+    if known is not None:
+        known = validation.vector(known, "known", Ld)
+        if needs(known) <= settings.mu_max:
+            high, c = needs(known), weights(known)
+    if lower > 0.0:  # (the commandable forces often need no more than any force)
+        result = trial(lower * (1.0 + MU_RTOL), c)
+        if result is None:
+            return math.inf
+        if result[0] >= 0.0:
+            low = lower * (1.0 + MU_RTOL)
+        elif needs(result[1]) <= lower * (1.0 + MU_RTOL) ** 2 + MU_ATOL:
+            return needs(result[1])
+    mu = min(high, settings.mu_max)
+    for _ in range(MU_TRIALS):
+        if math.isfinite(high) and high - low <= tolerance(high):
+            break
+        result = trial(mu, c)
+        if result is None:
+            return math.inf
+        t, f = result
+        needed = needs(f) if t < 0.0 else math.inf
+        if t >= 0.0:
+            low = max(low, mu)
+        if needed <= mu * (1.0 + MU_RTOL) + MU_ATOL:
+            gain = high - needed
+            if gain > 0.0:
+                high, c = needed, weights(f)
+            mu = high if gain > tolerance(high) else max(low, high - 0.5 * tolerance(high))
+        elif t >= 0.0 and mu >= high:  # high itself is proven: done
+            break
+        elif t >= 0.0 and math.isfinite(high):  # (a midpoint proven): prove the upper end
+            mu = max(low, high - 0.5 * tolerance(high))
+        else:  # no force within mu_max, or one that does not hold: bisect
+            if not math.isfinite(high):
+                return math.inf
+            mu = 0.5 * (low + high)
+    return high if high <= settings.mu_max else math.inf
 
 
 def friction_ratio(rows: np.ndarray, mu: float) -> float:

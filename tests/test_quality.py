@@ -27,6 +27,7 @@ from hybrid_grasp.problems import load_problem
 from hybrid_grasp.quality import (
     FEASIBILITY_TOL,
     QualitySettings,
+    commands_every_internal_force,
     contact_wrench_maps,
     edge_forces,
     epsilon_exact_cones,
@@ -354,9 +355,16 @@ def test_mu_star_of_the_papers_grasp():
     paper = grasp_quality(grasp, lambda_choice="paper")
     ext = grasp_quality(grasp, lambda_choice="ext")
     assert 0.34 <= paper.mu_star_commanded <= 0.40
-    assert ext.mu_star_commanded == pytest.approx(ext.mu_star_statics, rel=1e-5)
     assert ext.mu_star_statics < 0.8 * 0.3
+    # Lambda_ext commands every internal force: both mu* are one (taken, not searched twice);
+    # the search over its commandable forces alone finds the same value
+    ext_design = rest_design(grasp, grasp.q0, grasp.object_pose0, "ext", None)
+    assert commands_every_internal_force(ext_design)
+    assert ext.mu_star_commanded == ext.mu_star_statics
+    assert mu_star(ext_design.grasp_state, ext_design.force_map, ext_design.w_O,
+                   QualitySettings()) == pytest.approx(ext.mu_star_statics, rel=1e-5)
     design = rest_design(grasp, grasp.q0, grasp.object_pose0, "paper", None)
+    assert not commands_every_internal_force(design)  # (b = 1 of dim ker G_O = 3)
     kin = grasp.initial_state()
     opt = InternalForceOptimizer(safety=1.0, min_normal_force=0.0)
     opt.solve(kin, np.full(grasp.L, 1.0001 * paper.mu_star_commanded), design.force_map)
