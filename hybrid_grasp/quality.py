@@ -707,22 +707,25 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
 
     mu* = min over the set of max_i ||T_i f|| / (n_i . f) is a generalized fractional program,
     solved by the Dinkelbach-type iteration of Crouzeix, Ferland and Schaible ("An algorithm for
-    generalized fractional programs", JOTA 1985). A trial at mu with weights c_i > 0 is the
-    second-order-cone program (Clarabel)
+    generalized fractional programs", JOTA 1985) for its upper end. A step at mu with weights
+    c_i > 0 is the second-order-cone program (Clarabel)
 
-        t(mu) = min t  over the set, with ||T_i f|| <= mu n_i . f + c_i t  at every contact
+        t(mu) = min t  over the set, with ||T_i f|| <= mu n_i . f + c_i t  at every contact:
 
-    whose sign is that of mu* - mu whatever the weights: t >= 0 proves mu <= mu* (the lower
-    end), and a force with t < 0 needs less than mu (the upper end becomes what it needs). The
-    next trial is at that friction, the weights the new force's normal forces (the iteration's
-    scaling), until a step gains less than the tolerance; then a trial half the tolerance below
-    the upper end proves it (or gives a better force, and the iteration goes on); a trial whose
-    force is unusable bisects. Every force counts only after it is moved onto the balance
-    equations (which the solver meets only to its tolerance) and found to balance w_O (to
-    RESOLVED_RTOL), push at every contact and keep to the bound (:func:`friction_ratio`), so the
-    result is always attained by such a force: exact where that force is the only one (a block
-    on an incline gives tan(theta)). One program serves every trial: mu scales its normal rows,
-    c is its t column.
+    a force with t < 0 needs less than mu; the next step is at the friction it needs, with its
+    normal forces as the weights (the iteration's scaling). The steps stop when one gains less
+    than the tolerance, or when t stays at 0 (which it does above mu* when the best forces leave a
+    contact unloaded: no weight makes an unloaded contact's margin negative). A lower end is
+    proved only by the feasibility problem at mu (the cones of mu alone: Clarabel's proof of
+    infeasibility): first half the tolerance below the upper end, which ends the search, then by
+    bisection if a force is found there. Every force counts only after it is moved onto the
+    balance equations (which the solver meets only to its tolerance) and found to balance w_O (to
+    RESOLVED_RTOL), push at every contact and keep to the bound, needing what
+    :func:`friction_ratio` says of a force found in the cones of the trial's mu; a solver's point
+    whose force fails that counts as infeasible. The result is always attained by such a force:
+    exact where that force is the only one (a block on an incline gives tan(theta)). One program
+    serves every trial: mu scales its normal rows, c is its t column (0 for the feasibility
+    problem).
     """
     L, Ld = kin.normals.shape[0], kin.J.shape[0]
     R1, cones, _ = _cone_rows(kin, np.ones(L))  # the cones of mu = 1: rows (n_i . f, T_i f)
@@ -753,18 +756,20 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     program: ConicProgram | None = None  # (set up at the first trial)
     balance_tol = RESOLVED_RTOL * max(1.0, float(np.linalg.norm(w_O)))
 
-    def trial(mu: float, c: np.ndarray) -> tuple[float, np.ndarray] | None:
-        """(t(mu), its force (Ld,) moved onto the balance equations), None when no force of
-        the set pushes within the bound."""
+    def trial(mu: float, c: np.ndarray | None) -> tuple[float, np.ndarray] | None:
+        """(t(mu), its force (Ld,) moved onto the balance equations) with the weights c (L,),
+        or with ``c`` None the feasibility problem at mu (t = 0 and any force inside the
+        cones); None when the solver proves that there is no such force."""
         nonlocal program
         A, b = A_one.copy(), b_one.copy()
         A[scaled, :n] *= mu
-        A[scaled, n] = -c
+        A[scaled, n] = 0.0 if c is None else -c
         b[scaled] *= mu
+        q = cost if c is not None else np.zeros(n + 1)
         if program is None:
-            program = ConicProgram(cost, A, b, blocks, pattern=pattern)
+            program = ConicProgram(q, A, b, blocks, pattern=pattern)
         else:
-            program.update(A=A, b=b)
+            program.update(q=q, A=A, b=b)
         sol = program.solve()
         if "Infeasible" in sol.status or not np.all(np.isfinite(sol.x)):
             return None
@@ -773,16 +778,16 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
             f = f - G_pinv @ (kin.G_O @ f - w_O)
         return float(sol.x[n]), f
 
-    def needs(f: np.ndarray) -> float:
-        """The friction a force f (Ld,) needs: inf unless it balances w_O, pushes at every
-        contact and keeps to the bound (a sideways push without normal force: inf too)."""
+    def needs(f: np.ndarray, mu: float = math.inf) -> float:
+        """The friction a force f (Ld,) found in the cones of mu needs (:func:`friction_ratio`):
+        inf unless it balances w_O, pushes at every contact and keeps to the bound."""
         rows = (R1 @ f).reshape(L, -1)
         scale = max(1.0, float(np.abs(rows).max()))
         if np.linalg.norm(kin.G_O @ f - w_O) > balance_tol \
                 or rows[:, 0].min() < -FEASIBILITY_TOL * scale \
                 or rows[:, 0].max() > bound * (1.0 + FEASIBILITY_TOL):
             return math.inf
-        return friction_ratio(rows, math.inf)
+        return friction_ratio(rows, mu)
 
     def weights(f: np.ndarray) -> np.ndarray:
         """c (L,): the normal forces of f, at least 1e-3 of its largest (every c_i > 0)."""
@@ -800,50 +805,59 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
         if needs(known) <= settings.mu_max:
             high, c = needs(known), weights(known)
     if lower > 0.0:  # (the commandable forces often need no more than any force)
-        result = trial(lower * (1.0 + MU_RTOL), c)
+        mu = lower * (1.0 + MU_RTOL)
+        result = trial(mu, None)
         if result is None:
-            return math.inf
-        if result[0] >= 0.0:
-            low = lower * (1.0 + MU_RTOL)
-        elif needs(result[1]) <= lower * (1.0 + MU_RTOL) ** 2 + MU_ATOL:
-            return needs(result[1])
-    mu = min(high, settings.mu_max)
+            low = mu
+        elif needs(result[1], mu) <= mu * (1.0 + MU_RTOL) + MU_ATOL:
+            return needs(result[1], mu)
+    mu, proving = min(high, settings.mu_max), False
     for _ in range(MU_TRIALS):
         if math.isfinite(high) and high - low <= tolerance(high):
             break
-        result = trial(mu, c)
-        if result is None:
-            return math.inf
-        t, f = result
-        needed = needs(f) if t < 0.0 else math.inf
-        if t >= 0.0:
-            low = max(low, mu)
-        if needed <= mu * (1.0 + MU_RTOL) + MU_ATOL:
-            gain = high - needed
-            if gain > 0.0:
-                high, c = needed, weights(f)
-            mu = high if gain > tolerance(high) else max(low, high - 0.5 * tolerance(high))
-        elif t >= 0.0 and mu >= high:  # high itself is proven: done
-            break
-        elif t >= 0.0 and math.isfinite(high):  # (a midpoint proven): prove the upper end
-            mu = max(low, high - 0.5 * tolerance(high))
-        else:  # no force within mu_max, or one that does not hold: bisect
-            if not math.isfinite(high):
+        if not proving:  # a Dinkelbach step from the upper end
+            result = trial(mu, c)
+            if result is None:  # no force of the set pushes within the bound
                 return math.inf
-            mu = 0.5 * (low + high)
+            t, f = result
+            needed = needs(f, mu) if t < 0.0 else math.inf
+            if needed <= mu * (1.0 + MU_RTOL) + MU_ATOL:
+                gain = high - needed
+                if gain > 0.0:
+                    high, c = needed, weights(f)
+                if gain > tolerance(high):
+                    mu = high
+                    continue
+            proving = True  # the steps stalled: prove the upper end, bisecting if it is not
+            mu = max(low, high - 0.5 * tolerance(high)) if math.isfinite(high) else \
+                settings.mu_max
+            continue
+        result = trial(mu, None)
+        needed = math.inf if result is None else needs(result[1], mu)
+        if needed <= mu * (1.0 + MU_RTOL) + MU_ATOL:
+            high = min(high, needed)
+        else:  # infeasible at mu (or only a point that is no force that holds: as infeasible)
+            low = mu
+        if not math.isfinite(high):  # not even at mu_max
+            return math.inf
+        mu = 0.5 * (low + high)
     return high if high <= settings.mu_max else math.inf
 
 
-def friction_ratio(rows: np.ndarray, mu: float) -> float:
+def friction_ratio(rows: np.ndarray, mu: float = math.inf) -> float:
     """max_i ||T_i f|| / (n_i . f): the friction coefficient that contact forces need, from their
-    rows (L, d) in the contact frames (per contact n_i . f, then T_i f) [N], for forces found
-    inside the cones of friction mu to FEASIBILITY_TOL (a contact without normal force counts as
-    0 when its tangential force is within that tolerance, as mu otherwise)."""
+    rows (L, d) in the contact frames (per contact n_i . f, then T_i f) [N]. A contact inside
+    the cone of friction ``mu`` to FEASIBILITY_TOL [N] (||T_i f|| <= mu n_i . f + tol: a force a
+    solver found in those cones) needs at most mu, whatever round-off does to the ratio of a
+    nearly unloaded one; one without normal force needs 0 when its tangential force is within
+    the tolerance, an infinite friction otherwise (a sideways push)."""
     normal, tangential = rows[:, 0], np.linalg.norm(rows[:, 1:], axis=1)
     loaded = normal > FEASIBILITY_TOL
     ratios = np.where(loaded, tangential / np.where(loaded, normal, 1.0),
-                      np.where(tangential <= FEASIBILITY_TOL, 0.0, mu))
-    return float(ratios.max(initial=0.0))
+                      np.where(tangential <= FEASIBILITY_TOL, 0.0, math.inf))
+    inside = (tangential <= mu * np.maximum(normal, 0.0) + FEASIBILITY_TOL if math.isfinite(mu)
+              else np.ones(normal.shape, dtype=bool))
+    return float(np.where(inside, np.minimum(ratios, mu), ratios).max(initial=0.0))
 
 
 def object_stiffness(kin: GraspState, k_contact: float, k_joint: float) -> np.ndarray:

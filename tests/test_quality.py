@@ -33,6 +33,7 @@ from hybrid_grasp.quality import (
     epsilon_exact_cones,
     epsilon_linf,
     exact_constraints,
+    friction_ratio,
     grasp_quality,
     hull_epsilon,
     linf_constraints,
@@ -319,7 +320,7 @@ def _statics(points, normals, mode: str):
 def test_mu_star_of_a_block_on_an_incline_is_the_tangent(mode, theta, weight):
     """One contact below G with its normal tilted by theta from the vertical holds the weight
     only with the force straight up: mu* = tan(theta) (derived by hand), to 1e-9 relative (the
-    bisection's MU_RTOL is 1e-6; the force it finds is the only one, so the result is exact); the
+    search's MU_RTOL is 1e-6; the force it finds is the only one, so the result is exact); the
     commanded mu* with no internal forces is the particular solution's ratio. A weight of 200 N
     needs more than max_normal_force (50 N): the bound rises to what the load needs."""
     normal = [[math.sin(theta), math.cos(theta), 0.0]]
@@ -374,6 +375,23 @@ def test_mu_star_of_the_papers_grasp():
     # excludes 0; Lambda_ext's contains it
     assert paper.active_margin[0, 1] < 0.0 or paper.active_margin[0, 0] > 0.0
     assert ext.active_margin[0, 0] < 0.0 < ext.active_margin[0, 1]
+
+
+def test_friction_ratio_of_forces_found_in_the_cones():
+    """Hand-computed rows (n . f, T f) [N]: a loaded contact needs |T f| / (n . f); a nearly
+    unloaded one on the boundary of the cones of mu (its ratio off by round-off: 5e-8 N of
+    excess on 3e-6 N) needs mu when the force was found in those cones, its raw ratio
+    otherwise; no normal force: 0 without tangential force, infinite with it (a sideways push
+    needs infinite friction)."""
+    loaded = [10.0, 1.0, 0.0]  # needs 0.1
+    boundary = [3e-6, 0.2 * 3e-6 + 5e-8, 0.0]  # needs (6e-7 + 5e-8) / 3e-6 = 0.21667
+    rows = np.array([loaded, boundary])
+    assert friction_ratio(rows, 0.2) == 0.2
+    assert friction_ratio(rows) == pytest.approx(0.65e-6 / 3e-6, rel=1e-12)
+    assert friction_ratio(np.array([loaded, [0.0, 1e-9, 0.0]]), 0.2) == pytest.approx(0.1)
+    assert friction_ratio(np.array([loaded, [0.0, 1e-3, 0.0]]), 0.2) == math.inf
+    assert friction_ratio(np.array([loaded, [0.0, 1e-3, 0.0]])) == math.inf
+    assert friction_ratio(np.array([loaded, [5.0, 3.0, 4.0]]), 0.2) == 1.0  # (outside: its own)
 
 
 def _pyramids_hold(kin, F, f0, A_eq, b_eq, mu: float, facets: int, bound: float) -> bool:
@@ -438,12 +456,15 @@ def _assert_bracketed(mu: float, kin, F, f0, A_eq, b_eq, w, settings: QualitySet
         assert not _pyramids_hold(*args, below, facets, bound), what
 
 
-@pytest.mark.parametrize("row", [0, 1, 3, 105, 166, 190, 248])
+@pytest.mark.parametrize("row", [0, 1, 3, 105, 166, 190, 240, 248, 302, 726])
 def test_mu_star_is_bracketed_by_pyramid_lps(row):
     """Sampled grasps (seed 0; 166 and 190 once reported a commanded mu* of 1e-11 that no force
-    attains, 105 and 1 one that needed a squeeze without bound): mu* is right to 1e-4 against
-    pyramid LPs (:func:`_assert_bracketed`), statics and commanded. Planar (row 3, the paper):
-    the cones are exact."""
+    attains, 105 and 1 one that needed a squeeze without bound; 240 a commanded mu* 6 times the
+    statics' one over the same forces, where a bisection took points Clarabel found but whose
+    forces missed the cones by round-off as infeasible; 302 and 726 need a contact unloaded, so
+    the Dinkelbach steps' t stays 0 above mu* and only the feasibility trials find it): mu* is
+    right to 1e-4 against pyramid LPs (:func:`_assert_bracketed`), statics and commanded. Planar
+    (row 3, the paper): the cones are exact."""
     scenario, grasp = parse_scenario_grasp(sample_row(row), source=f"row {row}", hands={})
     design = rest_design(grasp, grasp.q0, grasp.object_pose0, "ext",
                          InternalForceOptimizer(scenario.internal_forces, fallback=True))
