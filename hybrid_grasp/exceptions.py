@@ -241,5 +241,10 @@ class UnreachableMotionWarning(UserWarning):
     """A desired object motion has a component outside the SAFC, which the hand cannot produce."""
 
 
+class SearchWarning(UserWarning):
+    """A quality measure's search (mu*) stopped at its trial limit: the value it returns is
+    attained by a force but not proved to be the least."""
+
+
 class FrictionFallbackWarning(UserWarning):
     """The internal-force optimiser fell back to the maximum-margin solution (cones violated)."""

@@ -80,7 +80,13 @@ from . import validation
 from .closure import ClosureDecomposition
 from .conic import Cone, ConicProgram
 from .controller import evaluate_state
-from .exceptions import DecompositionError, InfeasibleInternalForces, ShapeError, SolverError
+from .exceptions import (
+    DecompositionError,
+    InfeasibleInternalForces,
+    SearchWarning,
+    ShapeError,
+    SolverError,
+)
 from .files import json_ready
 from .friction import second_order_cones
 from .grasp import Grasp, GraspState
@@ -98,6 +104,9 @@ MU_RTOL, MU_ATOL, MU_TRIALS = 1e-6, 1e-9, 60
 RESOLVED_RTOL = 1e-9
 #: Largest constraint violation of a usable conic solution (relative to its size, at least 1).
 FEASIBILITY_TOL = 1e-7
+#: Distance to the cones of a trial's mu, relative to the largest force, below which a contact
+#: force counts as inside them (the conic solver's tolerance; :func:`friction_ratio`).
+CONE_SLACK = 1e-10
 #: Distinct facet normals (of the lowest h) refined by the exact-cone epsilon search.
 EXACT_REFINED = 8
 #: Random unit directions added to the L1 hull's facet normals as starts of the spatial
@@ -737,8 +746,7 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
         F, f0 = np.eye(Ld), np.zeros(Ld)
         A_eq, b_eq, blocks = kin.G_O, w_O, [Cone("zero", kin.G_O.shape[0])]
     else:  # f = f0 + F x
-        F = force_map.F if force_map.F.shape[1] else np.zeros((Ld, 1))
-        f0 = force_map.f0
+        f0, F = _commandable_forces(force_map, kin, w_O, G_pinv)
         A_eq, b_eq, blocks = np.zeros((0, F.shape[1])), np.zeros(0), []
     n = F.shape[1]
     S, s0 = R1 @ F, R1 @ f0  # per contact (n_i . f, T_i f) = s0 + S x
@@ -756,10 +764,12 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     program: ConicProgram | None = None  # (set up at the first trial)
     balance_tol = RESOLVED_RTOL * max(1.0, float(np.linalg.norm(w_O)))
 
-    def trial(mu: float, c: np.ndarray | None) -> tuple[float, np.ndarray] | None:
-        """(t(mu), its force (Ld,) moved onto the balance equations) with the weights c (L,),
-        or with ``c`` None the feasibility problem at mu (t = 0 and any force inside the
-        cones); None when the solver proves that there is no such force."""
+    def trial(mu: float, c: np.ndarray | None) -> tuple[str, float, np.ndarray | None]:
+        """The step at mu with the weights c (L,), or with ``c`` None the feasibility problem
+        at mu (t = 0, any force inside the cones): ("point", t, its force (Ld,) moved onto the
+        balance equations, which the solver meets only to its tolerance), ("infeasible", ...)
+        when the solver proves that there is no such force, ("failed", ...) when it gives no
+        point at all."""
         nonlocal program
         A, b = A_one.copy(), b_one.copy()
         A[scaled, :n] *= mu
@@ -771,12 +781,12 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
         else:
             program.update(q=q, A=A, b=b)
         sol = program.solve()
-        if "Infeasible" in sol.status or not np.all(np.isfinite(sol.x)):
-            return None
+        if "Infeasible" in sol.status:
+            return "infeasible", math.nan, None
+        if not np.all(np.isfinite(sol.x)):
+            return "failed", math.nan, None
         f = f0 + F @ sol.x[:n]
-        if force_map is None:  # onto G_O f = w_O, which the solver meets to its tolerance
-            f = f - G_pinv @ (kin.G_O @ f - w_O)
-        return float(sol.x[n]), f
+        return "point", float(sol.x[n]), f - G_pinv @ (kin.G_O @ f - w_O)
 
     def needs(f: np.ndarray, mu: float = math.inf) -> float:
         """The friction a force f (Ld,) found in the cones of mu needs (:func:`friction_ratio`):
@@ -797,34 +807,37 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     def tolerance(high: float) -> float:
         return max(MU_RTOL * high, MU_ATOL)
 
-    if not math.isfinite(lower):
+    if not (math.isfinite(lower) and lower <= settings.mu_max):
         return math.inf
     low, high, c = lower, math.inf, np.full(L, bound)
     if known is not None:
         known = validation.vector(known, "known", Ld)
         if needs(known) <= settings.mu_max:
             high, c = needs(known), weights(known)
+
+    def holds(kind: str, f: np.ndarray | None, mu: float) -> float:
+        """The friction the force of a trial at mu needs, inf when it is no force that holds."""
+        needed = needs(f, mu) if kind == "point" else math.inf
+        return needed if needed <= mu * (1.0 + MU_RTOL) + MU_ATOL else math.inf
+
     if lower > 0.0:  # (the commandable forces often need no more than any force)
         mu = lower * (1.0 + MU_RTOL)
-        result = trial(mu, None)
-        if result is None:
+        kind, _, f = trial(mu, None)
+        if kind == "infeasible":
             low = mu
-        elif needs(result[1], mu) <= mu * (1.0 + MU_RTOL) + MU_ATOL:
-            return needs(result[1], mu)
+        elif math.isfinite(holds(kind, f, mu)):
+            return holds(kind, f, mu)
     mu, proving = min(high, settings.mu_max), False
     for _ in range(MU_TRIALS):
         if math.isfinite(high) and high - low <= tolerance(high):
             break
         if not proving:  # a Dinkelbach step from the upper end
-            result = trial(mu, c)
-            if result is None:  # no force of the set pushes within the bound
-                return math.inf
-            t, f = result
-            needed = needs(f, mu) if t < 0.0 else math.inf
-            if needed <= mu * (1.0 + MU_RTOL) + MU_ATOL:
-                gain = high - needed
-                if gain > 0.0:
-                    high, c = needed, weights(f)
+            kind, t, f = trial(mu, c)
+            if kind == "infeasible" and not math.isfinite(high):
+                return math.inf  # no force of the set pushes within the bound
+            needed = holds(kind, f, mu) if t < 0.0 else math.inf
+            if needed < high:
+                gain, high, c = high - needed, needed, weights(f)
                 if gain > tolerance(high):
                     mu = high
                     continue
@@ -832,30 +845,58 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
             mu = max(low, high - 0.5 * tolerance(high)) if math.isfinite(high) else \
                 settings.mu_max
             continue
-        result = trial(mu, None)
-        needed = math.inf if result is None else needs(result[1], mu)
-        if needed <= mu * (1.0 + MU_RTOL) + MU_ATOL:
-            high = min(high, needed)
-        else:  # infeasible at mu (or only a point that is no force that holds: as infeasible)
+        kind, _, f = trial(mu, None)
+        needed = holds(kind, f, mu)
+        if kind not in ("infeasible", "point") or (kind == "point" and not math.isfinite(needed)):
+            # neither a proof nor a force that holds: a step at mu decides, else as infeasible
+            kind, t, f = trial(mu, c)
+            needed = holds(kind, f, mu) if t < 0.0 else math.inf
+            if needed < high:
+                c = weights(f)
+        if needed < high:
+            high = needed
+        else:  # (a force that needs no less than the upper end: only within the tolerance)
             low = mu
         if not math.isfinite(high):  # not even at mu_max
             return math.inf
         mu = 0.5 * (low + high)
+    else:
+        warnings.warn(f"the mu* search ended after {MU_TRIALS} trials without a proof: "
+                      f"{high:.9g} is attained, the lower end reached {low:.9g}",
+                      SearchWarning, stacklevel=2)
     return high if high <= settings.mu_max else math.inf
+
+
+def _commandable_forces(force_map: InternalForceMap, kin: GraspState, w_O: np.ndarray,
+                        G_pinv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(f0' (Ld,), Q (Ld, r)): the commandable forces f0 + F f~ as f0' + Q y, Q an orthonormal
+    basis of Im F (a zero column when there is none) and f0' the set's point nearest to 0,
+    moved onto G_O f = w_O: the same set without the cancellations of a badly scaled F (on
+    sampled Allegro grasps |F| reaches 7e6 and |f0| 1e4 for forces of a few newtons)."""
+    F, Ld = force_map.F, force_map.F.shape[0]
+    Q = np.zeros((Ld, 0))
+    if F.shape[1]:
+        U, sigma, _ = np.linalg.svd(F, full_matrices=False)
+        Q = U[:, sigma > sigma[0] * max(F.shape) * np.finfo(float).eps]
+    f0 = force_map.f0 - Q @ (Q.T @ force_map.f0)
+    f0 = f0 - G_pinv @ (kin.G_O @ f0 - w_O)
+    return f0, Q if Q.shape[1] else np.zeros((Ld, 1))
 
 
 def friction_ratio(rows: np.ndarray, mu: float = math.inf) -> float:
     """max_i ||T_i f|| / (n_i . f): the friction coefficient that contact forces need, from their
     rows (L, d) in the contact frames (per contact n_i . f, then T_i f) [N]. A contact inside
-    the cone of friction ``mu`` to FEASIBILITY_TOL [N] (||T_i f|| <= mu n_i . f + tol: a force a
-    solver found in those cones) needs at most mu, whatever round-off does to the ratio of a
-    nearly unloaded one; one without normal force needs 0 when its tangential force is within
-    the tolerance, an infinite friction otherwise (a sideways push)."""
+    the cone of friction ``mu`` to CONE_SLACK relative to the largest entry of the rows
+    (||T_i f|| <= mu n_i . f + tol: a force a solver found in those cones) needs at most mu,
+    whatever round-off does to the ratio of a nearly unloaded one; one without normal force
+    needs 0 when its tangential force is within FEASIBILITY_TOL [N], an infinite friction
+    otherwise (a sideways push)."""
     normal, tangential = rows[:, 0], np.linalg.norm(rows[:, 1:], axis=1)
     loaded = normal > FEASIBILITY_TOL
     ratios = np.where(loaded, tangential / np.where(loaded, normal, 1.0),
                       np.where(tangential <= FEASIBILITY_TOL, 0.0, math.inf))
-    inside = (tangential <= mu * np.maximum(normal, 0.0) + FEASIBILITY_TOL if math.isfinite(mu)
+    slack = CONE_SLACK * float(np.abs(rows).max(initial=0.0))
+    inside = (tangential <= mu * np.maximum(normal, 0.0) + slack if math.isfinite(mu)
               else np.ones(normal.shape, dtype=bool))
     return float(np.where(inside, np.minimum(ratios, mu), ratios).max(initial=0.0))
 

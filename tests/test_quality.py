@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from types import SimpleNamespace
@@ -14,13 +15,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from hybrid_grasp import load_scenario
+from hybrid_grasp import load_scenario, quality
 from hybrid_grasp.closure import decompose
-from hybrid_grasp.conic import Cone, solve_conic
+from hybrid_grasp.conic import Cone, ConicProgram, solve_conic
 from hybrid_grasp.exceptions import (
     ConfigurationError,
     DecompositionError,
     InfeasibleInternalForces,
+    SearchWarning,
 )
 from hybrid_grasp.internal_forces import InternalForceOptimizer
 from hybrid_grasp.problems import load_problem
@@ -316,13 +318,14 @@ def _statics(points, normals, mode: str):
 
 @pytest.mark.parametrize("mode", ["planar", "spatial"])
 @pytest.mark.parametrize("theta", [0.1, 0.4, 0.9])
-@pytest.mark.parametrize("weight", [2.0, 200.0])
+@pytest.mark.parametrize("weight", [1e-5, 2.0, 200.0])
 def test_mu_star_of_a_block_on_an_incline_is_the_tangent(mode, theta, weight):
     """One contact below G with its normal tilted by theta from the vertical holds the weight
     only with the force straight up: mu* = tan(theta) (derived by hand), to 1e-9 relative (the
     search's MU_RTOL is 1e-6; the force it finds is the only one, so the result is exact); the
     commanded mu* with no internal forces is the particular solution's ratio. A weight of 200 N
-    needs more than max_normal_force (50 N): the bound rises to what the load needs."""
+    needs more than max_normal_force (50 N): the bound rises to what the load needs; one of
+    1e-5 N is far below the solver's absolute tolerance on the bound's scale (once 2e-3 off)."""
     normal = [[math.sin(theta), math.cos(theta), 0.0]]
     kin = _statics([[0.0, -0.02, 0.0]], normal, mode)
     w = np.array([0.0, weight, 0.0] if mode == "planar" else [0.0, weight, 0.0, 0.0, 0.0, 0.0])
@@ -333,6 +336,39 @@ def test_mu_star_of_a_block_on_an_incline_is_the_tangent(mode, theta, weight):
     assert mu_star(kin, fixed, w, settings) == pytest.approx(math.tan(theta), rel=1e-9)
     # above mu_max: infinite
     assert mu_star(kin, None, w, QualitySettings(mu_max=0.9 * math.tan(theta))) == math.inf
+
+
+@pytest.mark.parametrize("failure", ["NumericalError", "AlmostDualInfeasible"])
+def test_a_failed_solve_does_not_end_a_mu_star_search(monkeypatch, failure):
+    """A block on an incline (mu* = tan(theta)): when Clarabel fails on the first step (no point,
+    or a status that is no proof: neither gives a force), the search goes on from the known
+    force and still finds tan(theta) to 1e-9 (it once returned inf); a lower bound above mu_max
+    is inf; a search that reaches MU_TRIALS says so (SearchWarning) and returns what a force
+    attains."""
+    theta = 0.4
+    kin = _statics([[0.0, -0.02, 0.0]], [[math.sin(theta), math.cos(theta), 0.0]], "planar")
+    w = np.array([0.0, 2.0, 0.0])
+    known = np.linalg.pinv(kin.G_O) @ w  # (the only force)
+    solve, calls = ConicProgram.solve, []
+
+    def failing_first(program):
+        solution = solve(program)
+        calls.append(solution.status)
+        if len(calls) == 1:
+            return dataclasses.replace(solution, x=np.full_like(solution.x, np.nan),
+                                       status=failure)
+        return solution
+
+    monkeypatch.setattr(ConicProgram, "solve", failing_first)
+    assert mu_star(kin, None, w, QualitySettings(), known=known) == pytest.approx(
+        math.tan(theta), rel=1e-9)
+    assert len(calls) > 1
+    monkeypatch.setattr(ConicProgram, "solve", solve)
+    assert mu_star(kin, None, w, QualitySettings(mu_max=0.3), lower=0.5) == math.inf
+    monkeypatch.setattr(quality, "MU_TRIALS", 1)
+    with pytest.warns(SearchWarning, match="without a proof"):
+        found = mu_star(kin, None, w, QualitySettings())
+    assert math.tan(theta) * (1 - 1e-9) <= found <= QualitySettings().mu_max
 
 
 @pytest.mark.parametrize("theta", [0.3, 0.7])
@@ -379,15 +415,18 @@ def test_mu_star_of_the_papers_grasp():
 
 def test_friction_ratio_of_forces_found_in_the_cones():
     """Hand-computed rows (n . f, T f) [N]: a loaded contact needs |T f| / (n . f); a nearly
-    unloaded one on the boundary of the cones of mu (its ratio off by round-off: 5e-8 N of
-    excess on 3e-6 N) needs mu when the force was found in those cones, its raw ratio
-    otherwise; no normal force: 0 without tangential force, infinite with it (a sideways push
-    needs infinite friction)."""
+    unloaded one on the boundary of the cones of mu (its ratio off by round-off: 5e-10 N of
+    excess on 3e-6 N, within CONE_SLACK of the largest force, 10 N) needs mu when the force was
+    found in those cones, its raw ratio otherwise (and so does one beyond the slack); no normal
+    force: 0 without tangential force, infinite with it (a sideways push needs infinite
+    friction)."""
     loaded = [10.0, 1.0, 0.0]  # needs 0.1
-    boundary = [3e-6, 0.2 * 3e-6 + 5e-8, 0.0]  # needs (6e-7 + 5e-8) / 3e-6 = 0.21667
+    boundary = [3e-6, 0.2 * 3e-6 + 5e-10, 0.0]  # needs (6e-7 + 5e-10) / 3e-6 = 0.2001667
     rows = np.array([loaded, boundary])
     assert friction_ratio(rows, 0.2) == 0.2
-    assert friction_ratio(rows) == pytest.approx(0.65e-6 / 3e-6, rel=1e-12)
+    assert friction_ratio(rows) == pytest.approx(6.005e-7 / 3e-6, rel=1e-12)
+    beyond = np.array([loaded, [3e-6, 0.2 * 3e-6 + 5e-9, 0.0]])  # (slack: 1e-10 x 10 N)
+    assert friction_ratio(beyond, 0.2) == pytest.approx(6.05e-7 / 3e-6, rel=1e-12)
     assert friction_ratio(np.array([loaded, [0.0, 1e-9, 0.0]]), 0.2) == pytest.approx(0.1)
     assert friction_ratio(np.array([loaded, [0.0, 1e-3, 0.0]]), 0.2) == math.inf
     assert friction_ratio(np.array([loaded, [0.0, 1e-3, 0.0]])) == math.inf
@@ -463,8 +502,10 @@ def test_mu_star_is_bracketed_by_pyramid_lps(row):
     statics' one over the same forces, where a bisection took points Clarabel found but whose
     forces missed the cones by round-off as infeasible; 302 and 726 need a contact unloaded, so
     the Dinkelbach steps' t stays 0 above mu* and only the feasibility trials find it): mu* is
-    right to 1e-4 against pyramid LPs (:func:`_assert_bracketed`), statics and commanded. Planar
-    (row 3, the paper): the cones are exact."""
+    right to 1e-4 against pyramid LPs (:func:`_assert_bracketed`), statics and commanded, and
+    the commanded one searched even where it is the statics' (on 240 |F| is 7e6 and |f0| 1e4
+    for forces of a few newtons: the search once gave 1.77). Planar (row 3, the paper): the
+    cones are exact."""
     scenario, grasp = parse_scenario_grasp(sample_row(row), source=f"row {row}", hands={})
     design = rest_design(grasp, grasp.q0, grasp.object_pose0, "ext",
                          InternalForceOptimizer(scenario.internal_forces, fallback=True))
@@ -473,9 +514,13 @@ def test_mu_star_is_bracketed_by_pyramid_lps(row):
     kin, fm, Ld = design.grasp_state, design.force_map, grasp.Ld
     cases = {"mu_star_statics": (np.eye(Ld), np.zeros(Ld), kin.G_O, design.w_O),
              "mu_star_commanded": (fm.F, fm.f0, np.zeros((0, fm.F.shape[1])), np.zeros(0))}
-    for key, (F, f0, A_eq, b_eq) in cases.items():
-        assert math.isfinite(measures[key])
-        _assert_bracketed(measures[key], kin, F, f0, A_eq, b_eq, design.w_O, settings, key)
+    searched = mu_star(kin, fm, design.w_O, settings)  # (not the statics' one when it is that)
+    for key, value in (*measures.items(), ("searched", searched)):
+        if key.startswith("passive"):
+            continue
+        F, f0, A_eq, b_eq = cases.get(key, cases["mu_star_commanded"])
+        assert math.isfinite(value)
+        _assert_bracketed(value, kin, F, f0, A_eq, b_eq, design.w_O, settings, key)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
