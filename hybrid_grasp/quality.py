@@ -98,8 +98,9 @@ from .internal_forces import (
 )
 from .spatial import skew
 
-#: Relative and absolute tolerances of the mu* searches, and their most trials.
-MU_RTOL, MU_ATOL, MU_TRIALS = 1e-6, 1e-9, 60
+#: Relative and absolute tolerances of the mu* searches, their most trials, and their most
+#: Dinkelbach steps (beyond, a slowly converging search bisects).
+MU_RTOL, MU_ATOL, MU_TRIALS, MU_STEPS = 1e-6, 1e-9, 80, 15
 #: Largest relative residual of the resolved forces' equations.
 RESOLVED_RTOL = 1e-9
 #: Largest constraint violation of a usable conic solution (relative to its size, at least 1).
@@ -723,18 +724,18 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
 
     a force with t < 0 needs less than mu; the next step is at the friction it needs, with its
     normal forces as the weights (the iteration's scaling). The steps stop when one gains less
-    than the tolerance, or when t stays at 0 (which it does above mu* when the best forces leave a
-    contact unloaded: no weight makes an unloaded contact's margin negative). A lower end is
-    proved only by the feasibility problem at mu (the cones of mu alone: Clarabel's proof of
-    infeasibility): first half the tolerance below the upper end, which ends the search, then by
-    bisection if a force is found there. Every force counts only after it is moved onto the
-    balance equations (which the solver meets only to its tolerance) and found to balance w_O (to
-    RESOLVED_RTOL), push at every contact and keep to the bound, needing what
-    :func:`friction_ratio` says of a force found in the cones of the trial's mu; a solver's point
-    whose force fails that counts as infeasible. The result is always attained by such a force:
-    exact where that force is the only one (a block on an incline gives tan(theta)). One program
-    serves every trial: mu scales its normal rows, c is its t column (0 for the feasibility
-    problem).
+    than the tolerance, after MU_STEPS of them (a search converging slowly), or when t stays at
+    0 (which it does above mu* when the best forces leave a contact unloaded: no weight makes an
+    unloaded contact's margin negative). A lower end is proved only by the feasibility problem
+    at mu (the cones of mu alone: Clarabel's proof of infeasibility): first half the tolerance
+    below the upper end, which ends the search, then by bisection if a force is found there.
+    Every force counts only after it is moved onto the balance equations (which the solver meets
+    only to its tolerance) and found to balance w_O (to RESOLVED_RTOL), push at every contact
+    and keep to the bound, needing what :func:`friction_ratio` says of a force found in the
+    cones of the trial's mu; a solver's point whose force fails that counts as infeasible. The
+    result is always attained by such a force: exact where that force is the only one (a block
+    on an incline gives tan(theta)). One program serves every trial: mu scales its normal rows,
+    c is its t column (0 for the feasibility problem).
     """
     L, Ld = kin.normals.shape[0], kin.J.shape[0]
     R1, cones, _ = _cone_rows(kin, np.ones(L))  # the cones of mu = 1: rows (n_i . f, T_i f)
@@ -828,7 +829,7 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
         elif math.isfinite(holds(kind, f, mu)):
             return holds(kind, f, mu)
     mu, proving = min(high, settings.mu_max), False
-    for _ in range(MU_TRIALS):
+    for trials in range(MU_TRIALS):
         if math.isfinite(high) and high - low <= tolerance(high):
             break
         if not proving:  # a Dinkelbach step from the upper end
@@ -838,7 +839,7 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
             needed = holds(kind, f, mu) if t < 0.0 else math.inf
             if needed < high:
                 gain, high, c = high - needed, needed, weights(f)
-                if gain > tolerance(high):
+                if gain > tolerance(high) and trials < MU_STEPS:
                     mu = high
                     continue
             proving = True  # the steps stalled: prove the upper end, bisecting if it is not
