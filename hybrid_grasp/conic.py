@@ -34,10 +34,10 @@ _CONES = {
 }
 
 
-#: Clarabel's statuses after which a solve on updated data is repeated on a fresh set-up: no
-#: convergence, or a proof of infeasibility only to its reduced accuracy.
 #: Cone residual above which a solution is rejected (the default of :class:`ConicProgram`).
 FEASIBILITY_TOL = 1e-7
+#: Clarabel's statuses after which a solve on updated data is repeated on a fresh set-up: no
+#: convergence, or a proof of infeasibility only to its reduced accuracy.
 _FAILED = ("NumericalError", "InsufficientProgress", "MaxIterations", "AlmostPrimalInfeasible",
            "AlmostDualInfeasible")
 

@@ -97,6 +97,7 @@ from .internal_forces import (
     normal_force_bound,
 )
 from .spatial import skew
+from .subspaces import svd_subspaces
 
 #: Relative and absolute tolerances of the mu* searches, their most trials, and their most
 #: Dinkelbach steps (beyond, a slowly converging search bisects).
@@ -540,11 +541,9 @@ def rest_measures(design: RestDesign, mu: np.ndarray, settings: QualitySettings)
     kin = design.grasp_state
     capacity, worst = passive_capacity(kin, design.dec, mu, design.f, settings)
     statics = mu_star(kin, None, design.w_O, settings, known=design.f)
-    if commands_every_internal_force(design):  # (the same set of forces: the same mu*)
-        return {"passive_capacity": capacity, "passive_capacity_worst": worst,
-                "mu_star_statics": statics, "mu_star_commanded": statics}
-    commanded = mu_star(kin, design.force_map, design.w_O, settings, lower=statics,
-                        known=design.f)
+    commanded = (statics if commands_every_internal_force(design)  # (the same forces)
+                 else mu_star(kin, design.force_map, design.w_O, settings, lower=statics,
+                              known=design.f))
     # (a commandable force balances w_O too: within the searches' tolerance it may need less)
     return {"passive_capacity": capacity, "passive_capacity_worst": worst,
             "mu_star_statics": min(statics, commanded), "mu_star_commanded": commanded}
@@ -554,13 +553,8 @@ def commands_every_internal_force(design: RestDesign) -> bool:
     """Whether the design's internal forces F (Ld, b) span every internal force (ker G_O, to the
     decomposition's rank tolerance): then the commandable forces f0 + F f~ are all the forces
     that balance w_O, and both mu* are one."""
-    F, k = design.force_map.F, design.dec.ker_G_O.shape[1]
-    if F.shape[1] < k:
-        return False
-    if k == 0:
-        return True
-    s = np.linalg.svd(F, compute_uv=False)
-    return int(np.sum(s > design.dec.rtol * s[0])) == k
+    k = design.dec.ker_G_O.shape[1]
+    return k == 0 or svd_subspaces(design.force_map.F, "F", design.dec.rtol).rank == k
 
 
 def velocity_ellipsoid(kin: GraspState, dec: ClosureDecomposition
@@ -813,8 +807,9 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     low, high, c = lower, math.inf, np.full(L, bound)
     if known is not None:
         known = validation.vector(known, "known", Ld)
-        if needs(known) <= settings.mu_max:
-            high, c = needs(known), weights(known)
+        needed = needs(known)
+        if needed <= settings.mu_max:
+            high, c = needed, weights(known)
 
     def holds(kind: str, f: np.ndarray | None, mu: float) -> float:
         """The friction the force of a trial at mu needs, inf when it is no force that holds."""
@@ -824,10 +819,11 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
     if lower > 0.0:  # (the commandable forces often need no more than any force)
         mu = lower * (1.0 + MU_RTOL)
         kind, _, f = trial(mu, None)
+        needed = holds(kind, f, mu)
+        if math.isfinite(needed):
+            return needed
         if kind == "infeasible":
             low = mu
-        elif math.isfinite(holds(kind, f, mu)):
-            return holds(kind, f, mu)
     mu, proving = min(high, settings.mu_max), False
     for trials in range(MU_TRIALS):
         if math.isfinite(high) and high - low <= tolerance(high):
@@ -848,7 +844,7 @@ def mu_star(kin: GraspState, force_map: InternalForceMap | None, w_O: np.ndarray
             continue
         kind, _, f = trial(mu, None)
         needed = holds(kind, f, mu)
-        if kind not in ("infeasible", "point") or (kind == "point" and not math.isfinite(needed)):
+        if kind != "infeasible" and not math.isfinite(needed):
             # neither a proof nor a force that holds: a step at mu decides, else as infeasible
             kind, t, f = trial(mu, c)
             needed = holds(kind, f, mu) if t < 0.0 else math.inf
@@ -875,10 +871,7 @@ def _commandable_forces(force_map: InternalForceMap, kin: GraspState, w_O: np.nd
     moved onto G_O f = w_O: the same set without the cancellations of a badly scaled F (on
     sampled Allegro grasps |F| reaches 7e6 and |f0| 1e4 for forces of a few newtons)."""
     F, Ld = force_map.F, force_map.F.shape[0]
-    Q = np.zeros((Ld, 0))
-    if F.shape[1]:
-        U, sigma, _ = np.linalg.svd(F, full_matrices=False)
-        Q = U[:, sigma > sigma[0] * max(F.shape) * np.finfo(float).eps]
+    Q = svd_subspaces(F, "F", max(F.shape) * np.finfo(float).eps).range
     f0 = force_map.f0 - Q @ (Q.T @ force_map.f0)
     f0 = f0 - G_pinv @ (kin.G_O @ f0 - w_O)
     return f0, Q if Q.shape[1] else np.zeros((Ld, 1))
